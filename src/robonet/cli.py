@@ -1,0 +1,48 @@
+"""The ``robonet`` command: one entry point, one subcommand per job.
+
+Each domain package contributes its subcommands through a ``register(subparsers)``
+function listed in ``_COMMAND_MODULES``; a package whose optional dependencies are not
+installed simply contributes nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from robonet.format.exceptions import RoboNetError
+
+# Modules that define ``register(subparsers)``; each adds its subcommands.
+_COMMAND_MODULES = [
+    "robonet.format.commands",
+    "robonet.catalog.commands",
+    "robonet.demo",
+]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="robonet", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in _COMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ImportError as exc:  # optional extra not installed
+            if exc.name and exc.name.startswith("robonet"):
+                raise
+            continue
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except RoboNetError as exc:
+        print(f"robonet {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,30 @@
+"""Errors raised while reading, validating or writing trajectory files."""
+
+from __future__ import annotations
+
+import os
+
+
+class RoboNetError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class FormatError(RoboNetError):
+    """A trajectory file (or an in-memory trajectory) breaks the RoboNet format.
+
+    The message always names the file and the problem, so a catalog build can report it.
+    """
+
+    def __init__(self, path: str | os.PathLike | None, problem: str):
+        self.path = None if path is None else os.fspath(path)
+        self.problem = problem
+        where = self.path if self.path is not None else "<trajectory>"
+        super().__init__(f"{where}: {problem}")
+
+
+class ValidationError(FormatError):
+    """A trajectory is inconsistent (shapes, lengths, dtypes or values) and cannot be written."""
+
+
+class VideoError(RoboNetError):
+    """A camera stream cannot be encoded or decoded."""

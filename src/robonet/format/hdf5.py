@@ -1,0 +1,367 @@
+"""RoboNet HDF5 trajectory files (file_version 0.1.0): lazy reading, reading, atomic writing.
+
+Layout (DESIGN.md section 1): ``file_version``; ``env/`` with attrs ``n_cams`` and
+``cam_encoding``, ``env/cam{i}_video/frames`` (MP4 bytes) or ``frame{t}`` (JPEG bytes),
+``env/state``, ``qpos``, ``qvel``, ``finger_sensors``, ``low_bound``, ``high_bound``;
+``policy/actions``; ``misc/`` scalars; ``metadata/`` attrs.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import tempfile
+from collections.abc import Iterator
+from typing import IO, Any
+
+import fsspec
+import h5py
+import numpy as np
+
+from robonet.format.attrs import to_hdf5, to_python
+from robonet.format.exceptions import FormatError, VideoError
+from robonet.format.trajectory import Trajectory
+from robonet.format.video import count_mp4_frames, decode_jpeg, decode_mp4, encode_jpeg, encode_mp4
+
+PathLike = str | os.PathLike
+
+# env/ datasets with a field of their own on Trajectory; anything else goes to ``extra``.
+_ENV_ARRAYS = {
+    "state": "states",
+    "qpos": "qpos",
+    "qvel": "qvel",
+    "finger_sensors": "finger_sensors",
+    "low_bound": "low_bound",
+    "high_bound": "high_bound",
+}
+
+
+def is_url(path: PathLike) -> bool:
+    return "://" in os.fspath(path)
+
+
+def open_binary(path: PathLike) -> IO[bytes]:
+    """A readable binary file for a local path or any fsspec URL."""
+    if is_url(path):
+        return fsspec.open(os.fspath(path), "rb").open()
+    return io.open(path, "rb")  # noqa: SIM115 - the caller owns and closes it
+
+
+class TrajectoryFile:
+    """An open trajectory file that reads arrays on access and decodes only the frames asked for.
+
+    >>> with robonet.open("traj.hdf5") as f:
+    ...     clip = f.frames(1, start=5, stop=20, size=(48, 64))
+    """
+
+    def __init__(self, path: PathLike | IO[bytes]):
+        self.path = getattr(path, "name", "<stream>") if hasattr(path, "read") else os.fspath(path)
+        self._own = None
+        try:
+            source = path if hasattr(path, "read") else open_binary(path)
+            self._own = None if hasattr(path, "read") else source
+            self._h5 = h5py.File(source, "r")
+        except FileNotFoundError:
+            self.close()
+            raise FormatError(self.path, "no such file") from None
+        except OSError as exc:
+            self.close()
+            raise FormatError(self.path, f"not a readable HDF5 file ({exc})") from exc
+        try:
+            self._check_layout()
+        except FormatError:
+            self.close()
+            raise
+
+    # -- structure -------------------------------------------------------------------------
+    def _fail(self, problem: str) -> FormatError:
+        return FormatError(self.path, problem)
+
+    def _check_layout(self) -> None:
+        h5 = self._h5
+        for name in ("env", "policy"):
+            if not isinstance(h5.get(name), h5py.Group):
+                raise self._fail(f"missing group {name}/")
+        if not isinstance(h5["env"].get("state"), h5py.Dataset):
+            raise self._fail("missing dataset env/state")
+        if not isinstance(h5["policy"].get("actions"), h5py.Dataset):
+            raise self._fail("missing dataset policy/actions")
+        if h5["env/state"].ndim != 2 or h5["policy/actions"].ndim != 2:
+            raise self._fail(
+                f"env/state {h5['env/state'].shape} and policy/actions "
+                f"{h5['policy/actions'].shape} must both be 2-D"
+            )
+        for cam in range(self.ncam):
+            if f"cam{cam}_video" not in h5["env"]:
+                raise self._fail(f"env/n_cams is {self.ncam} but env/cam{cam}_video is missing")
+        if self.cam_encoding not in ("mp4", "jpeg"):
+            raise self._fail(f"unknown env/cam_encoding {self.cam_encoding!r}")
+
+    def close(self) -> None:
+        h5 = getattr(self, "_h5", None)
+        if h5 is not None:
+            h5.close()
+            self._h5 = None
+        if self._own is not None:
+            self._own.close()
+            self._own = None
+
+    def __enter__(self) -> TrajectoryFile:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"TrajectoryFile({self.path!r}, T={self.T}, ncam={self.ncam})"
+
+    @property
+    def h5(self) -> h5py.File:
+        """The underlying h5py file (read-only)."""
+        return self._h5
+
+    @property
+    def file_version(self) -> str | None:
+        return to_python(self._h5["file_version"][()]) if "file_version" in self._h5 else None
+
+    @property
+    def ncam(self) -> int:
+        return int(self._h5["env"].attrs.get("n_cams", 0))
+
+    @property
+    def cam_encoding(self) -> str:
+        return str(to_python(self._h5["env"].attrs.get("cam_encoding", "mp4")))
+
+    @property
+    def T(self) -> int:  # noqa: N802
+        return int(self._h5["env/state"].shape[0])
+
+    @property
+    def metadata(self) -> dict[str, Any]:
+        group = self._h5.get("metadata")
+        return {} if group is None else {k: to_python(v) for k, v in group.attrs.items()}
+
+    @property
+    def misc(self) -> dict[str, Any]:
+        group = self._h5.get("misc")
+        return {} if group is None else {k: to_python(group[k][()]) for k in group}
+
+    @property
+    def states(self) -> np.ndarray:
+        return self._h5["env/state"][()]
+
+    @property
+    def actions(self) -> np.ndarray:
+        return self._h5["policy/actions"][()]
+
+    def env_array(self, name: str) -> np.ndarray | None:
+        """``env/<name>`` as an array, or None when the file lacks it."""
+        ds = self._h5["env"].get(name)
+        return ds[()] if isinstance(ds, h5py.Dataset) else None
+
+    def extra_paths(self) -> list[str]:
+        """HDF5 paths of datasets that have no field of their own on :class:`Trajectory`."""
+        known = {f"env/{k}" for k in _ENV_ARRAYS} | {"policy/actions", "file_version"}
+        found: list[str] = []
+
+        def visit(name: str, obj: object) -> None:
+            if not isinstance(obj, h5py.Dataset) or name in known:
+                return
+            if name.startswith(("misc/", "metadata/")) or "_video/" in name:
+                return
+            found.append(name)
+
+        self._h5.visititems(visit)
+        return found
+
+    # -- cameras ---------------------------------------------------------------------------
+    def _camera(self, cam: int) -> h5py.Group:
+        if not 0 <= cam < self.ncam:
+            raise IndexError(f"{self.path}: camera {cam} out of range (file has {self.ncam})")
+        return self._h5[f"env/cam{cam}_video"]
+
+    def _frame_attrs(self, cam: int) -> h5py.AttributeManager:
+        group = self._camera(cam)
+        key = "frames" if self.cam_encoding == "mp4" else "frame0"
+        if key not in group:
+            raise self._fail(f"camera {cam}: dataset env/cam{cam}_video/{key} is missing")
+        return group[key].attrs
+
+    def image_format(self, cam: int = 0) -> str:
+        """'RGB' or 'BGR' as stored (missing means RGB); :meth:`frames` always returns RGB."""
+        return str(to_python(self._frame_attrs(cam).get("image_format", "RGB"))).upper()
+
+    def frame_shape(self, cam: int = 0) -> tuple[int, int, int]:
+        """(H, W, 3) of camera ``cam`` as declared by its ``shape`` attribute."""
+        shape = self._frame_attrs(cam).get("shape")
+        if shape is None:
+            raise self._fail(f"camera {cam}: missing attribute 'shape'")
+        return tuple(int(s) for s in shape)  # type: ignore[return-value]
+
+    def n_frames(self, cam: int = 0) -> int:
+        """Frame count of camera ``cam`` as declared (attribute ``T``, else the JPEG count)."""
+        group = self._camera(cam)
+        if self.cam_encoding == "jpeg":
+            return sum(1 for k in group if k.startswith("frame"))
+        declared = group["frames"].attrs.get("T")
+        if declared is None:
+            return count_mp4_frames(group["frames"][()])
+        return int(declared)
+
+    def video_bytes(self, cam: int = 0) -> bytes:
+        """The stored MP4 file of camera ``cam`` (MP4-encoded files only)."""
+        if self.cam_encoding != "mp4":
+            raise self._fail(f"camera {cam} is JPEG-encoded; it has no MP4 stream")
+        return self._camera(cam)["frames"][()].tobytes()
+
+    def frames(
+        self,
+        cam: int = 0,
+        start: int = 0,
+        stop: int | None = None,
+        size: tuple[int, int] | None = None,
+    ) -> np.ndarray:
+        """Frames ``start:stop`` of camera ``cam`` as (n, H, W, 3) uint8 RGB.
+
+        Only this camera is read, and decoding stops at ``stop``. ``size`` = (H, W) resizes
+        inside the decoder (area filter when shrinking, cubic when enlarging).
+        """
+        declared = self.n_frames(cam)
+        stop = declared if stop is None else stop
+        if not 0 <= start <= stop <= declared:
+            raise IndexError(f"{self.path}: frames {start}:{stop} outside camera {cam}'s {declared}")
+        try:
+            if self.cam_encoding == "mp4":
+                images = decode_mp4(self._camera(cam)["frames"][()], start, stop, size)
+            else:
+                group = self._camera(cam)
+                images = np.stack([decode_jpeg(group[f"frame{t}"][()], size) for t in range(start, stop)])
+        except VideoError as exc:
+            raise self._fail(f"camera {cam}: {exc}") from exc
+        if images.shape[0] != stop - start:
+            raise self._fail(
+                f"camera {cam}: attribute T={declared} but the video holds only "
+                f"{start + images.shape[0]} frames"
+            )
+        if self.image_format(cam) == "BGR":
+            images = np.ascontiguousarray(images[..., ::-1])
+        return images
+
+    def check_frame_count(self, cam: int = 0) -> None:
+        """Raise FormatError when the stream's real frame count disagrees with attribute T."""
+        if self.cam_encoding != "mp4":
+            return
+        declared = self.n_frames(cam)
+        try:
+            actual = count_mp4_frames(self._camera(cam)["frames"][()])
+        except VideoError as exc:
+            raise self._fail(f"camera {cam}: {exc}") from exc
+        if actual != declared:
+            raise self._fail(f"camera {cam}: attribute T={declared} but the video holds {actual} frames")
+
+    # -- everything --------------------------------------------------------------------------
+    def read(self, cams: list[int] | None = None) -> Trajectory:
+        """Load the whole trajectory (all cameras unless ``cams`` is given)."""
+        env = {field: self.env_array(name) for name, field in _ENV_ARRAYS.items()}
+        cams = list(range(self.ncam)) if cams is None else cams
+        return Trajectory(
+            images=[self.frames(c) for c in cams],
+            actions=self.actions,
+            metadata=self.metadata,
+            misc=self.misc,
+            extra={p: self._h5[p][()] for p in self.extra_paths()},
+            file_version=self.file_version,
+            cam_encoding=self.cam_encoding,
+            **env,
+        )
+
+
+def open(path: PathLike | IO[bytes]) -> TrajectoryFile:  # noqa: A001 - robonet.open, like io.open
+    """Open a trajectory file lazily (local path, fsspec URL or binary file object)."""
+    return TrajectoryFile(path)
+
+
+def read(path: PathLike | IO[bytes], cams: list[int] | None = None) -> Trajectory:
+    """Read a whole trajectory file into memory; frames come back RGB."""
+    with TrajectoryFile(path) as f:
+        return f.read(cams)
+
+
+def _write_h5(traj: Trajectory, h5: h5py.File, lossless: bool, jpeg_quality: int) -> None:
+    if traj.file_version is not None:
+        h5.create_dataset("file_version", data=traj.file_version, dtype=h5py.string_dtype())
+    env = h5.create_group("env")
+    env.attrs["n_cams"] = np.int64(traj.ncam)
+    env.attrs["cam_encoding"] = traj.cam_encoding
+    for cam, images in enumerate(traj.images):
+        group = env.create_group(f"cam{cam}_video")
+        attrs = {"shape": np.asarray(images.shape[1:], np.int64), "T": np.int64(images.shape[0]),
+                 "image_format": "RGB"}
+        if traj.cam_encoding == "mp4":
+            data = np.frombuffer(encode_mp4(images, lossless=lossless), np.uint8)
+            targets = [group.create_dataset("frames", data=data)]
+        else:
+            targets = [
+                group.create_dataset(f"frame{t}", data=np.frombuffer(encode_jpeg(im, jpeg_quality), np.uint8))
+                for t, im in enumerate(images)
+            ]
+        for ds in targets:
+            for key, value in attrs.items():
+                ds.attrs[key] = value
+    for name, field in _ENV_ARRAYS.items():
+        value = getattr(traj, field)
+        if value is not None:
+            env.create_dataset(name, data=np.asarray(value))
+    h5.create_group("policy").create_dataset("actions", data=np.asarray(traj.actions))
+    misc = h5.create_group("misc")
+    for key, value in traj.misc.items():
+        misc.create_dataset(key, data=to_hdf5(value))
+    meta = h5.create_group("metadata")
+    for key, value in traj.metadata.items():
+        meta.attrs[key] = to_hdf5(value)
+    for path, value in traj.extra.items():
+        h5.create_dataset(path, data=value)
+
+
+def write(
+    traj: Trajectory,
+    path: PathLike,
+    lossless: bool = False,
+    jpeg_quality: int = 95,
+) -> None:
+    """Validate ``traj`` and write it in the original RoboNet layout, atomically.
+
+    The file appears complete or not at all: it is written to a temporary file beside the
+    target and renamed over it. ``lossless=True`` stores exact frames (H.264 RGB, qp 0).
+    """
+    target = os.fspath(path)
+    traj.validate(target)
+    if is_url(target):
+        buf = io.BytesIO()
+        with h5py.File(buf, "w") as h5:
+            _write_h5(traj, h5, lossless, jpeg_quality)
+        fs, fs_path = fsspec.core.url_to_fs(target)
+        tmp = f"{fs_path}.tmp-{os.getpid()}"
+        fs.pipe_file(tmp, buf.getvalue())
+        fs.mv(tmp, fs_path)
+        return
+    directory = os.path.dirname(os.path.abspath(target))
+    os.makedirs(directory, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(target)}.", suffix=".tmp", dir=directory)
+    os.close(fd)
+    try:
+        with h5py.File(tmp, "w") as h5:
+            _write_h5(traj, h5, lossless, jpeg_quality)
+        os.replace(tmp, target)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
+def iter_files(root: PathLike) -> Iterator[str]:
+    """Paths of every ``.hdf5``/``.h5`` file below ``root`` (local path or fsspec URL), sorted."""
+    fs, base = fsspec.core.url_to_fs(os.fspath(root))
+    for name in sorted(fs.find(base)):
+        if name.endswith((".hdf5", ".h5")):
+            yield fs.unstrip_protocol(name) if is_url(root) else name
