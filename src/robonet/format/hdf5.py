@@ -8,6 +8,7 @@ Layout (DESIGN.md section 1): ``file_version``; ``env/`` with attrs ``n_cams`` a
 
 from __future__ import annotations
 
+import builtins
 import io
 import os
 import tempfile
@@ -44,7 +45,7 @@ def open_binary(path: PathLike) -> IO[bytes]:
     """A readable binary file for a local path or any fsspec URL."""
     if is_url(path):
         return fsspec.open(os.fspath(path), "rb").open()
-    return io.open(path, "rb")  # noqa: SIM115 - the caller owns and closes it
+    return builtins.open(path, "rb")  # noqa: SIM115 - the caller owns and closes it
 
 
 class TrajectoryFile:

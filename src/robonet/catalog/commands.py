@@ -1,0 +1,66 @@
+"""``robonet catalog``, ``robonet query`` and ``robonet tag``: the collection's metadata table."""
+
+from __future__ import annotations
+
+import argparse
+
+from robonet.catalog.catalog import Catalog, parse_value
+
+
+def print_summary(cat: Catalog) -> None:
+    stats = cat.stats
+    print(f"{len(cat)} trajectories in {cat.root} (read {stats.read}, reused {stats.reused}, "
+          f"removed {stats.removed}, bad {len(cat.bad)})")
+    for column, table in cat.summary().items():
+        print(f"\nby {column}:")
+        print(table.to_string())
+    if len(cat.bad):
+        print("\nbad files (skipped):")
+        for path, reason in zip(cat.bad["path"], cat.bad["reason"], strict=True):
+            print(f"  {path}: {reason}")
+
+
+def _catalog(args: argparse.Namespace) -> int:
+    cat = Catalog.build(args.root, workers=args.workers, progress=not args.quiet)
+    print_summary(cat)
+    return 0
+
+
+def _query(args: argparse.Namespace) -> int:
+    cat = Catalog.build(args.root, progress=False).query(args.expr)
+    for path in cat.files:
+        print(path)
+    return 0
+
+
+def _tag(args: argparse.Namespace) -> int:
+    values = {}
+    for item in args.set:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise SystemExit(f"robonet tag: --set takes NAME=VALUE, got {item!r}")
+        values[name] = parse_value(value)
+    cat = Catalog.build(args.root, progress=False)
+    selected = cat.query(args.where) if args.where else cat
+    selected.tag(**values)
+    print(f"tagged {len(selected)} of {len(cat)} trajectories with {values}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("catalog", help="build or update the metadata table of a collection")
+    p.add_argument("root", help="directory or fsspec URL holding .hdf5 trajectories")
+    p.add_argument("--workers", type=int, default=None, help="reader processes (default: cores)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_catalog)
+
+    p = sub.add_parser("query", help="print the files matching a pandas query expression")
+    p.add_argument("root")
+    p.add_argument("expr", help="e.g. \"robot in ['sawyer','franka'] and ncam >= 3\"")
+    p.set_defaults(func=_query)
+
+    p = sub.add_parser("tag", help="attach attributes to trajectories without rewriting them")
+    p.add_argument("root")
+    p.add_argument("--where", default=None, help="query selecting the trajectories (default all)")
+    p.add_argument("--set", action="append", required=True, metavar="NAME=VALUE")
+    p.set_defaults(func=_tag)

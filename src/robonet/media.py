@@ -1,0 +1,63 @@
+"""Frames people look at: GIF, MP4 and PNG strips of (T, H, W, 3) uint8 RGB arrays."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from robonet.format.video import DEFAULT_FPS, encode_mp4
+
+
+def _atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    with os.fdopen(fd, "wb") as f:
+        f.write(data)
+    os.replace(tmp, path)
+    return path
+
+
+def save_gif(frames: np.ndarray, path: str | os.PathLike, fps: int = DEFAULT_FPS) -> Path:
+    """Write frames as a looping GIF."""
+    images = [Image.fromarray(np.ascontiguousarray(f)) for f in frames]
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".gif", dir=path.parent)
+    os.close(fd)
+    images[0].save(tmp, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+    os.replace(tmp, path)
+    return path
+
+
+def png_strip(frames: np.ndarray, max_frames: int = 10) -> np.ndarray:
+    """Up to ``max_frames`` evenly spaced frames side by side, as one (H, n*W, 3) image."""
+    index = np.unique(np.linspace(0, len(frames) - 1, min(max_frames, len(frames))).round().astype(int))
+    return np.concatenate(list(frames[index]), axis=1)
+
+
+def save_png(image: np.ndarray, path: str | os.PathLike) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=path.parent)
+    os.close(fd)
+    Image.fromarray(np.ascontiguousarray(image)).save(tmp)
+    os.replace(tmp, path)
+    return path
+
+
+def save_frames(frames: np.ndarray, path: str | os.PathLike, fps: int = DEFAULT_FPS) -> Path:
+    """Write frames by the file's suffix: .gif, .mp4 (H.264) or .png (a strip of frames)."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".gif":
+        return save_gif(frames, path, fps)
+    if suffix == ".mp4":
+        even = frames[:, : frames.shape[1] // 2 * 2, : frames.shape[2] // 2 * 2]
+        return _atomic_write_bytes(path, encode_mp4(even, fps))
+    if suffix == ".png":
+        return save_png(png_strip(frames), path)
+    raise ValueError(f"{path}: unknown output type {suffix!r} (use .gif, .mp4 or .png)")
