@@ -1,0 +1,81 @@
+"""Named sizes of the video predictor, as dataclasses in a registry."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from robonet.models.exceptions import ModelError
+
+
+@dataclass(frozen=True)
+class PredictorConfig:
+    """Architecture of :class:`~robonet.models.predictor.VideoPredictor`.
+
+    ``channels`` lists the encoder widths from the first (H/2 x W/2) level down to the
+    bottleneck; each level halves the resolution, so H and W must be divisible by
+    ``2 ** len(channels)``. The model is fully convolutional: ``image_size`` is the default
+    used for cost figures, not a limit.
+    """
+
+    name: str
+    channels: tuple[int, ...] = (16, 32, 64)
+    kernel_size: int = 3
+    image_size: tuple[int, int] = (48, 64)
+    image_channels: int = 3
+    action_dim: int = 4
+    state_dim: int = 5
+    use_state: bool = False
+    context_frames: int = 2
+    warp_context: bool = True
+    num_cdna: int = 0
+    cdna_kernel_size: int = 5
+    head_channels: int = 8
+
+    def __post_init__(self) -> None:
+        if self.context_frames < 1:
+            raise ModelError(f"context_frames must be at least 1, got {self.context_frames}")
+        if not self.channels:
+            raise ModelError("channels must name at least one level")
+
+    def replace(self, **changes: object) -> PredictorConfig:
+        """A copy with some fields changed (e.g. ``action_dim`` for a robot with a gripper)."""
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def num_sources(self) -> int:
+        """Candidate images the masks mix: previous frame, context frames, CDNA, generated."""
+        return 2 + (self.context_frames if self.warp_context else 0) + self.num_cdna
+
+
+_REGISTRY: dict[str, PredictorConfig] = {}
+
+
+def register_config(config: PredictorConfig) -> PredictorConfig:
+    """Add ``config`` to the registry under its name (replacing one of the same name)."""
+    _REGISTRY[config.name] = config
+    return config
+
+
+def get_config(name: str) -> PredictorConfig:
+    """The registered config called ``name``; :class:`ModelError` names the known ones."""
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        known = ", ".join(sorted(_REGISTRY))
+        raise ModelError(f"unknown model config {name!r} (known: {known})") from None
+
+
+def config_names() -> list[str]:
+    """Names of the registered configs, in registration order."""
+    return list(_REGISTRY)
+
+
+# For tests and demos: seconds to overfit a few clips on two cores.
+TINY = register_config(PredictorConfig(name="tiny", channels=(8, 16, 16), head_channels=4))
+# For CPU training and planning: about 0.1 GMAC per predicted 48x64 frame (DESIGN.md section 7).
+BASE = register_config(PredictorConfig(name="base", channels=(16, 32, 64)))
+# For a GPU: ten times the arithmetic, CDNA kernels on top of the flow.
+LARGE = register_config(
+    PredictorConfig(name="large", channels=(64, 128, 256), num_cdna=4, head_channels=32)
+)

@@ -1,0 +1,358 @@
+"""The deterministic SAVP-style action-conditioned video predictor.
+
+Per step the network reads one frame with the action (and optionally the state) tiled into
+every encoder level, runs an encoder-decoder of strided convolutions and ConvLSTMs with skip
+connections, and emits at half resolution one flow field per warped source; at full
+resolution it emits generated pixels and compositing masks. The next frame is the masked sum
+of the previous frame warped, each context frame warped, optional CDNA transforms of the
+previous frame, and the generated pixels. Designated-pixel maps go through the same warps,
+kernels and masks (with nothing in the generated slot) and are renormalised.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from robonet.models.cdna import apply_cdna, normalize_kernels
+from robonet.models.compositing import composite
+from robonet.models.configs import PredictorConfig
+from robonet.models.convlstm import ConvLSTMCell, LSTMState
+from robonet.models.exceptions import ModelError
+from robonet.models.warp import flow_to_grid, normalize_maps, sample, upsample_flow
+
+# Initial mask logit of the warped previous frame: the untrained model starts close to
+# copy-last-frame, the baseline it has to beat, instead of a blend with grey pixels.
+_PREVIOUS_FRAME_LOGIT = 4.0
+
+
+@dataclass
+class Rollout:
+    """Predicted future: ``frames`` (B, T, C, H, W) in [0, 1]; ``maps`` (B, T, M, H, W), each
+    map summing to one (or zero once its mass has left the frame); ``states`` (B, T, S)."""
+
+    frames: Tensor
+    maps: Tensor | None = None
+    states: Tensor | None = None
+
+
+@dataclass
+class _Transforms:
+    """What one step predicts, applied alike to frames and maps."""
+
+    grids: Tensor  # (B, F, H, W, 2) sampling grids of the warped sources
+    kernels: Tensor | None  # (B, K, k, k) CDNA kernels
+    masks: Tensor  # (B, S, H, W), summing to one over S
+    generated: Tensor  # (B, C, H, W)
+    state_delta: Tensor | None  # (B, state_dim)
+
+
+class VideoPredictor(nn.Module):
+    """Predicts frames (and transports pixel maps) from context frames and actions."""
+
+    def __init__(self, config: PredictorConfig):
+        super().__init__()
+        self.config = config
+        chans = config.channels
+        k = config.kernel_size
+        cond = config.action_dim + (config.state_dim if config.use_state else 0)
+        enc_in = [config.image_channels, *chans[:-1]]
+        self.enc_convs = nn.ModuleList(
+            nn.Conv2d(c_in + cond, c, k, stride=2, padding=k // 2)
+            for c_in, c in zip(enc_in, chans, strict=True)
+        )
+        self.enc_lstms = nn.ModuleList(ConvLSTMCell(c, c, k) for c in chans)
+        dec = list(reversed(chans[:-1]))
+        dec_in = list(reversed(chans[1:]))
+        self.dec_convs = nn.ModuleList(
+            nn.Conv2d(c_in + c, c, k, padding=k // 2) for c_in, c in zip(dec_in, dec, strict=True)
+        )
+        self.dec_lstms = nn.ModuleList(ConvLSTMCell(c, c, k) for c in dec)
+
+        self.num_flows = 1 + (config.context_frames if config.warp_context else 0)
+        self.flow_head = nn.Conv2d(chans[0], 2 * self.num_flows, 3, padding=1)
+        # Zero flow at initialisation: every warp starts as the identity.
+        nn.init.zeros_(self.flow_head.weight)
+        nn.init.zeros_(self.flow_head.bias)
+        self.pixel_features = nn.Conv2d(chans[0], config.head_channels, 3, padding=1)
+        self.pixel_head = nn.Conv2d(
+            config.head_channels + config.image_channels,
+            config.image_channels + config.num_sources, 3, padding=1,
+        )
+        with torch.no_grad():
+            self.pixel_head.bias[config.image_channels].fill_(_PREVIOUS_FRAME_LOGIT)
+        self.cdna_head = (
+            nn.Linear(chans[-1], config.num_cdna * config.cdna_kernel_size**2)
+            if config.num_cdna else None
+        )
+        self.state_head = nn.Linear(chans[-1] + cond, config.state_dim) if config.use_state else None
+
+    # -- public API -----------------------------------------------------------------------
+
+    def forward(
+        self,
+        frames: Tensor,
+        actions: Tensor,
+        states: Tensor | None = None,
+        ground_truth_prob: float = 0.0,
+    ) -> Rollout:
+        """Predict frames ``context_frames..T-1`` of a training clip.
+
+        ``frames`` (B, T, C, H, W) in [0, 1]; ``actions`` (B, T-1 or more, A); ``states``
+        (B, T, S) when the config uses states. After the context, each sample's input frame
+        (and state) is the ground truth with probability ``ground_truth_prob`` (scheduled
+        sampling, see :func:`~robonet.models.schedule.inverse_sigmoid`), else its own
+        previous prediction; 1.0 is teacher forcing, 0.0 a closed-loop rollout.
+        """
+        n = self.config.context_frames
+        _check(frames.dim() == 5, f"frames must be (B, T, C, H, W), got {tuple(frames.shape)}")
+        t = frames.shape[1]
+        _check(t > n, f"a clip needs more than {n} frames, got {t}")
+        _check(
+            actions.dim() == 3 and actions.shape[1] >= t - 1,
+            f"actions must be (B, {t - 1}, A) for {t} frames, got {tuple(actions.shape)}",
+        )
+        self._check_states(states, frames.shape[0], t)
+        lstm = self._warm_up(frames[:, :n], actions[:, : n - 1], states)
+        return self._rollout(
+            lstm,
+            context=frames[:, :n],
+            actions=actions[:, n - 1 : t - 1],
+            state=None if states is None else states[:, n - 1],
+            targets=frames[:, n:],
+            target_states=None if states is None else states[:, n:],
+            ground_truth_prob=ground_truth_prob,
+        )
+
+    @torch.no_grad()
+    def predict(
+        self,
+        context_frames: Tensor,
+        context_actions: Tensor,
+        future_actions: Tensor,
+        pixel_maps: Tensor | None = None,
+        context_states: Tensor | None = None,
+    ) -> Rollout:
+        """Roll out one future per action sequence in ``future_actions`` (N, T, A).
+
+        ``context_frames`` (N or 1, context_frames, C, H, W) in [0, 1] and
+        ``context_actions`` (N or 1, context_frames - 1, A), the actions taken between them;
+        a batch of 1 is shared by all N sequences (and its warm-up computed once).
+        ``pixel_maps`` (N or 1, M, H, W) are probability maps at the last context frame, or
+        (N or 1, context_frames, M, H, W) at each context frame. ``context_states``
+        (N or 1, context_frames, S) is required when the config uses states.
+        Returns the N predicted futures of T frames, with the transported maps.
+        """
+        cfg = self.config
+        n = cfg.context_frames
+        _check(
+            future_actions.dim() == 3 and future_actions.shape[-1] == cfg.action_dim,
+            f"future_actions must be (N, T, {cfg.action_dim}), got {tuple(future_actions.shape)}",
+        )
+        batch = future_actions.shape[0]
+        _check(
+            context_frames.dim() == 5 and context_frames.shape[1] == n,
+            f"context_frames must be (N, {n}, C, H, W), got {tuple(context_frames.shape)}",
+        )
+        _check(
+            context_actions.dim() == 3 and context_actions.shape[1] == n - 1,
+            f"context_actions must be (N, {n - 1}, A), got {tuple(context_actions.shape)}",
+        )
+        self._check_states(context_states, context_frames.shape[0], n)
+        lstm = self._warm_up(context_frames, context_actions, context_states)
+        lstm = [(_expand(h, batch), _expand(c, batch)) for h, c in lstm]
+        maps = None
+        if pixel_maps is not None:
+            if pixel_maps.dim() == 4:
+                pixel_maps = pixel_maps.unsqueeze(1).expand(-1, n, -1, -1, -1)
+            _check(
+                pixel_maps.dim() == 5 and pixel_maps.shape[1] == n
+                and pixel_maps.shape[-2:] == context_frames.shape[-2:],
+                f"pixel_maps must be (N, M, H, W) or (N, {n}, M, H, W) at the frames' size, "
+                f"got {tuple(pixel_maps.shape)}",
+            )
+            maps = _expand(pixel_maps.float(), batch)
+        out = self._rollout(
+            lstm,
+            context=_expand(context_frames, batch),
+            actions=future_actions,
+            state=None if context_states is None else _expand(context_states[:, -1], batch),
+            context_maps=maps,
+        )
+        return Rollout(
+            frames=out.frames.float(),
+            maps=None if out.maps is None else out.maps.float(),
+            states=None if out.states is None else out.states.float(),
+        )
+
+    # -- recurrence -----------------------------------------------------------------------
+
+    def _warm_up(
+        self, frames: Tensor, actions: Tensor, states: Tensor | None
+    ) -> list[LSTMState | None]:
+        """Feed context frames 0..n-2 with their actions; only the LSTM states are kept."""
+        lstm: list[LSTMState | None] = [None] * (len(self.enc_lstms) + len(self.dec_lstms))
+        for t in range(frames.shape[1] - 1):
+            state = None if states is None else states[:, t]
+            _, _, lstm = self._trunk(frames[:, t], self._condition(actions[:, t], state), lstm)
+        return lstm
+
+    def _rollout(
+        self,
+        lstm: list[LSTMState | None],
+        context: Tensor,
+        actions: Tensor,
+        state: Tensor | None,
+        context_maps: Tensor | None = None,
+        targets: Tensor | None = None,
+        target_states: Tensor | None = None,
+        ground_truth_prob: float = 0.0,
+    ) -> Rollout:
+        """Predict one frame per action, starting from the last context frame."""
+        frame = context[:, -1]
+        maps = None if context_maps is None else context_maps[:, -1]
+        frames, all_maps, all_states = [], [], []
+        for t in range(actions.shape[1]):
+            cond = self._condition(actions[:, t], state)
+            features, bottleneck, lstm = self._trunk(frame, cond, lstm)
+            tf = self._transforms(features, bottleneck, frame, cond)
+            predicted = self._render(tf, frame, context, tf.generated, "border")
+            frames.append(predicted)
+            if tf.state_delta is not None:
+                state = state + tf.state_delta
+                all_states.append(state)
+            if maps is not None:
+                maps = normalize_maps(
+                    self._render(tf, maps, context_maps, torch.zeros_like(maps), "zeros")
+                )
+                all_maps.append(maps)
+            frame = predicted
+            if targets is not None and ground_truth_prob > 0.0 and t + 1 < actions.shape[1]:
+                use_truth = _choose(frame.shape[0], ground_truth_prob, frame.device)
+                frame = torch.where(use_truth.view(-1, 1, 1, 1), targets[:, t], frame)
+                if state is not None:
+                    state = torch.where(use_truth.view(-1, 1), target_states[:, t], state)
+        return Rollout(
+            frames=torch.stack(frames, dim=1),
+            maps=torch.stack(all_maps, dim=1) if all_maps else None,
+            states=torch.stack(all_states, dim=1) if all_states else None,
+        )
+
+    def _condition(self, action: Tensor, state: Tensor | None) -> Tensor:
+        """The per-step vector tiled into the feature maps: action, then state if used."""
+        _check(
+            action.shape[-1] == self.config.action_dim,
+            f"actions have {action.shape[-1]} dims, the config expects {self.config.action_dim}",
+        )
+        return action if state is None else torch.cat([action, state], dim=-1)
+
+    def _trunk(
+        self, frame: Tensor, cond: Tensor, lstm: list[LSTMState | None]
+    ) -> tuple[Tensor, Tensor, list[LSTMState | None]]:
+        """Encoder-decoder pass: half-resolution features, bottleneck, new LSTM states."""
+        x = frame
+        if self.enc_convs[0].weight.is_contiguous(memory_format=torch.channels_last):
+            x = x.contiguous(memory_format=torch.channels_last)
+        new_lstm: list[LSTMState | None] = []
+        skips = []
+        enc_states = lstm[: len(self.enc_lstms)]
+        for conv, cell, st in zip(self.enc_convs, self.enc_lstms, enc_states, strict=True):
+            x = F.leaky_relu(conv(torch.cat([x, _tile(cond, x)], dim=1)), 0.2)
+            x, st = cell(x, st)
+            new_lstm.append(st)
+            skips.append(x)
+        bottleneck = x
+        dec_states = lstm[len(self.enc_lstms):]
+        for conv, cell, st, skip in zip(
+            self.dec_convs, self.dec_lstms, dec_states, reversed(skips[:-1]), strict=True
+        ):
+            x = F.interpolate(x, size=skip.shape[-2:], mode="nearest")
+            x = F.leaky_relu(conv(torch.cat([x, skip], dim=1)), 0.2)
+            x, st = cell(x, st)
+            new_lstm.append(st)
+        return x, bottleneck, new_lstm
+
+    def _transforms(
+        self, features: Tensor, bottleneck: Tensor, frame: Tensor, cond: Tensor
+    ) -> _Transforms:
+        """Heads: flows (upsampled to full size), CDNA kernels, masks, generated pixels."""
+        b, c, h, w = frame.shape
+        flows = self.flow_head(features).float().unflatten(1, (self.num_flows, 2))
+        grids = flow_to_grid(upsample_flow(flows.flatten(0, 1), (h, w)))
+        pixel = F.interpolate(
+            F.leaky_relu(self.pixel_features(features), 0.2), size=(h, w), mode="bilinear",
+            align_corners=False,
+        )
+        out = self.pixel_head(torch.cat([pixel, frame.to(pixel.dtype)], dim=1)).float()
+        pooled = bottleneck.float().mean(dim=(-2, -1))
+        kernels = None
+        if self.cdna_head is not None:
+            size = self.config.cdna_kernel_size
+            raw = self.cdna_head(pooled).float().view(b, self.config.num_cdna, size, size)
+            kernels = normalize_kernels(raw)
+        delta = None
+        if self.state_head is not None:
+            delta = self.state_head(torch.cat([pooled, cond.float()], dim=-1)).float()
+        return _Transforms(
+            grids=grids.view(b, self.num_flows, h, w, 2),
+            kernels=kernels,
+            masks=out[:, c:].softmax(dim=1),
+            generated=torch.sigmoid(out[:, :c]),
+            state_delta=delta,
+        )
+
+    def _render(
+        self, tf: _Transforms, previous: Tensor, context: Tensor, generated: Tensor,
+        padding_mode: str,
+    ) -> Tensor:
+        """Composite the transformed ``previous`` and ``context`` images with ``generated``."""
+        sources = previous.unsqueeze(1)
+        if self.config.warp_context:
+            sources = torch.cat([sources, context.to(previous.dtype)], dim=1)
+        b, f = sources.shape[:2]
+        # All warps of a step in one grid_sample call: sources and grids folded into the batch.
+        warped = sample(sources.flatten(0, 1), tf.grids.flatten(0, 1), padding_mode)
+        candidates = [warped.unflatten(0, (b, f))]
+        if tf.kernels is not None:
+            candidates.append(apply_cdna(previous, tf.kernels))
+        candidates.append(generated.to(warped.dtype).unsqueeze(1))
+        return composite(torch.cat(candidates, dim=1), tf.masks)
+
+    def _check_states(self, states: Tensor | None, batch: int, frames: int) -> None:
+        if not self.config.use_state:
+            _check(states is None, "this config does not use states; pass states=None")
+            return
+        _check(
+            states is not None and states.dim() == 3 and states.shape[0] == batch
+            and states.shape[1] >= frames and states.shape[2] == self.config.state_dim,
+            f"this config needs states (B, {frames}, {self.config.state_dim})",
+        )
+
+
+def _tile(vector: Tensor, like: Tensor) -> Tensor:
+    """Broadcast ``vector`` (B, D) over the spatial size of ``like`` (B, C, H, W)."""
+    b, _, h, w = like.shape
+    return vector.to(like.dtype)[:, :, None, None].expand(b, -1, h, w)
+
+
+def _expand(tensor: Tensor, batch: int) -> Tensor:
+    """Share a batch-of-one ``tensor`` across ``batch`` samples (a view, not a copy)."""
+    if tensor.shape[0] == batch:
+        return tensor
+    _check(tensor.shape[0] == 1, f"batch of {tensor.shape[0]} cannot be shared by {batch}")
+    return tensor.expand(batch, *tensor.shape[1:])
+
+
+def _choose(batch: int, prob: float, device: torch.device) -> Tensor:
+    """Exactly ``round(batch * prob)`` samples, chosen at random, take the ground truth."""
+    chosen = torch.zeros(batch, dtype=torch.bool, device=device)
+    chosen[torch.randperm(batch, device=device)[: round(batch * prob)]] = True
+    return chosen
+
+
+def _check(ok: bool, message: str) -> None:
+    if not ok:
+        raise ModelError(message)

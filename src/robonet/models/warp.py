@@ -1,0 +1,60 @@
+"""Bilinear backward warping of images (or any image-shaped maps) by a dense flow field.
+
+Convention: ``flow`` is (B, 2, H, W) in pixels, channel 0 = x (right), channel 1 = y (down).
+Output pixel ``p`` samples the input at ``p + flow[p]`` (backward warping), so moving content
+right by 3 pixels takes ``flow_x = -3`` everywhere.
+
+Mass: backward warping by a uniform translation keeps the sum of a map exactly away from the
+borders (the four bilinear weights of every source pixel add up to one across the output),
+but a non-uniform flow can spread or gather mass, and content sampled from outside the frame
+is zero. Designated-pixel probability maps are therefore renormalised after each step with
+:func:`normalize_maps`; mass that leaves the frame entirely is lost and the map stays zero.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+
+def flow_to_grid(flow: Tensor) -> Tensor:
+    """Sampling grid (B, H, W, 2) in ``grid_sample``'s [-1, 1] units for a pixel ``flow``."""
+    b, _, h, w = flow.shape
+    ys = torch.arange(h, device=flow.device, dtype=flow.dtype)
+    xs = torch.arange(w, device=flow.device, dtype=flow.dtype)
+    base_y, base_x = torch.meshgrid(ys, xs, indexing="ij")
+    # align_corners=True maps pixel centres 0 and W-1 to -1 and +1 exactly.
+    x = (base_x + flow[:, 0]) * (2.0 / max(w - 1, 1)) - 1.0
+    y = (base_y + flow[:, 1]) * (2.0 / max(h - 1, 1)) - 1.0
+    return torch.stack([x, y], dim=-1)
+
+
+def sample(images: Tensor, grid: Tensor, padding_mode: str = "border") -> Tensor:
+    """Bilinearly sample ``images`` (B, C, H, W) at ``grid`` from :func:`flow_to_grid`."""
+    return F.grid_sample(
+        images, grid.to(images.dtype), mode="bilinear", padding_mode=padding_mode,
+        align_corners=True,
+    )
+
+
+def warp(images: Tensor, flow: Tensor, padding_mode: str = "border") -> Tensor:
+    """Warp ``images`` (B, C, H, W), any C, by ``flow`` (B, 2, H, W) in pixels.
+
+    Use ``padding_mode="border"`` for frames (edges are repeated, not blacked out) and
+    ``"zeros"`` for probability maps (mass sampled from outside the frame is none).
+    """
+    return sample(images, flow_to_grid(flow), padding_mode)
+
+
+def normalize_maps(maps: Tensor, eps: float = 1e-8) -> Tensor:
+    """Rescale each (H, W) map of ``maps`` (..., H, W) to sum to one; an all-zero map stays zero."""
+    total = maps.sum(dim=(-2, -1), keepdim=True)
+    return maps / total.clamp_min(eps)
+
+
+def upsample_flow(flow: Tensor, size: tuple[int, int]) -> Tensor:
+    """Bilinearly resize a pixel ``flow`` (B, 2, h, w) to ``size`` (H, W), rescaling its vectors."""
+    h, w = flow.shape[-2:]
+    scale = flow.new_tensor([size[1] / w, size[0] / h]).view(1, 2, 1, 1)
+    return F.interpolate(flow, size=size, mode="bilinear", align_corners=False) * scale
