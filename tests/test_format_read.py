@@ -14,9 +14,9 @@ from robonet.format.video import decode_mp4
 
 # The table of ../shared/robonet-samples/README.md.
 EXPECTED = {
-    "berkeley_sawyer_cornoise_traj1.hdf5": ("sawyer", "sawyer-2Finger", "vestri_table_correlated", 5, (31, 240, 320, 3), "RGB", (31, 5), (30, 4)),
+    "berkeley_sawyer_cornoise_traj1.hdf5": ("sawyer", "sawyer-2Finger", "vestri_table_correlated", 5, (31, 240, 320, 3), "RGB", (31, 5), (30, 4)),  # noqa: E501
     "berkeley_widowx_traj169.hdf5": ("widowx", "widowx", "widowx2", 3, (31, 240, 320, 3), "RGB", (31, 5), (30, 4)),
-    "penn_baxter_left_traj917.hdf5": ("baxter", "baxter_gripper", "3_View", 3, (31, 240, 320, 3), "RGB", (31, 5), (30, 4)),
+    "penn_baxter_left_traj917.hdf5": ("baxter", "baxter_gripper", "3_View", 3, (31, 240, 320, 3), "RGB", (31, 5), (30, 4)),  # noqa: E501
     "penn_kuka_traj519.hdf5": ("kuka", "kuka_gripper", "4_View", 4, (31, 240, 320, 3), "RGB", (31, 5), (30, 4)),
     "stanford_fetch_traj464.hdf5": ("fetch", "fetch", "fetch", 1, (15, 112, 112, 3), "BGR", (15, 3), (14, 2)),
     "stanford_franka_traj3389.hdf5": ("franka", "hand", "multiview_3", 3, (31, 240, 320, 3), "RGB", (31, 5), (30, 4)),

@@ -228,24 +228,24 @@ class TrajectoryFile:
         inside the decoder (area filter when shrinking, cubic when enlarging).
         """
         declared = self.n_frames(cam)
-        stop = declared if stop is None else stop
-        if not 0 <= start <= stop <= declared:
-            raise IndexError(f"{self.path}: frames {start}:{stop} outside camera {cam}'s {declared}")
+        end = declared if stop is None else stop
+        if not 0 <= start <= end <= declared:
+            raise IndexError(f"{self.path}: frames {start}:{end} outside camera {cam}'s {declared}")
+        swap = self.image_format(cam) == "BGR"
         try:
             if self.cam_encoding == "mp4":
-                images = decode_mp4(self._camera(cam)["frames"][()], start, stop, size)
+                # Without a stop the whole stream is decoded, so a T that undercounts shows.
+                images = decode_mp4(self._camera(cam)["frames"][()], start, stop, size, swap)
             else:
                 group = self._camera(cam)
-                images = np.stack([decode_jpeg(group[f"frame{t}"][()], size) for t in range(start, stop)])
+                images = np.stack([decode_jpeg(group[f"frame{t}"][()], size, swap) for t in range(start, end)])
         except VideoError as exc:
             raise self._fail(f"camera {cam}: {exc}") from exc
-        if images.shape[0] != stop - start:
+        if images.shape[0] != end - start:
             raise self._fail(
-                f"camera {cam}: attribute T={declared} but the video holds only "
-                f"{start + images.shape[0]} frames"
+                f"camera {cam}: attribute T={declared} but the video holds "
+                f"{'only ' if stop is not None else ''}{start + images.shape[0]} frames"
             )
-        if self.image_format(cam) == "BGR":
-            images = np.ascontiguousarray(images[..., ::-1])
         return images
 
     def check_frame_count(self, cam: int = 0) -> None:

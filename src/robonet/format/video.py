@@ -23,14 +23,17 @@ def _interpolation(src_hw: tuple[int, int], dst_hw: tuple[int, int]) -> str:
     return "AREA" if shrinking else "BICUBIC"
 
 
-def _to_rgb(frame: av.VideoFrame, size: tuple[int, int] | None) -> np.ndarray:
+def _to_array(frame: av.VideoFrame, size: tuple[int, int] | None, swap: bool) -> np.ndarray:
+    # Swapping R and B inside the conversion costs nothing; flipping the array afterwards
+    # costs a full copy.
+    pix = "bgr24" if swap else "rgb24"
     if size is None or (frame.height, frame.width) == tuple(size):
-        return frame.to_ndarray(format="rgb24")
+        return frame.to_ndarray(format=pix)
     height, width = size
     return frame.to_ndarray(
         width=width,
         height=height,
-        format="rgb24",
+        format=pix,
         interpolation=_interpolation((frame.height, frame.width), (height, width)),
     )
 
@@ -72,12 +75,14 @@ def decode_mp4(
     start: int = 0,
     stop: int | None = None,
     size: tuple[int, int] | None = None,
+    swap_rb: bool = False,
 ) -> np.ndarray:
     """Decode frames ``start:stop`` of MP4 bytes into a (n, H, W, 3) uint8 array.
 
     Decoding stops at ``stop``; frames before ``start`` are decoded but not converted (the
     real RoboNet streams hold a single keyframe, so they cannot be skipped). ``size`` is
-    (H, W) to resize to inside the conversion.
+    (H, W) to resize to inside the conversion; ``swap_rb`` reverses the channel order there
+    (for streams whose pixels were stored BGR).
     """
     raw = data.tobytes() if isinstance(data, np.ndarray) else bytes(data)
     out: list[np.ndarray] = []
@@ -89,7 +94,7 @@ def decode_mp4(
                 if stop is not None and index >= stop:
                     break
                 if index >= start:
-                    out.append(_to_rgb(frame, size))
+                    out.append(_to_array(frame, size, swap_rb))
     except (av.FFmpegError, IndexError, ValueError) as exc:
         raise VideoError(f"MP4 stream cannot be decoded ({exc})") from exc
     if not out:
@@ -125,7 +130,9 @@ def encode_jpeg(image: np.ndarray, quality: int = 95) -> bytes:
     return b"".join(bytes(p) for p in packets)
 
 
-def decode_jpeg(data: bytes | np.ndarray, size: tuple[int, int] | None = None) -> np.ndarray:
+def decode_jpeg(
+    data: bytes | np.ndarray, size: tuple[int, int] | None = None, swap_rb: bool = False
+) -> np.ndarray:
     """Decode JPEG bytes into an (H, W, 3) uint8 array, resized to ``size`` (H, W) if given."""
     raw = data.tobytes() if isinstance(data, np.ndarray) else bytes(data)
     try:
@@ -135,4 +142,4 @@ def decode_jpeg(data: bytes | np.ndarray, size: tuple[int, int] | None = None) -
         raise VideoError(f"JPEG frame cannot be decoded ({exc})") from exc
     if not frames:
         raise VideoError("JPEG frame cannot be decoded (no picture)")
-    return _to_rgb(frames[0], size)
+    return _to_array(frames[0], size, swap_rb)

@@ -1,0 +1,76 @@
+"""Shared by the benchmark scripts: timing, machine facts, results JSON and the docs page."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+DOCS = ROOT / "docs" / "benchmarks"
+SAMPLES = ROOT / ".." / "shared" / "robonet-samples"
+
+
+def median_time(fn: Callable[[], object], repeat: int, warmup: int = 1) -> float:
+    """Median wall time of ``fn`` in seconds over ``repeat`` runs."""
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def machine() -> dict:
+    cpu = ""
+    try:
+        cpu = next(line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return {"cpu": cpu or platform.processor(), "cores": os.cpu_count(), "python": sys.version.split()[0],
+            "platform": platform.platform()}
+
+
+def git_commit() -> str:
+    try:
+        return subprocess.check_output(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, text=True).strip()
+    except (OSError, subprocess.CalledProcessError):
+        return ""
+
+
+def write_results(name: str, summary: dict, detail: dict, table: str, notes: str = "") -> Path:
+    """Write benchmarks/results/NAME.json and the docs page docs/benchmarks/NAME.md."""
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    DOCS.mkdir(parents=True, exist_ok=True)
+    command = "python " + " ".join([os.path.relpath(sys.argv[0], ROOT), *sys.argv[1:]])
+    payload = {"summary": summary, "detail": detail, "command": command, "machine": machine(),
+               "commit": git_commit(), "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
+    out = RESULTS / f"{name}.json"
+    out.write_text(json.dumps(payload, indent=2) + "\n")
+    page = [f"# Benchmark: {name}", "", f"Produced by `{command}` on {payload['machine']['cpu']} "
+            f"({payload['machine']['cores']} cores), {payload['date']}, commit {payload['commit']}.", "",
+            table, ""]
+    if notes:
+        page += [notes, ""]
+    if (DOCS / f"{name}.png").exists():
+        page += [f"![{name}]({name}.png)", ""]
+    (DOCS / f"{name}.md").write_text("\n".join(page))
+    return out
+
+
+def markdown_table(header: list[str], rows: list[list]) -> str:
+    def fmt(v: object) -> str:
+        return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(fmt(v) for v in row) + " |" for row in rows]
+    return "\n".join(lines)

@@ -1,0 +1,113 @@
+"""The metadata table: the original's columns, filters, incremental rebuilds, tags, URLs."""
+
+from __future__ import annotations
+
+import os
+import shutil
+
+import fsspec
+import numpy as np
+import pytest
+
+from robonet.catalog import Catalog
+from robonet.synthetic import write_dataset
+
+ORIGINAL_COLUMNS = [
+    "file_version", "sha256", "sdim", "state_T", "adim", "action_T", "ncam", "frame_dim", "img_T",
+    "img_encoding", "image_format", "traj_ok", "camera_configuration", "policy_desc", "bin_type",
+    "bin_insert", "contains_annotation", "robot", "gripper", "background", "action_space",
+    "object_classes", "primitives", "camera_type", "low_bound", "high_bound",
+]
+
+
+def test_sample_catalog_has_the_original_columns(sample_copy):
+    cat = Catalog.build(sample_copy, progress=False)
+    assert len(cat) == 6 and len(cat.bad) == 0
+    assert set(ORIGINAL_COLUMNS + ["path", "size", "mtime"]) <= set(cat.columns)
+    row = cat.frame.loc["penn_kuka_traj519.hdf5"]
+    assert (row["sdim"], row["state_T"], row["adim"], row["action_T"], row["ncam"]) == (5, 31, 4, 30, 4)
+    assert list(row["frame_dim"]) == [240, 320] and row["img_T"] == 31
+    assert row["img_encoding"] == "mp4" and row["image_format"] == "RGB"
+    fetch = cat.frame.loc["stanford_fetch_traj464.hdf5"]
+    assert fetch["image_format"] == "BGR" and fetch["adim"] == 2
+    # Fetch has no bounds anywhere; WidowX has them in metadata; all bounds are (5,).
+    assert not isinstance(fetch["low_bound"], np.ndarray)
+    np.testing.assert_allclose(cat.frame.loc["berkeley_widowx_traj169.hdf5", "high_bound"][:3], [0.13, 0.13, 0.45])
+    import hashlib
+
+    digest = hashlib.sha256((sample_copy / "penn_kuka_traj519.hdf5").read_bytes()).hexdigest()
+    assert row["sha256"] == digest
+
+
+def test_filters_select_the_right_files(sample_copy):
+    cat = Catalog.build(sample_copy, progress=False)
+    sawyer = cat[cat["robot"] == "sawyer"]
+    assert isinstance(sawyer, Catalog)
+    assert sawyer.files == [str(sample_copy / "berkeley_sawyer_cornoise_traj1.hdf5")]
+    chosen = cat.query("robot in ['sawyer','franka'] and ncam >= 3")
+    assert sorted(chosen.index) == ["berkeley_sawyer_cornoise_traj1.hdf5", "stanford_franka_traj3389.hdf5"]
+    assert sorted(cat.query("adim == 2").index) == ["stanford_fetch_traj464.hdf5"]
+    # Franka stores object_classes as bytes; it must still match.
+    toys = cat.select_objects("toys")
+    assert "stanford_franka_traj3389.hdf5" in toys.index
+    assert "berkeley_widowx_traj169.hdf5" not in toys.index  # 'small toys' is another class
+    assert list(cat.select_objects("cloth").index) == ["berkeley_sawyer_cornoise_traj1.hdf5"]
+    with pytest.raises(ValueError, match="cannot evaluate query"):
+        cat.query("robot ===")
+
+
+def test_incremental_rebuild_reads_only_what_changed(sample_copy):
+    first = Catalog.build(sample_copy, progress=False)
+    assert first.stats.read == 6
+    assert (sample_copy / ".robonet" / "catalog.parquet").exists()
+    unchanged = Catalog.build(sample_copy, progress=False)
+    assert unchanged.stats.read == 0 and unchanged.stats.reused == 6
+    assert unchanged.frame.drop(columns=["frame_dim", "low_bound", "high_bound", "environment_size",
+                                         "object_classes"]).equals(
+        first.frame.drop(columns=["frame_dim", "low_bound", "high_bound", "environment_size", "object_classes"]))
+    # add one (in a subfolder), touch one, delete one
+    (sample_copy / "more").mkdir()
+    shutil.copyfile(sample_copy / "penn_kuka_traj519.hdf5", sample_copy / "more" / "kuka_copy.hdf5")
+    touched = sample_copy / "berkeley_widowx_traj169.hdf5"
+    os.utime(touched, (touched.stat().st_atime, touched.stat().st_mtime + 10))
+    (sample_copy / "stanford_fetch_traj464.hdf5").unlink()
+    updated = Catalog.build(sample_copy, progress=False)
+    assert sorted(updated.stats.read_keys) == ["berkeley_widowx_traj169.hdf5", "more/kuka_copy.hdf5"]
+    assert updated.stats.reused == 4 and updated.stats.removed == 1
+    assert len(updated) == 6 and "stanford_fetch_traj464.hdf5" not in updated.index
+    copy = updated.frame.loc["more/kuka_copy.hdf5"]
+    assert copy["sha256"] == updated.frame.loc["penn_kuka_traj519.hdf5", "sha256"]
+    assert Catalog.load(sample_copy).index.tolist() == updated.index.tolist()
+
+
+def test_tags_attach_attributes_without_rewriting(sample_copy):
+    before = {p.name: p.read_bytes() for p in sample_copy.glob("*.hdf5")}
+    cat = Catalog.build(sample_copy, progress=False)
+    cat.query("robot in ['sawyer', 'widowx']").tag(lab="berkeley")
+    cat.query("robot == 'kuka'").tag(lab="penn", robot="kuka_iiwa")
+    tagged = Catalog.build(sample_copy, progress=False)
+    assert sorted(tagged.query("lab == 'berkeley'").index) == [
+        "berkeley_sawyer_cornoise_traj1.hdf5", "berkeley_widowx_traj169.hdf5"]
+    assert tagged.frame.loc["penn_kuka_traj519.hdf5", "robot"] == "kuka_iiwa"
+    assert tagged.frame.loc["penn_baxter_left_traj917.hdf5", "robot"] == "baxter"
+    assert {p.name: p.read_bytes() for p in sample_copy.glob("*.hdf5")} == before
+
+
+def test_parallel_build_and_summary(tmp_path):
+    write_dataset(tmp_path, 20, progress=False)
+    cat = Catalog.build(tmp_path, workers=2, progress=False)
+    assert len(cat) == 20 and cat.stats.read == 20
+    by_robot = cat.summary()["robot"]
+    assert by_robot["trajectories"].sum() == 20
+    assert set(by_robot["steps"]) == {4 * 31}
+
+
+def test_catalog_of_an_fsspec_url(samples):
+    fs = fsspec.filesystem("memory")
+    for path in samples[:3]:
+        fs.pipe_file(f"/bucket/data/{path.name}", path.read_bytes())
+    cat = Catalog.build("memory://bucket/data", progress=False)
+    assert len(cat) == 3 and all(f.startswith("memory://") for f in cat.files)
+    fs.rm("/bucket/data/" + samples[0].name)
+    again = Catalog.build("memory://bucket/data", progress=False)
+    assert len(again) == 2 and again.stats.removed == 1 and again.stats.read == 0

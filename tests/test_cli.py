@@ -1,0 +1,57 @@
+"""The ``robonet`` command, run as a user runs it."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+from PIL import Image
+
+
+def robonet(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "robonet.cli", *map(str, args)],
+                          capture_output=True, text=True, check=False)
+
+
+def test_info_json_and_text(samples):
+    fetch = next(p for p in samples if "fetch" in p.name)
+    out = robonet("info", fetch, "--json")
+    assert out.returncode == 0, out.stderr
+    info = json.loads(out.stdout)
+    assert info["metadata"]["robot"] == "fetch"
+    assert info["cameras"][0] == {"cam": 0, "shape": [112, 112, 3], "T": 15, "image_format": "BGR"}
+    assert info["arrays"]["policy/actions"] == {"shape": [14, 2], "dtype": "float32"}
+    text = robonet("info", fetch).stdout
+    assert "cam0: 15 frames 112x112 BGR" in text and "Random Pushing Policy" in text
+
+
+def test_catalog_query_tag(sample_copy):
+    out = robonet("catalog", sample_copy, "--quiet")
+    assert out.returncode == 0, out.stderr
+    assert "6 trajectories" in out.stdout and "sawyer" in out.stdout
+    assert robonet("tag", sample_copy, "--where", "robot == 'fetch'", "--set", "lab=stanford").returncode == 0
+    found = robonet("query", sample_copy, "lab == 'stanford' or ncam == 5").stdout.split()
+    assert sorted(p.rsplit("/", 1)[1] for p in found) == ["berkeley_sawyer_cornoise_traj1.hdf5",
+                                                          "stanford_fetch_traj464.hdf5"]
+
+
+def test_view_writes_gif_mp4_png(samples, tmp_path):
+    widowx = next(p for p in samples if "widowx" in p.name)
+    for suffix in ("gif", "mp4", "png"):
+        out = robonet("view", widowx, "--cam", 2, "--out", tmp_path / f"v.{suffix}")
+        assert out.returncode == 0, out.stderr
+    with Image.open(tmp_path / "v.gif") as gif:
+        assert gif.n_frames == 31 and gif.size == (320, 240)
+    strip = np.asarray(Image.open(tmp_path / "v.png"))
+    assert strip.shape == (240, 3200, 3)
+    assert (tmp_path / "v.mp4").read_bytes()[4:8] == b"ftyp"
+
+
+def test_bad_file_gives_one_clear_line(tmp_path):
+    bad = tmp_path / "junk.hdf5"
+    bad.write_bytes(b"not hdf5 at all")
+    out = robonet("info", bad)
+    assert out.returncode == 2
+    assert out.stderr.strip().startswith(f"robonet info: error: {bad}: not a readable HDF5 file")
