@@ -1,49 +1,48 @@
 """Video prediction models and their building blocks; they take tensors and know no files.
 
-Requires the ``torch`` extra.
+Requires the ``torch`` extra. Names are imported on first use, so that importing the package
+(as the ``robonet`` command does for its subcommands) does not pay for importing torch.
 """
 
-from robonet.models.cdna import apply_cdna, normalize_kernels
-from robonet.models.complexity import count_params, macs_per_frame
-from robonet.models.compositing import composite
-from robonet.models.configs import PredictorConfig, config_names, get_config, register_config
-from robonet.models.convlstm import ConvLSTMCell
-from robonet.models.exceptions import ModelError
-from robonet.models.losses import l1_loss, l2_loss
-from robonet.models.precision import autocast, to_channels_last
-from robonet.models.predictor import Rollout, VideoPredictor
-from robonet.models.schedule import inverse_sigmoid
-from robonet.models.warp import flow_to_grid, normalize_maps, sample, upsample_flow, warp
+from __future__ import annotations
+
+import importlib
+
+_EXPORTS = {
+    "apply_cdna": "cdna",
+    "normalize_kernels": "cdna",
+    "composite": "compositing",
+    "count_params": "complexity",
+    "macs_per_frame": "complexity",
+    "PredictorConfig": "configs",
+    "config_names": "configs",
+    "get_config": "configs",
+    "register_config": "configs",
+    "ConvLSTMCell": "convlstm",
+    "ModelError": "exceptions",
+    "l1_loss": "losses",
+    "l2_loss": "losses",
+    "autocast": "precision",
+    "to_channels_last": "precision",
+    "Rollout": "predictor",
+    "VideoPredictor": "predictor",
+    "build": "predictor",
+    "inverse_sigmoid": "schedule",
+    "flow_to_grid": "warp",
+    "normalize_maps": "warp",
+    "sample": "warp",
+    "upsample_flow": "warp",
+    "warp": "warp",
+}
+
+__all__ = sorted(_EXPORTS)
 
 
-def build(config: str | PredictorConfig) -> VideoPredictor:
-    """A freshly initialised predictor for a config or a registered config's name."""
-    return VideoPredictor(get_config(config) if isinstance(config, str) else config)
+def __getattr__(name: str) -> object:
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
 
 
-__all__ = [
-    "ConvLSTMCell",
-    "ModelError",
-    "PredictorConfig",
-    "Rollout",
-    "VideoPredictor",
-    "apply_cdna",
-    "autocast",
-    "build",
-    "composite",
-    "config_names",
-    "count_params",
-    "flow_to_grid",
-    "get_config",
-    "inverse_sigmoid",
-    "l1_loss",
-    "l2_loss",
-    "macs_per_frame",
-    "normalize_kernels",
-    "normalize_maps",
-    "register_config",
-    "sample",
-    "to_channels_last",
-    "upsample_flow",
-    "warp",
-]
+def __dir__() -> list[str]:
+    return __all__

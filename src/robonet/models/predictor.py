@@ -19,7 +19,7 @@ from torch import Tensor, nn
 
 from robonet.models.cdna import apply_cdna, normalize_kernels
 from robonet.models.compositing import composite
-from robonet.models.configs import PredictorConfig
+from robonet.models.configs import PredictorConfig, get_config
 from robonet.models.convlstm import ConvLSTMCell, LSTMState
 from robonet.models.exceptions import ModelError
 from robonet.models.warp import flow_to_grid, normalize_maps, sample, upsample_flow
@@ -356,3 +356,8 @@ def _choose(batch: int, prob: float, device: torch.device) -> Tensor:
 def _check(ok: bool, message: str) -> None:
     if not ok:
         raise ModelError(message)
+
+
+def build(config: str | PredictorConfig) -> VideoPredictor:
+    """A freshly initialised predictor for a config or a registered config's name."""
+    return VideoPredictor(get_config(config) if isinstance(config, str) else config)

@@ -1,0 +1,48 @@
+"""``robonet model info CONFIG`` and ``robonet model list``: what each model config costs."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+
+from robonet.models.configs import config_names, get_config
+
+# Without the torch extra the ``robonet`` command simply has no ``model`` subcommand.
+if importlib.util.find_spec("torch") is None:
+    raise ImportError("robonet model needs the torch extra", name="torch")
+
+
+def _info(args: argparse.Namespace) -> int:
+    # Imported here, not at the top: every ``robonet`` command imports this module.
+    from robonet.models.complexity import count_params, macs_per_frame
+    from robonet.models.predictor import VideoPredictor
+
+    config = get_config(args.config)
+    model = VideoPredictor(config)
+    h, w = config.image_size
+    print(f"config:           {config.name}")
+    print(f"channels:         {', '.join(map(str, config.channels))}")
+    print(f"image:            {h}x{w}x{config.image_channels} (H x W x C)")
+    print(f"action/state dim: {config.action_dim}/{config.state_dim}"
+          f" (states {'used' if config.use_state else 'unused'})")
+    print(f"context frames:   {config.context_frames}")
+    print(f"sources:          {config.num_sources} (CDNA kernels: {config.num_cdna})")
+    print(f"parameters:       {count_params(model):,}")
+    print(f"MACs/frame:       {macs_per_frame(model):,} (multiply-adds per predicted frame)")
+    return 0
+
+
+def _list(args: argparse.Namespace) -> int:
+    for name in config_names():
+        print(name)
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    model = sub.add_parser("model", help="video prediction model configs")
+    model_sub = model.add_subparsers(dest="model_command", required=True, metavar="ACTION")
+    p = model_sub.add_parser("info", help="print a config's parameters and MACs per frame")
+    p.add_argument("config", help=f"config name ({', '.join(config_names())})")
+    p.set_defaults(func=_info)
+    p = model_sub.add_parser("list", help="print the registered config names")
+    p.set_defaults(func=_list)
