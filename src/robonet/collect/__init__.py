@@ -1,0 +1,35 @@
+"""Robot-agnostic data collection: robot interface, bounds, exploration policies, recorder.
+
+Nothing here knows about a simulator: a lab plugs a real arm in by subclassing
+:class:`Robot`.
+"""
+
+from robonet.collect.bounds import Bounds
+from robonet.collect.policies import (
+    Autograsp,
+    CorrelatedPolicy,
+    GaussianPolicy,
+    Observation,
+    Policy,
+    RandomGripperFlips,
+    default_policy,
+)
+from robonet.collect.recorder import RecordConfig, record
+from robonet.collect.robot import GRIPPER_CLOSE, GRIPPER_OPEN, Robot, binarize_gripper
+
+__all__ = [
+    "GRIPPER_CLOSE",
+    "GRIPPER_OPEN",
+    "Autograsp",
+    "Bounds",
+    "CorrelatedPolicy",
+    "GaussianPolicy",
+    "Observation",
+    "Policy",
+    "RandomGripperFlips",
+    "RecordConfig",
+    "Robot",
+    "binarize_gripper",
+    "default_policy",
+    "record",
+]

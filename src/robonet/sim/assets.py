@@ -1,0 +1,70 @@
+"""Loading robot and gripper MJCF files, with visual meshes swapped for decimated copies."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import mujoco
+
+from robonet.sim import _gl  # noqa: F401  (sets MUJOCO_GL before mujoco loads)
+from robonet.sim.exceptions import SimError
+from robonet.sim.meshes import decimated
+
+# Fraction of visual-mesh faces kept: DESIGN.md §6 measured 90% decimation at ~5x the
+# frame rate with no visible change at 64-128 px.
+VISUAL_MESH_KEEP = 0.1
+
+# Geom groups: the renderer shows 0-2; collision shapes go to 3 so they stay invisible.
+COLLISION_GROUP = 3
+# contype/conaffinity bits: the robot collides with the world but not with itself, which
+# the robosuite models do not need and which costs contact checks.
+ROBOT_CONTYPE, WORLD_CONTYPE = 2, 1
+
+
+def robosuite_assets() -> Path:
+    """The ``models/assets`` folder of the installed robosuite wheel (its files only)."""
+    spec = importlib.util.find_spec("robosuite")
+    if spec is None or spec.origin is None:
+        raise SimError(
+            "robosuite model files not found: pip install --no-deps robosuite==1.5.2"
+        )
+    return Path(spec.origin).parent / "models" / "assets"
+
+
+def load_part(xml: Path, drop: str | None = None) -> mujoco.MjSpec:
+    """Load a robot or gripper file, decimating its visual meshes (cached on disk).
+
+    ``drop`` is a line of the file to leave out, for files that MuJoCo 4 rejects as they
+    ship (robotiq_gripper_85.xml declares one mesh name twice).
+    """
+    text = xml.read_text()
+    if drop is not None:
+        text = "\n".join(line for line in text.splitlines() if line.strip() != drop)
+    spec = mujoco.MjSpec.from_string(text)
+    prepare_part(spec, xml.parent / (spec.meshdir or ""))
+    return spec
+
+
+def prepare_part(spec: mujoco.MjSpec, meshdir: Path | None = None) -> None:
+    """Hide collision shapes, set the robot's contact bits, swap in decimated meshes."""
+    visual_meshes = set()
+    for geom in spec.geoms:
+        if geom.contype == 0 and geom.conaffinity == 0:
+            if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
+                visual_meshes.add(geom.meshname)
+            continue
+        geom.group = COLLISION_GROUP
+        geom.contype, geom.conaffinity = ROBOT_CONTYPE, WORLD_CONTYPE
+    if meshdir is None:
+        return
+    # Absolute paths: a part attached to another spec would resolve relative ones
+    # against the other file's folder.
+    for mesh in spec.meshes:
+        if not mesh.file:
+            continue
+        source = meshdir / mesh.file
+        mesh.file = str(decimated(source, VISUAL_MESH_KEEP) if mesh.name in visual_meshes else source)
+    for texture in spec.textures:
+        if texture.file:
+            texture.file = str(meshdir / texture.file)

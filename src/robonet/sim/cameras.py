@@ -1,0 +1,75 @@
+"""Camera viewpoints around the workspace: a seeded named set and free random ones.
+
+RoboNet had 113 distinct viewpoints; ``NAMED_CAMERAS`` holds 120 fixed ones, drawn once
+from a fixed seed so that a name means the same viewpoint in every run and release.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+N_NAMED = 120
+_NAMED_SEED = 113
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """A viewpoint looking at ``lookat`` (table-centred metres) from a sphere around it.
+
+    ``azimuth`` is in degrees around z, 0 being in front of the robot looking back at it;
+    ``elevation`` is the downward tilt in degrees; ``fovy`` the vertical field of view.
+    """
+
+    name: str
+    azimuth: float
+    elevation: float
+    distance: float
+    lookat: tuple[float, float, float]
+    fovy: float
+
+    def position(self) -> np.ndarray:
+        az, el = np.radians(self.azimuth), np.radians(self.elevation)
+        offset = self.distance * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az),
+                                           np.sin(el)])
+        return np.asarray(self.lookat) + offset
+
+    def quaternion(self) -> np.ndarray:
+        """MuJoCo camera orientation (w, x, y, z): -z looks at ``lookat``, y is up."""
+        forward = np.asarray(self.lookat) - self.position()
+        forward /= np.linalg.norm(forward)
+        right = np.cross(forward, [0.0, 0.0, 1.0])
+        right /= np.linalg.norm(right)
+        up = np.cross(right, forward)
+        return _mat2quat(np.stack([right, up, -forward], axis=1))
+
+
+def _mat2quat(m: np.ndarray) -> np.ndarray:
+    w = np.sqrt(max(0.0, 1 + m[0, 0] + m[1, 1] + m[2, 2])) / 2
+    x = np.copysign(np.sqrt(max(0.0, 1 + m[0, 0] - m[1, 1] - m[2, 2])) / 2, m[2, 1] - m[1, 2])
+    y = np.copysign(np.sqrt(max(0.0, 1 - m[0, 0] + m[1, 1] - m[2, 2])) / 2, m[0, 2] - m[2, 0])
+    z = np.copysign(np.sqrt(max(0.0, 1 - m[0, 0] - m[1, 1] + m[2, 2])) / 2, m[1, 0] - m[0, 1])
+    return np.array([w, x, y, z])
+
+
+def random_camera(rng: np.random.Generator, name: str = "random") -> CameraConfig:
+    """A viewpoint from the front and sides of the table (never from behind the robot)."""
+    return CameraConfig(
+        name=name,
+        azimuth=float(rng.uniform(-135, 135)),
+        elevation=float(rng.uniform(20, 65)),
+        distance=float(rng.uniform(0.8, 1.4)),
+        lookat=(float(rng.uniform(-0.08, 0.08)), float(rng.uniform(-0.08, 0.08)),
+                float(rng.uniform(0.0, 0.1))),
+        fovy=float(rng.uniform(40, 60)),
+    )
+
+
+def _named() -> dict[str, CameraConfig]:
+    rng = np.random.default_rng(_NAMED_SEED)
+    cameras = (random_camera(rng, f"sim{i:03d}") for i in range(N_NAMED))
+    return {c.name: c for c in cameras}
+
+
+NAMED_CAMERAS: dict[str, CameraConfig] = _named()

@@ -1,0 +1,60 @@
+"""Grippers: where their files are and which actuator values mean open and closed."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import mujoco
+
+from robonet.sim import _gl  # noqa: F401
+from robonet.sim.assets import load_part, robosuite_assets
+
+
+@dataclass(frozen=True)
+class GripperSpec:
+    """A gripper: how to load it, its root and tool bodies, and its actuator set-points."""
+
+    name: str
+    load: Callable[[], mujoco.MjSpec]
+    root_body: str
+    open_ctrl: tuple[float, ...]
+    closed_ctrl: tuple[float, ...]
+    tool_body: str = "eef"
+
+
+def _robosuite(file: str, drop: str | None = None) -> Callable[[], mujoco.MjSpec]:
+    return lambda: load_part(robosuite_assets() / "grippers" / file, drop)
+
+
+def _widowx(opening: float, finger_length: float) -> Callable[[], mujoco.MjSpec]:
+    from robonet.sim.widowx import build_gripper
+
+    return lambda: build_gripper(opening, finger_length)
+
+
+_ROBOTIQ85_DUPLICATE = (
+    '<mesh name="robotiq_arg2f_base_link" '
+    'file="meshes/robotiq_85_gripper/robotiq_arg2f_base_link_vis.stl" />'
+)
+
+
+GRIPPERS: dict[str, GripperSpec] = {
+    g.name: g
+    for g in (
+        GripperSpec("panda", _robosuite("panda_gripper.xml"), "right_gripper",
+                    open_ctrl=(0.04, -0.04), closed_ctrl=(0.0, 0.0)),
+        GripperSpec("rethink", _robosuite("rethink_gripper.xml"), "gripper_base",
+                    open_ctrl=(-0.0115, 0.0115), closed_ctrl=(0.020833, -0.020833)),
+        GripperSpec("robotiq85", _robosuite("robotiq_gripper_85.xml", _ROBOTIQ85_DUPLICATE), "robotiq_85_adapter_link",
+                    open_ctrl=(0.0, 0.0), closed_ctrl=(0.8, 0.8)),
+        GripperSpec("robotiq140", _robosuite("robotiq_gripper_140.xml"), "right_gripper",
+                    open_ctrl=(0.0, 0.0), closed_ctrl=(0.7, -0.7)),
+        GripperSpec("widowx", _widowx(0.03, 0.05), "gripper_base",
+                    open_ctrl=(0.03, 0.03), closed_ctrl=(0.0, 0.0)),
+        GripperSpec("widowx_wide", _widowx(0.045, 0.07), "gripper_base",
+                    open_ctrl=(0.045, 0.045), closed_ctrl=(0.0, 0.0)),
+        GripperSpec("jaco3", _robosuite("jaco_three_finger_gripper.xml"), "right_gripper",
+                    open_ctrl=(0.0, 0.0, 0.0), closed_ctrl=(1.51, 1.51, 1.51)),
+    )
+}

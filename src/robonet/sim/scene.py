@@ -1,0 +1,175 @@
+"""Assemble one robot, one gripper and the table-top world into a compiled MuJoCo model.
+
+The model is compiled once per (robot, gripper) and every episode re-dresses it at run
+time (object shapes, colours, lights, cameras; see ``randomize``), because compiling a
+robot with its meshes costs 0.1-1 s while re-dressing costs microseconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from robonet.sim import _gl  # noqa: F401
+
+import mujoco
+
+from robonet.sim.assets import WORLD_CONTYPE
+from robonet.sim.grippers import GRIPPERS, GripperSpec
+from robonet.sim.robots import RobotSpec
+
+MAX_OBJECTS = 4
+MAX_CAMERAS = 5
+N_SURFACES = 8  # table/wall materials the randomiser chooses from
+TABLE_HALF = (0.45, 0.6, 0.03)
+TIMESTEP = 0.002
+# Tool frame relative to the hand: the hand's z axis (its tool axis) points down when
+# the tool frame is level, so a tool pose is just (x, y, z, yaw).
+_TOOL_IN_HAND_QUAT = (0.0, 1.0, 0.0, 0.0)
+
+
+@dataclass
+class Scene:
+    """A compiled scene and the ids the simulator needs to drive and dress it."""
+
+    robot: RobotSpec
+    gripper: GripperSpec
+    model: mujoco.MjModel
+    home_qpos: np.ndarray  # full qpos at home, objects parked
+    arm_qpos: np.ndarray  # qpos addresses of the driven arm joints
+    arm_dofs: np.ndarray
+    gripper_actuators: np.ndarray
+    gripper_qpos: np.ndarray  # qpos addresses of the actuated gripper joints
+    gripper_geoms: np.ndarray
+    tool_body: int
+    mocap: int  # mocap index of the target body
+    object_bodies: np.ndarray
+    object_geoms: np.ndarray
+    object_qpos: np.ndarray  # first qpos address of each object's free joint
+    object_dofs: np.ndarray
+    cameras: np.ndarray
+    table_geom: int
+    wall_geoms: np.ndarray
+    surface_materials: np.ndarray
+    lights: np.ndarray
+    pedestal_geom: int
+    base_body: int
+
+
+def build_scene(robot: RobotSpec, gripper_name: str | None = None) -> Scene:
+    """Compile ``robot`` with ``gripper_name`` (its default if None) on the table."""
+    gripper = GRIPPERS[gripper_name or robot.default_gripper]
+    spec = robot.load()
+    for body in spec.bodies:
+        body.gravcomp = 1.0  # the weld then only has to move the arm, not hold it up
+    hand = spec.body(robot.hand_body)
+    gripper_spec = gripper.load()
+    hand.add_frame().attach_body(gripper_spec.body(gripper.root_body), "g_", "")
+    _add_world(spec)
+    tool = hand.add_body(name="tool", quat=_TOOL_IN_HAND_QUAT)
+    target = spec.worldbody.add_body(name="target", mocap=True)
+    weld = spec.add_equality(name="tool_weld", type=mujoco.mjtEq.mjEQ_WELD,
+                             objtype=mujoco.mjtObj.mjOBJ_BODY, name1="target", name2="tool")
+    weld.data[:] = 0
+    weld.data[6] = 1.0  # identity relative pose
+    weld.data[10] = 1.0  # torque scale
+    weld.solref = (0.01, 1.0)
+    model = spec.compile()
+    return _index(spec, model, robot, gripper)
+
+
+def _add_world(spec: mujoco.MjSpec) -> None:
+    spec.option.timestep = TIMESTEP
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    quality = spec.visual.quality
+    quality.offsamples = 0  # multisampling costs ~4x on a CPU rasteriser
+    quality.shadowsize = 0
+    spec.visual.global_.offwidth, spec.visual.global_.offheight = 640, 480
+    world = spec.worldbody
+    for i in range(N_SURFACES):
+        builtin = (mujoco.mjtBuiltin.mjBUILTIN_CHECKER if i % 2 else
+                   mujoco.mjtBuiltin.mjBUILTIN_GRADIENT)
+        spec.add_texture(name=f"surface{i}", type=mujoco.mjtTexture.mjTEXTURE_2D,
+                         builtin=builtin, width=64, height=64,
+                         rgb1=(0.9, 0.9, 0.9), rgb2=(0.25 + 0.08 * i, 0.3, 0.35))
+        spec.add_material(name=f"surface{i}", textures=["", f"surface{i}"],
+                          texrepeat=(2 + i, 2 + i), texuniform=True)
+    table = world.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=TABLE_HALF,
+                           pos=(0, 0, -TABLE_HALF[2]), material="surface0")
+    table.friction = (1.0, 0.005, 0.0001)
+    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=(4, 4, 0.1),
+                   pos=(0, 0, -0.75), rgba=(0.45, 0.43, 0.4, 1), contype=0, conaffinity=0)
+    for i, (pos, size) in enumerate((((1.6, 0, 0.4), (0.02, 2.5, 1.2)),
+                                     ((0, 2.2, 0.4), (2.5, 0.02, 1.2)),
+                                     ((0, -2.2, 0.4), (2.5, 0.02, 1.2)))):
+        world.add_geom(name=f"wall{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=size, pos=pos,
+                       material=f"surface{i + 1}", contype=0, conaffinity=0)
+    world.add_geom(name="pedestal", type=mujoco.mjtGeom.mjGEOM_BOX, size=(0.08, 0.08, 0.3),
+                   pos=(-1, 0, -0.4), rgba=(0.2, 0.2, 0.22, 1), contype=0, conaffinity=0)
+    for i in range(3):
+        world.add_light(name=f"light{i}", pos=(0, 0, 2), dir=(0, 0, -1), castshadow=False)
+    for i in range(MAX_OBJECTS):
+        body = world.add_body(name=f"obj{i}", pos=(3 + i, 0, 0.5))
+        body.add_freejoint(name=f"obj{i}_joint")
+        geom = body.add_geom(name=f"obj{i}_geom", type=mujoco.mjtGeom.mjGEOM_BOX,
+                             size=(0.025, 0.025, 0.025), rgba=(0.8, 0.2, 0.2, 1))
+        geom.contype = geom.conaffinity = WORLD_CONTYPE
+        geom.friction = (1.0, 0.005, 0.0001)
+        geom.condim = 4
+    for i in range(MAX_CAMERAS):
+        world.add_camera(name=f"cam{i}", pos=(1, 0, 0.5), fovy=45)
+
+
+def _ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: list[str]) -> np.ndarray:
+    return np.array([mujoco.mj_name2id(model, kind, n) for n in names], dtype=int)
+
+
+def _index(spec: mujoco.MjSpec, model: mujoco.MjModel, robot: RobotSpec,
+           gripper: GripperSpec) -> Scene:
+    robot_joints = [j.name for j in spec.joints
+                    if not j.name.startswith(("g_", "obj"))]
+    if len(robot_joints) != len(robot.home_qpos):
+        raise ValueError(f"{robot.name}: {len(robot_joints)} joints, "
+                         f"{len(robot.home_qpos)} home values")
+    joint_ids = _ids(model, mujoco.mjtObj.mjOBJ_JOINT, robot_joints)
+    home = model.qpos0.copy()
+    home[model.jnt_qposadr[joint_ids]] = robot.home_qpos
+    driven = np.array([not n.startswith(robot.frozen_prefixes) for n in robot_joints])
+    model.qpos_spring[:] = home
+    # Light springs towards home pick the arm's posture in its null space; frozen joints
+    # (Baxter's idle arm) get stiff ones.
+    model.jnt_stiffness[joint_ids] = np.where(driven, 2.0, 500.0)
+    model.dof_damping[model.jnt_dofadr[joint_ids]] = np.where(driven, 5.0, 50.0)
+    model.dof_armature[model.jnt_dofadr[joint_ids]] = 0.05
+    actuators = np.array([a for a in range(model.nu)
+                          if model.actuator(a).name.startswith("g_")], dtype=int)
+    gripper_geoms = np.array(
+        [g for g in range(model.ngeom) if model.geom(g).name.startswith("g_")
+         or model.body(model.geom_bodyid[g]).name.startswith("g_")], dtype=int)
+    object_bodies = _ids(model, mujoco.mjtObj.mjOBJ_BODY, [f"obj{i}" for i in range(MAX_OBJECTS)])
+    object_joints = model.body_jntadr[object_bodies]
+    arm = joint_ids[driven]
+    return Scene(
+        robot=robot, gripper=gripper, model=model, home_qpos=home,
+        arm_qpos=model.jnt_qposadr[arm], arm_dofs=model.jnt_dofadr[arm],
+        gripper_actuators=actuators,
+        gripper_qpos=model.jnt_qposadr[model.actuator_trnid[actuators, 0]],
+        gripper_geoms=gripper_geoms,
+        tool_body=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "tool"),
+        mocap=int(model.body_mocapid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY,
+                                                        "target")]),
+        object_bodies=object_bodies,
+        object_geoms=_ids(model, mujoco.mjtObj.mjOBJ_GEOM,
+                          [f"obj{i}_geom" for i in range(MAX_OBJECTS)]),
+        object_qpos=model.jnt_qposadr[object_joints],
+        object_dofs=model.jnt_dofadr[object_joints],
+        cameras=_ids(model, mujoco.mjtObj.mjOBJ_CAMERA, [f"cam{i}" for i in range(MAX_CAMERAS)]),
+        table_geom=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "table"),
+        wall_geoms=_ids(model, mujoco.mjtObj.mjOBJ_GEOM, [f"wall{i}" for i in range(3)]),
+        surface_materials=_ids(model, mujoco.mjtObj.mjOBJ_MATERIAL,
+                               [f"surface{i}" for i in range(N_SURFACES)]),
+        lights=_ids(model, mujoco.mjtObj.mjOBJ_LIGHT, [f"light{i}" for i in range(3)]),
+        pedestal_geom=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "pedestal"),
+        base_body=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "base"),
+    )
