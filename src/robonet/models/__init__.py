@@ -28,11 +28,11 @@ _EXPORTS = {
     "VideoPredictor": "predictor",
     "build": "predictor",
     "inverse_sigmoid": "schedule",
-    "flow_to_grid": "warp",
-    "normalize_maps": "warp",
-    "sample": "warp",
-    "upsample_flow": "warp",
-    "warp": "warp",
+    "flow_to_grid": "warping",
+    "normalize_maps": "warping",
+    "sample": "warping",
+    "upsample_flow": "warping",
+    "warp": "warping",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -22,11 +22,12 @@ from robonet.models.compositing import composite
 from robonet.models.configs import PredictorConfig, get_config
 from robonet.models.convlstm import ConvLSTMCell, LSTMState
 from robonet.models.exceptions import ModelError
-from robonet.models.warp import flow_to_grid, normalize_maps, sample, upsample_flow
+from robonet.models.warping import flow_to_grid, normalize_maps, sample, upsample_flow
 
 # Initial mask logit of the warped previous frame: the untrained model starts close to
-# copy-last-frame, the baseline it has to beat, instead of a blend with grey pixels.
-_PREVIOUS_FRAME_LOGIT = 4.0
+# copy-last-frame, the baseline it has to beat, instead of a blend with grey pixels
+# (4.0 left ~7% grey and tripled the initial loss; Adam moves a saturated logit anyway).
+_PREVIOUS_FRAME_LOGIT = 8.0
 
 
 @dataclass

@@ -1,0 +1,160 @@
+"""The video predictor's API: shapes, batching, maps, scheduled sampling, precision, configs."""
+
+from __future__ import annotations
+
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from robonet.cli import main  # noqa: E402
+from robonet.models import (  # noqa: E402
+    ModelError,
+    autocast,
+    build,
+    count_params,
+    get_config,
+    macs_per_frame,
+    to_channels_last,
+)
+
+H, W = 16, 24
+
+
+@pytest.fixture(scope="module")
+def model():
+    torch.manual_seed(0)
+    return build("tiny").eval()
+
+
+def _inputs(n_ctx_batch: int, batch: int, horizon: int = 4):
+    g = torch.Generator().manual_seed(1)
+    return (
+        torch.rand(n_ctx_batch, 2, 3, H, W, generator=g),
+        torch.rand(n_ctx_batch, 1, 4, generator=g),
+        torch.rand(batch, horizon, 4, generator=g) - 0.5,
+    )
+
+
+def test_predict_batches_action_sequences_over_a_shared_context(model):
+    frames, ctx_actions, future = _inputs(1, 50, horizon=5)
+    maps = torch.zeros(1, 2, H, W)
+    maps[0, 0, 5, 7] = 1.0
+    maps[0, 1, 10, 3] = 1.0
+    out = model.predict(frames, ctx_actions, future, pixel_maps=maps)
+    assert out.frames.shape == (50, 5, 3, H, W)
+    assert out.maps.shape == (50, 5, 2, H, W)
+    assert out.states is None
+    assert out.frames.min() >= 0.0 and out.frames.max() <= 1.0
+    assert torch.allclose(out.maps.sum((-2, -1)), torch.ones(50, 5, 2), atol=1e-5)
+    # Sharing the context is the same as repeating it for every sequence.
+    repeated = model.predict(
+        frames.expand(50, -1, -1, -1, -1), ctx_actions.expand(50, -1, -1), future,
+        pixel_maps=maps.expand(50, -1, -1, -1),
+    )
+    assert torch.allclose(out.frames, repeated.frames, atol=1e-5)
+    assert torch.allclose(out.maps, repeated.maps, atol=1e-5)
+
+
+def test_untrained_model_starts_near_copy_last_frame(model):
+    frames, ctx_actions, future = _inputs(1, 3)
+    out = model.predict(frames, ctx_actions, future)
+    assert (out.frames - frames[:, -1:]).abs().mean() < 0.01
+
+
+def test_forward_closed_loop_equals_predict(model):
+    frames, ctx_actions, future = _inputs(3, 3, horizon=4)
+    clip = torch.cat([frames, torch.rand(3, 4, 3, H, W)], dim=1)
+    actions = torch.cat([ctx_actions, future], dim=1)
+    with torch.no_grad():
+        rollout = model(clip, actions, ground_truth_prob=0.0)
+    assert rollout.frames.shape == (3, 4, 3, H, W)
+    assert torch.allclose(rollout.frames, model.predict(frames, ctx_actions, future).frames)
+
+
+def test_teacher_forcing_feeds_the_ground_truth(model):
+    frames, ctx_actions, future = _inputs(2, 2, horizon=3)
+    clip = torch.cat([frames, torch.rand(2, 3, 3, H, W)], dim=1)
+    actions = torch.cat([ctx_actions, future], dim=1)
+    with torch.no_grad():
+        forced = model(clip, actions, ground_truth_prob=1.0).frames
+        changed = clip.clone()
+        changed[:, 2] = 0.0  # the target of step 0 and the input of step 1
+        forced_changed = model(changed, actions, ground_truth_prob=1.0).frames
+        free_changed = model(changed, actions, ground_truth_prob=0.0).frames
+    assert torch.equal(forced[:, 0], forced_changed[:, 0])
+    assert not torch.allclose(forced[:, 1], forced_changed[:, 1])
+    assert torch.allclose(forced[:, 0], free_changed[:, 0])
+
+
+def test_states_and_cdna_variant_trains():
+    torch.manual_seed(0)
+    cfg = get_config("tiny").replace(name="tiny-state", use_state=True, num_cdna=2, action_dim=5)
+    model = build(cfg)
+    clip = torch.rand(2, 5, 3, H, W)
+    actions = torch.rand(2, 4, 5)
+    states = torch.rand(2, 5, 5)
+    out = model(clip, actions, states, ground_truth_prob=0.5)
+    assert out.frames.shape == (2, 3, 3, H, W)
+    assert out.states.shape == (2, 3, 5)
+    out.frames.mean().backward()
+    assert model.cdna_head.weight.grad is not None
+    pred = model.predict(
+        clip[:1, :2], actions[:1, :1], actions[:, 1:], pixel_maps=torch.rand(1, 1, H, W),
+        context_states=states[:1, :2],
+    )
+    assert pred.states.shape == (2, 3, 5) and pred.maps.shape == (2, 3, 1, H, W)
+    with pytest.raises(ModelError, match="needs states"):
+        model.predict(clip[:1, :2], actions[:1, :1], actions[:, 1:])
+
+
+def test_bad_shapes_raise_model_errors(model):
+    frames, ctx_actions, future = _inputs(1, 4)
+    with pytest.raises(ModelError, match="future_actions"):
+        model.predict(frames, ctx_actions, future[..., :3])
+    with pytest.raises(ModelError, match="cannot be shared"):
+        model.predict(frames.expand(3, -1, -1, -1, -1), ctx_actions, future)
+    with pytest.raises(ModelError, match="more than 2 frames"):
+        model(frames, ctx_actions)
+    with pytest.raises(ModelError, match="unknown model config"):
+        get_config("huge")
+
+
+def test_bf16_channels_last_matches_fp32(model):
+    frames, ctx_actions, future = _inputs(1, 8, horizon=5)
+    maps = torch.zeros(1, 1, H, W)
+    maps[0, 0, 8, 12] = 1.0
+    reference = model.predict(frames, ctx_actions, future, pixel_maps=maps)
+    fast = to_channels_last(build("tiny"))
+    fast.load_state_dict(model.state_dict())
+    with autocast("bf16"):
+        out = fast.predict(frames, ctx_actions, future, pixel_maps=maps)
+    assert out.frames.dtype == torch.float32
+    assert (out.frames - reference.frames).abs().max() < 0.02
+    assert (out.maps - reference.maps).abs().sum((-2, -1)).max() < 0.05
+
+
+def test_bf16_training_step_has_gradients():
+    model = to_channels_last(build("tiny"))
+    clip = torch.rand(2, 5, 3, H, W)
+    with autocast("bf16"):
+        out = model(clip, torch.rand(2, 4, 4), ground_truth_prob=0.5)
+    (out.frames - clip[:, 2:]).abs().mean().backward()
+    assert all(p.grad is not None for p in model.parameters())
+
+
+def test_cost_figures_are_counted():
+    model = build("tiny")
+    assert count_params(model) == sum(p.numel() for p in model.parameters())
+    macs = macs_per_frame(model)
+    assert 10e6 < macs < 40e6
+    # Fully convolutional: a quarter of the pixels, about a quarter of the arithmetic.
+    assert macs_per_frame(model, (24, 32)) == pytest.approx(macs / 4, rel=0.01)
+
+
+def test_model_info_cli(capsys):
+    assert main(["model", "info", "tiny"]) == 0
+    out = capsys.readouterr().out
+    assert "parameters:       77,458" in out
+    assert "MACs/frame:" in out
+    assert main(["model", "info", "huge"]) == 2
+    assert "unknown model config" in capsys.readouterr().err
