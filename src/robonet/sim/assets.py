@@ -32,16 +32,9 @@ def robosuite_assets() -> Path:
     return Path(spec.origin).parent / "models" / "assets"
 
 
-def load_part(xml: Path, drop: str | None = None) -> mujoco.MjSpec:
-    """Load a robot or gripper file, decimating its visual meshes (cached on disk).
-
-    ``drop`` is a line of the file to leave out, for files that MuJoCo 4 rejects as they
-    ship (robotiq_gripper_85.xml declares one mesh name twice).
-    """
-    text = xml.read_text()
-    if drop is not None:
-        text = "\n".join(line for line in text.splitlines() if line.strip() != drop)
-    spec = mujoco.MjSpec.from_string(text)
+def load_part(xml: Path) -> mujoco.MjSpec:
+    """Load a robot or gripper file, decimating its visual meshes (cached on disk)."""
+    spec = mujoco.MjSpec.from_file(str(xml))
     prepare_part(spec, xml.parent / (spec.meshdir or ""))
     return spec
 

@@ -80,6 +80,9 @@ class SimRobot(Robot):
         goal = np.array([0.0, 0.0, s.robot.reach_z])
         m.body_pos[s.base_body] += goal - d.xpos[s.tool_body]
         mujoco.mj_kinematics(m, d)
+        if s.robot.base_z is not None:
+            m.body_pos[s.base_body, 2] += s.robot.base_z - d.xpos[s.base_body, 2]
+            mujoco.mj_kinematics(m, d)
         base = d.xpos[s.base_body]
         height = (base[2] - _FLOOR_Z) / 2
         m.geom_pos[s.pedestal_geom] = (base[0], base[1], _FLOOR_Z + height - 0.01)

@@ -23,8 +23,8 @@ class GripperSpec:
     tool_body: str = "eef"
 
 
-def _robosuite(file: str, drop: str | None = None) -> Callable[[], mujoco.MjSpec]:
-    return lambda: load_part(robosuite_assets() / "grippers" / file, drop)
+def _robosuite(file: str) -> Callable[[], mujoco.MjSpec]:
+    return lambda: load_part(robosuite_assets() / "grippers" / file)
 
 
 def _widowx(opening: float, finger_length: float) -> Callable[[], mujoco.MjSpec]:
@@ -33,10 +33,6 @@ def _widowx(opening: float, finger_length: float) -> Callable[[], mujoco.MjSpec]
     return lambda: build_gripper(opening, finger_length)
 
 
-_ROBOTIQ85_DUPLICATE = (
-    '<mesh name="robotiq_arg2f_base_link" '
-    'file="meshes/robotiq_85_gripper/robotiq_arg2f_base_link_vis.stl" />'
-)
 
 
 GRIPPERS: dict[str, GripperSpec] = {
@@ -46,8 +42,6 @@ GRIPPERS: dict[str, GripperSpec] = {
                     open_ctrl=(0.04, -0.04), closed_ctrl=(0.0, 0.0)),
         GripperSpec("rethink", _robosuite("rethink_gripper.xml"), "gripper_base",
                     open_ctrl=(-0.0115, 0.0115), closed_ctrl=(0.020833, -0.020833)),
-        GripperSpec("robotiq85", _robosuite("robotiq_gripper_85.xml", _ROBOTIQ85_DUPLICATE), "robotiq_85_adapter_link",
-                    open_ctrl=(0.0, 0.0), closed_ctrl=(0.8, 0.8)),
         GripperSpec("robotiq140", _robosuite("robotiq_gripper_140.xml"), "right_gripper",
                     open_ctrl=(0.0, 0.0), closed_ctrl=(0.7, -0.7)),
         GripperSpec("widowx", _widowx(0.03, 0.05), "gripper_base",

@@ -9,6 +9,9 @@ from robonet.sim import _gl  # noqa: F401
 import mujoco
 
 
+_MAX_STEP = 0.1  # radians per iteration
+
+
 def yaw_quat(yaw: float) -> np.ndarray:
     """(w, x, y, z) of a rotation by ``yaw`` about world z: a level tool frame."""
     return np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
@@ -57,7 +60,10 @@ def solve_ik(model: mujoco.MjModel, data: mujoco.MjData, body: int, qpos_adr: np
         inv = jac.T @ np.linalg.inv(jac @ jac.T + damping**2 * np.eye(6))
         q = data.qpos[qpos_adr]
         null = (np.eye(len(dof_adr)) - inv @ jac) @ (rest - q)
-        data.qpos[qpos_adr] = np.clip(q + inv @ e + 0.1 * null, low, high)
+        step = inv @ e + 0.1 * null
+        # Small steps keep the solver on the home posture's branch instead of jumping.
+        step *= min(1.0, _MAX_STEP / max(np.abs(step).max(), 1e-12))
+        data.qpos[qpos_adr] = np.clip(q + step, low, high)
     return err
 
 

@@ -23,7 +23,8 @@ class RobotSpec:
     joints whose names start with a prefix in ``frozen_prefixes`` are held at home by
     stiff springs. ``workspace_low``/``workspace_high`` bound the tool point (x, y, z, in
     metres, table-centred) and ``reach_z`` is the tool height the home posture is mapped to
-    when the arm is placed behind the table.
+    when the arm is placed behind the table, unless ``base_z`` fixes the base height
+    (an arm standing on the table top).
     """
 
     name: str
@@ -36,6 +37,7 @@ class RobotSpec:
     workspace_high: tuple[float, float, float] = (0.17, 0.2, 0.25)
     yaw_range: tuple[float, float] = (-np.pi / 2, np.pi / 2)
     reach_z: float = 0.2
+    base_z: float | None = None
 
     @property
     def default_gripper(self) -> str:
@@ -64,22 +66,22 @@ ROBOTS: dict[str, RobotSpec] = {
     r.name: r
     for r in (
         RobotSpec("sawyer", _robosuite("sawyer"), (0, -1.18, 0, 2.18, 0, 0.57, -1.57),
-                  grippers=("rethink", "robotiq85", "panda")),
+                  grippers=("rethink", "panda")),
         RobotSpec("panda", _robosuite("panda"),
                   (0, _PI / 16, 0, -_PI / 2 - _PI / 3, 0, _PI - 0.2, _PI / 4),
-                  grippers=("panda", "robotiq85", "rethink")),
+                  grippers=("panda", "rethink")),
         RobotSpec("kuka", _robosuite("iiwa"), (0, 0.65, 0, -1.89, 0, 0.6, 0),
-                  grippers=("robotiq140", "panda", "robotiq85")),
+                  grippers=("robotiq140", "panda")),
         RobotSpec("baxter", _robosuite("baxter"),
                   (0.403, -0.636, 0.114, 1.432, 0.735, 1.205, -0.269,
                    -0.403, -0.636, -0.114, 1.432, -0.735, 1.205, 0.269),
                   grippers=("rethink", "panda"), frozen_prefixes=("left_",)),
         RobotSpec("ur5e", _robosuite("ur5e"), (-0.47, -1.735, 2.48, -2.275, -1.59, -1.991),
-                  grippers=("robotiq85", "robotiq140", "jaco3")),
+                  grippers=("robotiq140", "jaco3")),
         RobotSpec("widowx", _widowx(), (0, -0.3, 0.6, 1.27, 0),
                   grippers=("widowx", "widowx_wide"), hand_body="wrist_roll_link",
                   workspace_low=(-0.11, -0.14, 0.01), workspace_high=(0.11, 0.14, 0.16),
-                  reach_z=0.12),
+                  base_z=0.0),
     )
 }
 

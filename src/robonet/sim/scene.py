@@ -74,7 +74,9 @@ def build_scene(robot: RobotSpec, gripper_name: str | None = None) -> Scene:
     weld.data[:] = 0
     weld.data[6] = 1.0  # identity relative pose
     weld.data[10] = 1.0  # torque scale
-    weld.solref = (0.01, 1.0)
+    # The stiffest weld the 2 ms step integrates stably (time constant = 2 steps): it
+    # tracks to a few millimetres, where MuJoCo's default (0.02 s) lags by centimetres.
+    weld.solref = (2 * TIMESTEP, 1.0)
     model = spec.compile()
     return _index(spec, model, robot, gripper)
 
@@ -139,11 +141,15 @@ def _index(spec: mujoco.MjSpec, model: mujoco.MjModel, robot: RobotSpec,
     model.qpos_spring[:] = home
     # Light springs towards home pick the arm's posture in its null space; frozen joints
     # (Baxter's idle arm) get stiff ones.
-    model.jnt_stiffness[joint_ids] = np.where(driven, 2.0, 500.0)
-    model.dof_damping[model.jnt_dofadr[joint_ids]] = np.where(driven, 5.0, 50.0)
-    model.dof_armature[model.jnt_dofadr[joint_ids]] = 0.05
+    model.jnt_stiffness[joint_ids] = np.where(driven, 0.5, 500.0)
+    model.dof_damping[model.jnt_dofadr[joint_ids]] = np.where(driven, 0.5, 50.0)
+    model.dof_armature[model.jnt_dofadr[joint_ids]] = 0.01
     actuators = np.array([a for a in range(model.nu)
                           if model.actuator(a).name.startswith("g_")], dtype=int)
+    # robosuite's finger joints are damped for its own controller and take 0.3 s to close;
+    # less damping closes them within one 0.1 s control step.
+    finger_dofs = model.jnt_dofadr[model.actuator_trnid[actuators, 0]]
+    model.dof_damping[finger_dofs] = np.minimum(model.dof_damping[finger_dofs], 10.0)
     gripper_geoms = np.array(
         [g for g in range(model.ngeom) if model.geom(g).name.startswith("g_")
          or model.body(model.geom_bodyid[g]).name.startswith("g_")], dtype=int)

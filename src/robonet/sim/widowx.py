@@ -44,6 +44,7 @@ def _hinge(body, name, axis, lo, hi):
 def build_arm() -> mujoco.MjSpec:
     """The arm alone: bodies ``base`` ... ``wrist_roll_link`` (the hand, tool along +z)."""
     spec = mujoco.MjSpec()
+    spec.compiler.degree = False  # ranges below are radians
     base = _link(spec.worldbody, "base", (0, 0, 0), 1.0)
     _shape(base, _CYLINDER, _BLACK, True, size=(0.055, 0.035, 0), pos=(0, 0, 0.035))
     shoulder = _link(base, "shoulder_link", (0, 0, 0.072), 0.3)
@@ -59,7 +60,7 @@ def build_arm() -> mujoco.MjSpec:
     _hinge(wrist, "wrist_angle", (0, 1, 0), -1.75, 2.15)
     _shape(wrist, _BOX, _GREY, False, size=(0.03, 0.022, 0.018), pos=(0.03, 0, 0))
     # The hand's z axis is the tool axis, as on the robosuite arms.
-    hand = _link(wrist, "wrist_roll_link", (0.065, 0, 0), 0.1, quat=(0.7071068, 0, 0.7071068, 0))
+    hand = _link(wrist, "wrist_roll_link", (0.065, 0, 0), 0.1, quat=(0, 0.7071068, 0, 0.7071068))
     _hinge(hand, "wrist_rotate", (0, 0, 1), -3.1, 3.1)
     prepare_part(spec)
     return spec

@@ -1,0 +1,57 @@
+"""``robonet collect``: write simulated RoboNet trajectories."""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+
+# The robot list is repeated here (and checked against the registry in the tests) so the
+# CLI starts without importing MuJoCo.
+ROBOT_NAMES = ("sawyer", "panda", "kuka", "baxter", "ur5e", "widowx")
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        height, width = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected HxW such as 96x128, got {text!r}") from None
+    return height, width
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("collect", help="collect simulated trajectories (MuJoCo)")
+    p.add_argument("--robot", default="panda", choices=(*ROBOT_NAMES, "all"),
+                   help="which arm; 'all' collects --n per robot for a mixed lab")
+    p.add_argument("--n", type=int, default=10, help="trajectories per robot")
+    p.add_argument("--cams", default="1", help="cameras per trajectory: N or MIN-MAX (1-5)")
+    p.add_argument("--cameras", choices=("named", "random"), default="named",
+                   help="draw viewpoints from the 120 named ones or make free random ones")
+    p.add_argument("--size", type=_size, default=(96, 128), help="frame size HxW")
+    p.add_argument("--steps", type=int, default=30, help="actions per trajectory")
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="output folder")
+    p.set_defaults(func=_collect)
+
+
+def _collect(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from robonet.sim.dataset import CollectConfig, pending, run_jobs
+    from robonet.sim.randomize import SceneRandomization
+
+    low, _, high = args.cams.partition("-")
+    cams = (int(low), int(high or low))
+    robots = ROBOT_NAMES if args.robot == "all" else (args.robot,)
+    config = CollectConfig(
+        robots=robots, n_per_robot=args.n, seed=args.seed, steps=args.steps,
+        image_size=args.size,
+        randomization=replace(SceneRandomization(), n_cams=cams, cameras=args.cameras))
+    jobs = config.jobs(args.out)
+    todo = pending(jobs)
+    skipped = len(jobs) - len(todo)
+    with tqdm(total=len(jobs), initial=skipped, unit="traj", desc="collect") as bar:
+        for _ in run_jobs(config, todo, args.workers):
+            bar.update()
+    print(f"{len(jobs)} trajectories in {args.out} ({skipped} already there)")
+    return 0

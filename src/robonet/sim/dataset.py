@@ -1,0 +1,120 @@
+"""Collecting many simulated trajectories: seeding, file names, resuming, worker processes."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import zlib
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from robonet.collect import Policy, RecordConfig, default_policy, record
+from robonet.sim.env import SimConfig, SimRobot
+from robonet.sim.randomize import SceneRandomization
+from robonet.sim.robots import ROBOTS, robot_spec
+
+
+@dataclass(frozen=True)
+class Job:
+    """One trajectory to write: which robot, its index (hence its seed), where."""
+
+    robot: str
+    index: int
+    path: str
+
+
+@dataclass
+class CollectConfig:
+    """Everything a collection run needs; the same config and seed give the same files."""
+
+    robots: tuple[str, ...] = ("panda",)
+    n_per_robot: int = 10
+    seed: int = 0
+    steps: int = 30
+    image_size: tuple[int, int] = (96, 128)
+    randomization: SceneRandomization = field(default_factory=SceneRandomization)
+    policy: Callable[[], Policy] = default_policy
+
+    def jobs(self, out_dir: str | os.PathLike) -> list[Job]:
+        for name in self.robots:
+            robot_spec(name)  # fail early on a typo
+        return [Job(name, i, str(Path(out_dir) / f"sim_{name}_traj{i:05d}.hdf5"))
+                for name in self.robots for i in range(self.n_per_robot)]
+
+    def rng(self, job: Job) -> np.random.Generator:
+        """The trajectory's own stream: independent of worker count and order."""
+        return np.random.default_rng([self.seed, zlib.crc32(job.robot.encode()), job.index])
+
+
+class _Lab:
+    """One process's robots, built on first use: a compile costs 0.1-1 s, a reset nothing."""
+
+    def __init__(self, config: CollectConfig):
+        self.config = config
+        self.robots: dict[tuple[str, str], SimRobot] = {}
+
+    def run(self, job: Job) -> str:
+        import robonet
+
+        rng = self.config.rng(job)
+        grippers = ROBOTS[job.robot].grippers
+        gripper = grippers[int(rng.integers(len(grippers)))]
+        key = (job.robot, gripper)
+        if key not in self.robots:
+            sim = SimConfig(robot=job.robot, gripper=gripper, image_size=self.config.image_size,
+                            randomization=self.config.randomization)
+            self.robots[key] = SimRobot(sim)
+        traj = record(self.robots[key], self.config.policy(), rng, RecordConfig(self.config.steps))
+        robonet.write(traj, job.path)
+        return job.path
+
+
+_worker_lab: _Lab | None = None
+
+
+def _init_worker(config: CollectConfig) -> None:
+    global _worker_lab
+    _worker_lab = _Lab(config)
+
+
+def _run_in_worker(job: Job) -> str:
+    return _worker_lab.run(job)
+
+
+def run_jobs(config: CollectConfig, jobs: Sequence[Job], workers: int = 1) -> Iterator[str]:
+    """Write every job's file, yielding paths as they finish (in completion order)."""
+    if workers <= 1 or len(jobs) <= 1:
+        lab = _Lab(config)
+        for job in jobs:
+            yield lab.run(job)
+        return
+    # spawn: each worker makes its own OpenGL context, never one inherited by fork.
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(workers, initializer=_init_worker, initargs=(config,)) as pool:
+        yield from pool.imap_unordered(_run_in_worker, jobs)
+
+
+def pending(jobs: Sequence[Job]) -> list[Job]:
+    """Jobs whose file does not exist yet (files appear only when complete)."""
+    return [job for job in jobs if not os.path.exists(job.path)]
+
+
+def collect_dataset(out_dir: str | os.PathLike, robots: Sequence[str] = ("panda",),
+                    n_per_robot: int = 10, seed: int = 0, workers: int = 1,
+                    cams: int = 1, image_size: tuple[int, int] = (96, 128),
+                    steps: int = 30) -> list[str]:
+    """Write ``n_per_robot`` trajectories per robot into ``out_dir``; return all paths.
+
+    Files already there are kept (a rerun resumes); the same arguments always give the
+    same trajectories. ``robots`` may name any of :data:`robonet.sim.ROBOTS`.
+    """
+    config = CollectConfig(robots=tuple(robots), n_per_robot=n_per_robot, seed=seed,
+                           steps=steps, image_size=image_size,
+                           randomization=replace(SceneRandomization(), n_cams=(cams, cams)))
+    jobs = config.jobs(out_dir)
+    for _ in run_jobs(config, pending(jobs), workers):
+        pass
+    return [job.path for job in jobs]
