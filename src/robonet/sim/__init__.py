@@ -1,31 +1,30 @@
 """The simulated lab: MuJoCo arms on a randomised table top, writing RoboNet data.
 
-Importing this package selects headless rendering (``MUJOCO_GL=egl`` unless set).
+Importing this package selects headless rendering (``MUJOCO_GL=egl`` unless set) before
+any of its modules loads MuJoCo. Names load lazily so that ``robonet --help`` stays fast.
 """
 
-from robonet.sim import _gl  # noqa: F401  (before anything imports mujoco)
-from robonet.sim.cameras import NAMED_CAMERAS, CameraConfig, random_camera
-from robonet.sim.dataset import CollectConfig, collect_dataset
-from robonet.sim.env import SimConfig, SimRobot, SimState
-from robonet.sim.exceptions import SimError
-from robonet.sim.grippers import GRIPPERS, GripperSpec
-from robonet.sim.randomize import SceneRandomization
-from robonet.sim.robots import ROBOTS, RobotSpec, robot_spec
+from __future__ import annotations
 
-__all__ = [
-    "GRIPPERS",
-    "NAMED_CAMERAS",
-    "ROBOTS",
-    "CameraConfig",
-    "CollectConfig",
-    "GripperSpec",
-    "RobotSpec",
-    "SceneRandomization",
-    "SimConfig",
-    "SimError",
-    "SimRobot",
-    "SimState",
-    "collect_dataset",
-    "random_camera",
-    "robot_spec",
-]
+import importlib
+from typing import Any
+
+from robonet.sim import _gl  # noqa: F401
+
+_EXPORTS = {
+    "NAMED_CAMERAS": "cameras", "CameraConfig": "cameras", "random_camera": "cameras",
+    "CollectConfig": "dataset", "collect_dataset": "dataset",
+    "SimConfig": "env", "SimRobot": "env", "SimState": "env",
+    "SimError": "exceptions",
+    "GRIPPERS": "grippers", "GripperSpec": "grippers",
+    "SceneRandomization": "randomize",
+    "ROBOTS": "robots", "RobotSpec": "robots", "robot_spec": "robots",
+    "RoboNetSimEnv": "gym_env",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'robonet.sim' has no attribute {name!r}")
+    return getattr(importlib.import_module(f"robonet.sim.{_EXPORTS[name]}"), name)

@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-import numpy as np
-
-from robonet.sim import _gl  # noqa: F401
-
 import mujoco
+import numpy as np
 
 _CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
 

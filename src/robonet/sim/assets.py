@@ -7,7 +7,6 @@ from pathlib import Path
 
 import mujoco
 
-from robonet.sim import _gl  # noqa: F401  (sets MUJOCO_GL before mujoco loads)
 from robonet.sim.exceptions import SimError
 from robonet.sim.meshes import decimated
 

@@ -10,11 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
-from robonet.sim import _gl  # noqa: F401
-
 import mujoco
+import numpy as np
 
 from robonet.collect import Bounds, Robot
 from robonet.sim.annotate import bounding_boxes, camera_matrix

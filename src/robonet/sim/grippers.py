@@ -7,7 +7,6 @@ from dataclasses import dataclass
 
 import mujoco
 
-from robonet.sim import _gl  # noqa: F401
 from robonet.sim.assets import load_part, robosuite_assets
 
 

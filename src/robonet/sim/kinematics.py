@@ -2,12 +2,8 @@
 
 from __future__ import annotations
 
-import numpy as np
-
-from robonet.sim import _gl  # noqa: F401
-
 import mujoco
-
+import numpy as np
 
 _MAX_STEP = 0.1  # radians per iteration
 

@@ -4,11 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
-from robonet.sim import _gl  # noqa: F401
-
 import mujoco
+import numpy as np
 
 from robonet.sim.cameras import NAMED_CAMERAS, CameraConfig, random_camera
 from robonet.sim.scene import MAX_CAMERAS, MAX_OBJECTS, N_SURFACES, Scene

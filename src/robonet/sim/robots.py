@@ -5,11 +5,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
-from robonet.sim import _gl  # noqa: F401
-
 import mujoco
+import numpy as np
 
 from robonet.sim.assets import load_part, robosuite_assets
 from robonet.sim.exceptions import SimError

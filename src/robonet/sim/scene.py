@@ -9,11 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
-from robonet.sim import _gl  # noqa: F401
-
 import mujoco
+import numpy as np
 
 from robonet.sim.assets import WORLD_CONTYPE
 from robonet.sim.grippers import GRIPPERS, GripperSpec
@@ -65,10 +62,11 @@ def build_scene(robot: RobotSpec, gripper_name: str | None = None) -> Scene:
         body.gravcomp = 1.0  # the weld then only has to move the arm, not hold it up
     hand = spec.body(robot.hand_body)
     gripper_spec = gripper.load()
+    tip = _tool_point(gripper_spec, gripper.tool_body)
     hand.add_frame().attach_body(gripper_spec.body(gripper.root_body), "g_", "")
     _add_world(spec)
-    tool = hand.add_body(name="tool", quat=_TOOL_IN_HAND_QUAT)
-    target = spec.worldbody.add_body(name="target", mocap=True)
+    hand.add_body(name="tool", pos=tip, quat=_TOOL_IN_HAND_QUAT)
+    spec.worldbody.add_body(name="target", mocap=True)
     weld = spec.add_equality(name="tool_weld", type=mujoco.mjtEq.mjEQ_WELD,
                              objtype=mujoco.mjtObj.mjOBJ_BODY, name1="target", name2="tool")
     weld.data[:] = 0
@@ -79,6 +77,14 @@ def build_scene(robot: RobotSpec, gripper_name: str | None = None) -> Scene:
     weld.solref = (2 * TIMESTEP, 1.0)
     model = spec.compile()
     return _index(spec, model, robot, gripper)
+
+
+def _tool_point(gripper: mujoco.MjSpec, tool_body: str) -> np.ndarray:
+    """Where the gripper's tool body sits relative to its mounting point (the hand)."""
+    model = gripper.copy().compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    return data.xpos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, tool_body)].copy()
 
 
 def _add_world(spec: mujoco.MjSpec) -> None:

@@ -7,8 +7,6 @@ and boxes; visual and collision shapes are separate so the collision ones stay h
 
 from __future__ import annotations
 
-from robonet.sim import _gl  # noqa: F401
-
 import mujoco
 
 from robonet.sim.assets import prepare_part
