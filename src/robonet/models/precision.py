@@ -1,8 +1,8 @@
 """Numeric precision on the CPU: bf16 autocast plus channels_last (DESIGN.md section 7).
 
 On CPUs with native bf16 (AVX-512 BF16 or AMX) convolutions in channels_last run several
-times faster under bf16 autocast. Warping, losses and the LSTM cell state stay float32
-inside the model, so the autocast context is the only switch callers need.
+times faster under bf16 autocast. Flow fields, warping, compositing and the losses stay
+float32 inside the model, so the autocast context is the only switch callers need.
 """
 
 from __future__ import annotations

@@ -189,6 +189,16 @@ class VideoPredictor(nn.Module):
             states=None if out.states is None else out.states.float(),
         )
 
+    def compile_step(self, **options: object) -> VideoPredictor:
+        """Compile the per-frame computation with ``torch.compile`` (in place; returns self).
+
+        Only the step is compiled, not the rollout loop, so a new horizon does not recompile;
+        what it buys on a CPU is the fusion of the elementwise work (LSTM gates, warps,
+        compositing). Needs a C++ compiler; the first rollout pays the compile time.
+        """
+        self._step = torch.compile(self._step, **options)
+        return self
+
     # -- recurrence -----------------------------------------------------------------------
 
     def _warm_up(
@@ -218,19 +228,15 @@ class VideoPredictor(nn.Module):
         frames, all_maps, all_states = [], [], []
         for t in range(actions.shape[1]):
             cond = self._condition(actions[:, t], state)
-            features, bottleneck, lstm = self._trunk(frame, cond, lstm)
-            tf = self._transforms(features, bottleneck, frame, cond)
-            predicted = self._render(tf, frame, context, tf.generated, "border")
-            frames.append(predicted)
-            if tf.state_delta is not None:
-                state = state + tf.state_delta
+            frame, maps, state_delta, lstm = self._step(
+                frame, cond, lstm, context, maps, context_maps
+            )
+            frames.append(frame)
+            if state_delta is not None:
+                state = state + state_delta
                 all_states.append(state)
             if maps is not None:
-                maps = normalize_maps(
-                    self._render(tf, maps, context_maps, torch.zeros_like(maps), "zeros")
-                )
                 all_maps.append(maps)
-            frame = predicted
             if targets is not None and ground_truth_prob > 0.0 and t + 1 < actions.shape[1]:
                 use_truth = _choose(frame.shape[0], ground_truth_prob, frame.device)
                 frame = torch.where(use_truth.view(-1, 1, 1, 1), targets[:, t], frame)
@@ -241,6 +247,25 @@ class VideoPredictor(nn.Module):
             maps=torch.stack(all_maps, dim=1) if all_maps else None,
             states=torch.stack(all_states, dim=1) if all_states else None,
         )
+
+    def _step(
+        self,
+        frame: Tensor,
+        cond: Tensor,
+        lstm: list[LSTMState | None],
+        context: Tensor,
+        maps: Tensor | None,
+        context_maps: Tensor | None,
+    ) -> tuple[Tensor, Tensor | None, Tensor | None, list[LSTMState | None]]:
+        """One predicted frame, the maps moved alike, the state change and the LSTM states."""
+        features, bottleneck, lstm = self._trunk(frame, cond, lstm)
+        tf = self._transforms(features, bottleneck, frame, cond)
+        predicted = self._render(tf, frame, context, tf.generated, "border")
+        if maps is not None:
+            maps = normalize_maps(
+                self._render(tf, maps, context_maps, torch.zeros_like(maps), "zeros")
+            )
+        return predicted, maps, tf.state_delta, lstm
 
     def _condition(self, action: Tensor, state: Tensor | None) -> Tensor:
         """The per-step vector tiled into the feature maps: action, then state if used."""
