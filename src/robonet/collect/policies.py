@@ -64,7 +64,10 @@ class GaussianPolicy(Policy):
     truncate: float = 2.0
 
     def _noise(self) -> np.ndarray:
-        z = np.clip(self.rng.standard_normal(4), -self.truncate, self.truncate)
+        # Resampling (not clipping) keeps the bounded tails from piling up at the limit.
+        z = self.rng.standard_normal(4)
+        while np.any(outside := np.abs(z) > self.truncate):
+            z[outside] = self.rng.standard_normal(int(outside.sum()))
         return z * np.asarray(self.std)
 
     def act(self, obs: Observation) -> np.ndarray:

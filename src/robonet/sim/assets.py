@@ -34,6 +34,9 @@ def robosuite_assets() -> Path:
 def load_part(xml: Path) -> mujoco.MjSpec:
     """Load a robot or gripper file, decimating its visual meshes (cached on disk)."""
     spec = mujoco.MjSpec.from_file(str(xml))
+    # robosuite writes radians everywhere but declares it only in some files (it merges
+    # them into a radian world); MJCF's default would read the rest as degrees.
+    spec.compiler.degree = False
     prepare_part(spec, xml.parent / (spec.meshdir or ""))
     return spec
 

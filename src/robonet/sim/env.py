@@ -21,6 +21,7 @@ from robonet.sim.robots import robot_spec
 from robonet.sim.scene import Scene, build_scene
 
 _FLOOR_Z = -0.75
+_BLOW_UP = 1000.0  # rad/s or m/s
 
 
 @dataclass
@@ -102,8 +103,6 @@ class SimRobot(Robot):
         m, d, s = self.model, self.data, self.scene
         low, high = self.bounds.low, self.bounds.high
         self.sample = self.config.randomization.sample(rng, low[:3], high[:3])
-        mujoco.mj_resetData(m, d)
-        d.qpos[:] = s.home_qpos
         apply(s, d, self.sample)
         span = high[:3] - low[:3]
         pos = low[:3] + span * np.array([rng.uniform(0.2, 0.8), rng.uniform(0.2, 0.8),
@@ -165,7 +164,8 @@ class SimRobot(Robot):
 
     def healthy(self) -> bool:
         d = self.data
-        return bool(np.all(np.isfinite(d.qpos)) and np.abs(d.qvel).max() < 100.0)
+        # Small objects legitimately spin at tens of rad/s; a blow-up reaches thousands.
+        return bool(np.all(np.isfinite(d.qpos)) and np.abs(d.qvel).max() < _BLOW_UP)
 
     def annotations(self) -> dict[str, np.ndarray]:
         """Object poses (nobj, 7), tool pose (7,), camera matrices (ncam, 3, 4) and the

@@ -20,6 +20,7 @@ class GripperSpec:
     open_ctrl: tuple[float, ...]
     closed_ctrl: tuple[float, ...]
     tool_body: str = "eef"
+    max_force: float | None = None  # overrides the file's actuator force limit
 
 
 def _robosuite(file: str) -> Callable[[], mujoco.MjSpec]:
@@ -40,7 +41,7 @@ GRIPPERS: dict[str, GripperSpec] = {
         GripperSpec("panda", _robosuite("panda_gripper.xml"), "right_gripper",
                     open_ctrl=(0.04, -0.04), closed_ctrl=(0.0, 0.0)),
         GripperSpec("rethink", _robosuite("rethink_gripper.xml"), "gripper_base",
-                    open_ctrl=(-0.0115, 0.0115), closed_ctrl=(0.020833, -0.020833)),
+                    open_ctrl=(-0.0115, 0.0115), closed_ctrl=(0.0115, -0.0115)),
         GripperSpec("robotiq140", _robosuite("robotiq_gripper_140.xml"), "right_gripper",
                     open_ctrl=(0.0, 0.0), closed_ctrl=(0.7, -0.7)),
         GripperSpec("widowx", _widowx(0.03, 0.05), "gripper_base",
@@ -48,6 +49,8 @@ GRIPPERS: dict[str, GripperSpec] = {
         GripperSpec("widowx_wide", _widowx(0.045, 0.07), "gripper_base",
                     open_ctrl=(0.045, 0.045), closed_ctrl=(0.0, 0.0)),
         GripperSpec("jaco3", _robosuite("jaco_three_finger_gripper.xml"), "right_gripper",
-                    open_ctrl=(0.0, 0.0, 0.0), closed_ctrl=(1.51, 1.51, 1.51)),
+                    open_ctrl=(0.0, 0.0, 0.0), closed_ctrl=(1.51, 1.51, 1.51),
+                    # The file's 0.3 Nm takes a second to close the fingers.
+                    max_force=3.0),
     )
 }

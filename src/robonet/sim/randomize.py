@@ -23,7 +23,9 @@ _COLOURS = {
     "white": (0.92, 0.92, 0.9), "black": (0.06, 0.06, 0.06), "cyan": (0.1, 0.75, 0.8),
     "pink": (0.95, 0.45, 0.65),
 }
-_DENSITY = (150.0, 1200.0)  # kg/m^3: foam to wood-and-plastic
+_DENSITY = (300.0, 1200.0)  # kg/m^3: light wood to plastic
+# Lighter objects squeezed by the stiff robosuite fingers gain energy in one 2 ms step.
+_MIN_MASS = 0.02
 
 
 @dataclass(frozen=True)
@@ -129,11 +131,18 @@ def _objects(rng: np.random.Generator, n: int, low: np.ndarray,
               float(rng.uniform(low[1] + margin, high[1] - margin)))
         if any(np.hypot(xy[0] - o.xy[0], xy[1] - o.xy[1]) < 0.09 for o in placed):
             continue
-        volume = float(np.prod(2 * np.maximum(size, 0.01)))
+        mass = max(_volume(shape, size) * float(rng.uniform(*_DENSITY)), _MIN_MASS)
         placed.append(ObjectSample(shape=shape, colour=str(rng.choice(list(_COLOURS))),
-                                   size=size, mass=volume * float(rng.uniform(*_DENSITY)),
+                                   size=size, mass=mass,
                                    xy=xy, yaw=float(rng.uniform(-np.pi, np.pi))))
     return tuple(placed)
+
+
+def _volume(shape: str, size: tuple[float, float, float]) -> float:
+    r, a, b = size
+    return {"box": 8 * r * a * b, "cylinder": 2 * np.pi * r * r * a,
+            "sphere": 4 / 3 * np.pi * r**3,
+            "capsule": 2 * np.pi * r * r * a + 4 / 3 * np.pi * r**3, "ellipsoid": 4 / 3 * np.pi * r * a * b}[shape]
 
 
 def _bounding_radius(shape: str, size: tuple[float, float, float]) -> float:
@@ -158,7 +167,26 @@ def apply(scene: Scene, data: mujoco.MjData, sample: SceneSample) -> None:
     """Dress ``scene.model`` with ``sample`` and put the objects at their start poses.
 
     Unused object slots are parked off the table, weightless and without contacts.
+    ``data`` is reset, then holds the objects' poses with the robot at home.
     """
+    model = scene.model
+    _dress(scene, sample)
+    # The solver scales constraints by each body's inverse weight, computed from the
+    # masses at compile time; stale after new masses, it lets grasped objects blow up.
+    mujoco.mj_setConst(model, data)
+    mujoco.mj_resetData(model, data)
+    data.qpos[:] = scene.home_qpos
+    for slot in range(MAX_OBJECTS):
+        adr = scene.object_qpos[slot]
+        if slot >= len(sample.objects):
+            data.qpos[adr:adr + 7] = (5 + slot, 0, -0.5, 1, 0, 0, 0)
+            continue
+        obj = sample.objects[slot]
+        quat = (np.cos(obj.yaw / 2), 0, 0, np.sin(obj.yaw / 2))
+        data.qpos[adr:adr + 7] = (*obj.xy, obj.half_height() + 0.002, *quat)
+
+
+def _dress(scene: Scene, sample: SceneSample) -> None:
     model = scene.model
     model.geom_matid[scene.table_geom] = scene.surface_materials[sample.table_material]
     model.geom_rgba[scene.table_geom] = sample.table_rgba
@@ -175,12 +203,10 @@ def apply(scene: Scene, data: mujoco.MjData, sample: SceneSample) -> None:
     model.vis.headlight.diffuse[:] = 0.3
     for slot in range(MAX_OBJECTS):
         body, geom = scene.object_bodies[slot], scene.object_geoms[slot]
-        adr = scene.object_qpos[slot]
         if slot >= len(sample.objects):
             model.geom_contype[geom] = model.geom_conaffinity[geom] = 0
             model.geom_rgba[geom, 3] = 0.0
             model.body_gravcomp[body] = 1.0
-            data.qpos[adr:adr + 7] = (5 + slot, 0, -0.5, 1, 0, 0, 0)
             continue
         obj = sample.objects[slot]
         model.geom_type[geom] = SHAPES[obj.shape]
@@ -194,8 +220,6 @@ def apply(scene: Scene, data: mujoco.MjData, sample: SceneSample) -> None:
         model.body_mass[body] = obj.mass
         # Inertia of the bounding box: close enough for pushing and grasping.
         model.body_inertia[body] = obj.mass / 3 * (half[[1, 0, 0]] ** 2 + half[[2, 2, 1]] ** 2)
-        quat = (np.cos(obj.yaw / 2), 0, 0, np.sin(obj.yaw / 2))
-        data.qpos[adr:adr + 7] = (*obj.xy, obj.half_height() + 0.002, *quat)
     for slot, camera in zip(scene.cameras, sample.cameras, strict=False):
         model.cam_pos[slot] = camera.position()
         model.cam_quat[slot] = camera.quaternion()

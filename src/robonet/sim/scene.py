@@ -107,7 +107,7 @@ def _add_world(spec: mujoco.MjSpec) -> None:
                            pos=(0, 0, -TABLE_HALF[2]), material="surface0")
     table.friction = (1.0, 0.005, 0.0001)
     world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=(4, 4, 0.1),
-                   pos=(0, 0, -0.75), rgba=(0.45, 0.43, 0.4, 1), contype=0, conaffinity=0)
+                   pos=(0, 0, -0.75), rgba=(0.45, 0.43, 0.4, 1))  # objects knocked off land
     for i, (pos, size) in enumerate((((1.6, 0, 0.4), (0.02, 2.5, 1.2)),
                                      ((0, 2.2, 0.4), (2.5, 0.02, 1.2)),
                                      ((0, -2.2, 0.4), (2.5, 0.02, 1.2)))):
@@ -156,6 +156,8 @@ def _index(spec: mujoco.MjSpec, model: mujoco.MjModel, robot: RobotSpec,
     # less damping closes them within one 0.1 s control step.
     finger_dofs = model.jnt_dofadr[model.actuator_trnid[actuators, 0]]
     model.dof_damping[finger_dofs] = np.minimum(model.dof_damping[finger_dofs], 10.0)
+    if gripper.max_force is not None:
+        model.actuator_forcerange[actuators] = (-gripper.max_force, gripper.max_force)
     gripper_geoms = np.array(
         [g for g in range(model.ngeom) if model.geom(g).name.startswith("g_")
          or model.body(model.geom_bodyid[g]).name.startswith("g_")], dtype=int)

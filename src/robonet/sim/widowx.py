@@ -75,9 +75,10 @@ def build_gripper(opening: float = 0.03, finger_length: float = 0.05,
     _shape(root, _BOX, _BLACK, True, size=(0.02, opening + 0.015, 0.012), pos=(0, 0, 0.012))
     for side, sign in (("left", 1), ("right", -1)):
         finger = _link(root, f"{side}_finger", (0, sign * 0.006, 0.024), 0.02)
-        finger.add_joint(name=f"{side}_finger_joint", type=mujoco.mjtJoint.mjJNT_SLIDE,
-                         axis=(0, sign, 0), range=(0, opening),
-                         limited=mujoco.mjtLimited.mjLIMITED_TRUE)
+        joint = finger.add_joint(name=f"{side}_finger_joint", type=mujoco.mjtJoint.mjJNT_SLIDE,
+                                 axis=(0, sign, 0), range=(0, opening),
+                                 limited=mujoco.mjtLimited.mjLIMITED_TRUE)
+        joint.damping[0] = 5.0  # about critical for the servo below; undamped, it rings
         _shape(finger, _BOX, rgba, True, size=(0.01, 0.004, finger_length / 2),
                pos=(0, 0, finger_length / 2))
         actuator = spec.add_actuator(name=f"{side}_finger", target=f"{side}_finger_joint",
