@@ -11,8 +11,10 @@ from robonet.sim.exceptions import SimError
 from robonet.sim.meshes import decimated
 
 # Fraction of visual-mesh faces kept: DESIGN.md §6 measured 90% decimation at ~5x the
-# frame rate with no visible change at 64-128 px.
+# frame rate with no visible change at 64-128 px. The cap catches the iiwa's links, which
+# still have 11k faces each at a tenth.
 VISUAL_MESH_KEEP = 0.1
+VISUAL_MESH_MAX_FACES = 2500
 
 # Geom groups: the renderer shows 0-2; collision shapes go to 3 so they stay invisible.
 COLLISION_GROUP = 3
@@ -59,7 +61,9 @@ def prepare_part(spec: mujoco.MjSpec, meshdir: Path | None = None) -> None:
         if not mesh.file:
             continue
         source = meshdir / mesh.file
-        mesh.file = str(decimated(source, VISUAL_MESH_KEEP) if mesh.name in visual_meshes else source)
+        if mesh.name in visual_meshes:
+            source = decimated(source, VISUAL_MESH_KEEP, VISUAL_MESH_MAX_FACES)
+        mesh.file = str(source)
     for texture in spec.textures:
         if texture.file:
             texture.file = str(meshdir / texture.file)

@@ -84,6 +84,29 @@ def _run_in_worker(job: Job) -> str:
     return _worker_lab.run(job)
 
 
+class LabPool:
+    """Worker processes, each keeping its own robots between batches of jobs."""
+
+    def __init__(self, config: CollectConfig, workers: int):
+        # spawn: each worker makes its own OpenGL context, never one inherited by fork.
+        context = multiprocessing.get_context("spawn")
+        self._pool = context.Pool(workers, initializer=_init_worker, initargs=(config,))
+
+    def imap(self, jobs: Sequence[Job]) -> Iterator[str]:
+        """Write the jobs' files, yielding paths in completion order."""
+        return self._pool.imap_unordered(_run_in_worker, jobs)
+
+    def close(self) -> None:
+        self._pool.close()
+        self._pool.join()
+
+    def __enter__(self) -> LabPool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
 def run_jobs(config: CollectConfig, jobs: Sequence[Job], workers: int = 1) -> Iterator[str]:
     """Write every job's file, yielding paths as they finish (in completion order)."""
     if workers <= 1 or len(jobs) <= 1:
@@ -91,10 +114,8 @@ def run_jobs(config: CollectConfig, jobs: Sequence[Job], workers: int = 1) -> It
         for job in jobs:
             yield lab.run(job)
         return
-    # spawn: each worker makes its own OpenGL context, never one inherited by fork.
-    context = multiprocessing.get_context("spawn")
-    with context.Pool(workers, initializer=_init_worker, initargs=(config,)) as pool:
-        yield from pool.imap_unordered(_run_in_worker, jobs)
+    with LabPool(config, workers) as pool:
+        yield from pool.imap(jobs)
 
 
 def pending(jobs: Sequence[Job]) -> list[Job]:

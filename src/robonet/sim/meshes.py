@@ -24,18 +24,19 @@ def cache_dir() -> Path:
     return path
 
 
-def decimated(source: str | Path, keep: float) -> Path:
-    """Path of ``source`` simplified to about ``keep`` of its faces (binary STL, cached)."""
+def decimated(source: str | Path, keep: float, max_faces: int) -> Path:
+    """Path of ``source`` simplified to about ``keep`` of its faces and at most about
+    ``max_faces`` (binary STL, cached)."""
     source = Path(source)
     stat = source.stat()
-    key = hashlib.sha1(f"{source.resolve()}|{stat.st_size}|{stat.st_mtime_ns}|{keep}".encode())
-    target = cache_dir() / f"{source.stem}-{key.hexdigest()[:16]}.stl"
+    tag = f"{source.resolve()}|{stat.st_size}|{stat.st_mtime_ns}|{keep}|{max_faces}"
+    target = cache_dir() / f"{source.stem}-{hashlib.sha1(tag.encode()).hexdigest()[:16]}.stl"
     if not target.exists():
-        _simplify(source, target, keep)
+        _simplify(source, target, keep, max_faces)
     return target
 
 
-def _simplify(source: Path, target: Path, keep: float) -> None:
+def _simplify(source: Path, target: Path, keep: float, max_faces: int) -> None:
     import fast_simplification
     import trimesh
 
@@ -44,10 +45,11 @@ def _simplify(source: Path, target: Path, keep: float) -> None:
     # instead of many patches it must keep the borders of.
     mesh = trimesh.Trimesh(vertices=mesh.vertices, faces=mesh.faces, process=True)
     if len(mesh.faces) > _MIN_FACES:
+        kept = min(keep, max(max_faces, _MIN_FACES) / len(mesh.faces))
         points, faces = fast_simplification.simplify(
             np.asarray(mesh.vertices, dtype=np.float32),
             np.asarray(mesh.faces, dtype=np.int64),
-            target_reduction=1.0 - keep,
+            target_reduction=1.0 - kept,
         )
         if len(faces) >= 4:
             mesh = trimesh.Trimesh(vertices=points, faces=faces, process=True)
