@@ -30,6 +30,7 @@ _EXPORTS = {
     "inverse_sigmoid": "schedule",
     "flow_to_grid": "warping",
     "normalize_maps": "warping",
+    "resize": "warping",
     "sample": "warping",
     "upsample_flow": "warping",
     "warp": "warping",

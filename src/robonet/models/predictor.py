@@ -22,7 +22,7 @@ from robonet.models.compositing import composite
 from robonet.models.configs import PredictorConfig, get_config
 from robonet.models.convlstm import ConvLSTMCell, LSTMState
 from robonet.models.exceptions import ModelError
-from robonet.models.warping import flow_to_grid, normalize_maps, sample, upsample_flow
+from robonet.models.warping import flow_to_grid, normalize_maps, resize, sample, upsample_flow
 
 # Initial mask logit of the warped previous frame: the untrained model starts close to
 # copy-last-frame, the baseline it has to beat, instead of a blend with grey pixels
@@ -164,7 +164,9 @@ class VideoPredictor(nn.Module):
         )
         self._check_states(context_states, context_frames.shape[0], n)
         lstm = self._warm_up(context_frames, context_actions, context_states)
-        lstm = [(_expand(h, batch), _expand(c, batch)) for h, c in lstm]
+        # Materialised, not views: every step then sees the same strides, so a compiled step
+        # (compile_step) is not recompiled for the first one.
+        lstm = [(_materialise(h, batch), _materialise(c, batch)) for h, c in lstm]
         maps = None
         if pixel_maps is not None:
             if pixel_maps.dim() == 4:
@@ -223,8 +225,8 @@ class VideoPredictor(nn.Module):
         ground_truth_prob: float = 0.0,
     ) -> Rollout:
         """Predict one frame per action, starting from the last context frame."""
-        frame = context[:, -1]
-        maps = None if context_maps is None else context_maps[:, -1]
+        frame = context[:, -1].contiguous()
+        maps = None if context_maps is None else context_maps[:, -1].contiguous()
         frames, all_maps, all_states = [], [], []
         for t in range(actions.shape[1]):
             cond = self._condition(actions[:, t], state)
@@ -306,12 +308,9 @@ class VideoPredictor(nn.Module):
     ) -> _Transforms:
         """Heads: flows (upsampled to full size), CDNA kernels, masks, generated pixels."""
         b, c, h, w = frame.shape
-        flows = self.flow_head(features).float().unflatten(1, (self.num_flows, 2))
-        grids = flow_to_grid(upsample_flow(flows.flatten(0, 1), (h, w)))
-        pixel = F.interpolate(
-            F.leaky_relu(self.pixel_features(features), 0.2), size=(h, w), mode="bilinear",
-            align_corners=False,
-        )
+        flows = upsample_flow(self.flow_head(features).float(), (h, w))
+        grids = flow_to_grid(flows.unflatten(1, (self.num_flows, 2)).flatten(0, 1))
+        pixel = resize(F.leaky_relu(self.pixel_features(features), 0.2), (h, w))
         out = self.pixel_head(torch.cat([pixel, frame.to(pixel.dtype)], dim=1)).float()
         pooled = bottleneck.float().mean(dim=(-2, -1))
         kernels = None
@@ -341,11 +340,12 @@ class VideoPredictor(nn.Module):
         b, f = sources.shape[:2]
         # All warps of a step in one grid_sample call: sources and grids folded into the batch.
         warped = sample(sources.flatten(0, 1), tf.grids.flatten(0, 1), padding_mode)
-        candidates = [warped.unflatten(0, (b, f))]
+        # Compositing is linear: mixing each group of candidates separately saves
+        # concatenating full-size copies of all of them.
+        out = composite(warped.unflatten(0, (b, f)), tf.masks[:, :f])
         if tf.kernels is not None:
-            candidates.append(apply_cdna(previous, tf.kernels))
-        candidates.append(generated.to(warped.dtype).unsqueeze(1))
-        return composite(torch.cat(candidates, dim=1), tf.masks)
+            out = out + composite(apply_cdna(previous, tf.kernels), tf.masks[:, f:-1])
+        return torch.addcmul(out, generated.to(out.dtype), tf.masks[:, -1:])
 
     def _check_states(self, states: Tensor | None, batch: int, frames: int) -> None:
         if not self.config.use_state:
@@ -370,6 +370,15 @@ def _expand(tensor: Tensor, batch: int) -> Tensor:
         return tensor
     _check(tensor.shape[0] == 1, f"batch of {tensor.shape[0]} cannot be shared by {batch}")
     return tensor.expand(batch, *tensor.shape[1:])
+
+
+def _materialise(tensor: Tensor, batch: int) -> Tensor:
+    """:func:`_expand` copied into its own memory, keeping channels_last if it was."""
+    layout = (
+        torch.channels_last if tensor.is_contiguous(memory_format=torch.channels_last)
+        else torch.contiguous_format
+    )
+    return _expand(tensor, batch).contiguous(memory_format=layout)
 
 
 def _choose(batch: int, prob: float, device: torch.device) -> Tensor:

@@ -53,8 +53,18 @@ def normalize_maps(maps: Tensor, eps: float = 1e-8) -> Tensor:
     return maps / total.clamp_min(eps)
 
 
+def resize(images: Tensor, size: tuple[int, int]) -> Tensor:
+    """Bilinearly resize ``images`` (B, C, h, w) to ``size`` (H, W).
+
+    Done channels_last whatever the input layout: PyTorch's CPU kernel is about four times
+    faster that way for the few-channel maps resized here.
+    """
+    images = images.contiguous(memory_format=torch.channels_last)
+    return F.interpolate(images, size=size, mode="bilinear", align_corners=False)
+
+
 def upsample_flow(flow: Tensor, size: tuple[int, int]) -> Tensor:
-    """Bilinearly resize a pixel ``flow`` (B, 2, h, w) to ``size`` (H, W), rescaling its vectors."""
+    """Resize pixel flows (B, 2k, h, w), k stacked (x, y) fields, to ``size``, rescaling vectors."""
     h, w = flow.shape[-2:]
-    scale = flow.new_tensor([size[1] / w, size[0] / h]).view(1, 2, 1, 1)
-    return F.interpolate(flow, size=size, mode="bilinear", align_corners=False) * scale
+    scale = flow.new_tensor([size[1] / w, size[0] / h]).repeat(flow.shape[1] // 2)
+    return resize(flow, size) * scale.view(1, -1, 1, 1)
