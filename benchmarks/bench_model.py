@@ -153,6 +153,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
 
+    load_before = os.getloadavg()
     peaks = measure_peaks()
     print("peaks GFLOP/s: " + ", ".join(f"{k} {v:.0f}" for k, v in peaks.items()), flush=True)
     variants = ["fp32", "bf16"] + ([] if args.no_compile else ["bf16+compile"])
@@ -219,6 +220,8 @@ def main(argv: list[str] | None = None) -> int:
         "summary": summary,
         "command": " ".join([Path(sys.executable).name, *sys.argv]),
         "machine": machine(),
+        # Other work on these shared cores slows every figure; the 1-minute load says how much.
+        "load_average_1min": {"before": load_before[0], "after": os.getloadavg()[0]},
         "load": {"sequences": SEQUENCES, "horizon": HORIZON, "train_batch": TRAIN_BATCH,
                  "train_clip": TRAIN_T, "image": [H, W]},
         "configs": configs,

@@ -37,6 +37,17 @@ def moving_square_clips(
     return frames, actions, centres
 
 
+@pytest.fixture
+def one_thread():
+    """Batches this small gain little from a second thread, and on shared cores a busy
+    neighbour makes two OpenMP threads wait on each other (steps ran 50x slower)."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+@pytest.mark.usefixtures("one_thread")
 def test_tiny_model_overfits_far_below_copy_last_frame():
     torch.manual_seed(0)
     frames, actions, centres = moving_square_clips(n=6, t=8)
