@@ -17,6 +17,7 @@ from robonet.format.exceptions import RoboNetError
 _COMMAND_MODULES = [
     "robonet.format.commands",
     "robonet.catalog.commands",
+    "robonet.data.commands",
     "robonet.models.commands",
     "robonet.sim.commands",
     "robonet.demo",

@@ -4,24 +4,20 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 import pandas as pd
-from tqdm.auto import tqdm
 
 from robonet.catalog import store
 from robonet.catalog.metadata import file_row
 from robonet.format.exceptions import FormatError
+from robonet.parallel import map_progress
 
 CATALOG_TABLE = "catalog.parquet"
 BAD_TABLE = "bad.parquet"
 TAGS_TABLE = "tags.parquet"
-
-# Below this many files a process pool costs more than it saves.
-_PARALLEL_MIN_FILES = 16
-
 
 @dataclass
 class BuildStats:
@@ -42,23 +38,6 @@ def _read_one(item: tuple[str, str]) -> tuple[str, dict[str, Any] | None, str | 
         return key, None, exc.problem
     except Exception as exc:  # noqa: BLE001 - any failure of one file is that file's report
         return key, None, f"{type(exc).__name__}: {exc}"
-
-
-def _read_files(
-    items: list[tuple[str, str]], workers: int | None, progress: bool
-) -> Iterable[tuple[str, dict[str, Any] | None, str | None]]:
-    workers = workers or min(os.cpu_count() or 1, 8)
-    bar = tqdm(total=len(items), desc="catalog", unit="file", disable=not progress or not items)
-    if workers > 1 and len(items) >= _PARALLEL_MIN_FILES:
-        with ProcessPoolExecutor(workers) as pool:
-            for result in pool.map(_read_one, items, chunksize=8):
-                bar.update()
-                yield result
-    else:
-        for item in items:
-            bar.update()
-            yield _read_one(item)
-    bar.close()
 
 
 def parse_value(text: str) -> Any:
@@ -129,7 +108,7 @@ class Catalog:
         to_read = [(k, listing[k][0]) for k in listing if k not in set(keep)]
         rows: dict[str, dict[str, Any]] = {}
         bad: dict[str, dict[str, Any]] = {}
-        for key, row, reason in _read_files(to_read, workers, progress):
+        for key, row, reason in map_progress(_read_one, to_read, workers, desc="catalog", progress=progress):
             path, size, mtime = listing[key]
             stats.read_keys.append(key)
             if row is None:
@@ -180,8 +159,8 @@ class Catalog:
         return Catalog(frame, self.root, self.bad, self.stats)
 
     def __getitem__(self, key: Any) -> Any:
-        if isinstance(key, pd.Series) and key.dtype == bool:
-            return self._subset(self._frame[key])
+        if isinstance(key, pd.Series | np.ndarray | list) and np.asarray(key).dtype == bool:
+            return self._subset(self._frame[np.asarray(key)])
         return self._frame[key]
 
     def __getattr__(self, name: str) -> Any:

@@ -26,15 +26,18 @@ def _interpolation(src_hw: tuple[int, int], dst_hw: tuple[int, int]) -> str:
 def _to_array(frame: av.VideoFrame, size: tuple[int, int] | None, swap: bool) -> np.ndarray:
     # Swapping R and B inside the conversion costs nothing; flipping the array afterwards
     # costs a full copy.
+    # threads=1: swscale's own thread pool survives in a cached context and deadlocks a
+    # process forked afterwards (every DataLoader worker); at these sizes it buys nothing.
     pix = "bgr24" if swap else "rgb24"
     if size is None or (frame.height, frame.width) == tuple(size):
-        return frame.to_ndarray(format=pix)
+        return frame.to_ndarray(format=pix, threads=1)
     height, width = size
     return frame.to_ndarray(
         width=width,
         height=height,
         format=pix,
         interpolation=_interpolation((frame.height, frame.width), (height, width)),
+        threads=1,
     )
 
 

@@ -1,0 +1,136 @@
+"""A decoded-frame cache: every camera of every trajectory at the training resolution.
+
+One memory-mapped ``frames.npy`` of shape (total frames, H, W, 3) uint8 and an index that
+maps (sha256, camera) to a run of rows. Built once, in parallel, with a progress bar;
+keyed by content hash, so a changed file misses the cache instead of reading stale frames.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from robonet.catalog.catalog import Catalog
+from robonet.format.hdf5 import TrajectoryFile, is_url
+from robonet.parallel import map_progress
+
+FRAMES = "frames.npy"
+INDEX = "index.parquet"
+INFO = "info.json"
+
+
+def default_cache_dir(root: str, img_size: tuple[int, int]) -> Path:
+    """``<root>/.robonet/cache-HxW`` for local collections; a user cache dir for URLs."""
+    name = f"cache-{img_size[0]}x{img_size[1]}"
+    if is_url(root):
+        base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "robonet"
+        return base / root.replace("://", "_").replace("/", "_") / name
+    return Path(root) / ".robonet" / name
+
+
+def _fill(job: tuple[str, str, list[tuple[int, int, int]], tuple[int, int], int]) -> str | None:
+    frames_path, path, runs, img_size, total = job
+    out = np.lib.format.open_memmap(frames_path, mode="r+")
+    try:
+        with TrajectoryFile(path) as f:
+            for cam, offset, length in runs:
+                out[offset : offset + length] = f.frames(cam, 0, length, size=img_size)
+    except Exception as exc:  # noqa: BLE001 - reported per file, the rest of the cache is built
+        return f"{path}: {exc}"
+    finally:
+        out.flush()
+        del out
+    return None
+
+
+class FrameCache:
+    """Frames at one resolution for a set of trajectories, memory-mapped read-only."""
+
+    def __init__(self, directory: str | os.PathLike):
+        self.directory = Path(directory)
+        info = json.loads((self.directory / INFO).read_text())
+        self.img_size: tuple[int, int] = tuple(info["img_size"])  # type: ignore[assignment]
+        index = pd.read_parquet(self.directory / INDEX)
+        self._runs = {(sha, int(cam)): (int(o), int(n)) for sha, cam, o, n in
+                      zip(index["sha256"], index["cam"], index["offset"], index["length"], strict=True)}
+        self._frames: np.ndarray | None = None  # opened lazily: once per worker process
+
+    @property
+    def frames(self) -> np.ndarray:
+        if self._frames is None:
+            self._frames = np.load(self.directory / FRAMES, mmap_mode="r")
+        return self._frames
+
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "_frames": None}
+
+    def __len__(self) -> int:
+        return len(self._runs)
+
+    def __contains__(self, key: tuple[str, int]) -> bool:
+        return key in self._runs
+
+    def get(self, sha256: str, cam: int, start: int, stop: int) -> np.ndarray | None:
+        """Frames start:stop of one camera, or None when the cache does not hold them."""
+        run = self._runs.get((sha256, cam))
+        if run is None or stop > run[1]:
+            return None
+        return np.asarray(self.frames[run[0] + start : run[0] + stop])
+
+    @classmethod
+    def build(
+        cls,
+        catalog: Catalog,
+        img_size: tuple[int, int] = (48, 64),
+        directory: str | os.PathLike | None = None,
+        workers: int | None = None,
+        progress: bool = True,
+    ) -> FrameCache:
+        """Decode every camera of every trajectory in ``catalog`` at ``img_size`` into a cache.
+
+        The cache appears complete or not at all (built in a temporary folder, then renamed).
+        Files that fail to decode are left out and listed in ``info.json`` under ``failed``.
+        """
+        if directory is None:
+            if catalog.root is None:
+                raise ValueError("catalog has no root: pass the cache directory")
+            directory = default_cache_dir(catalog.root, img_size)
+        directory = Path(directory)
+        frame = catalog.frame.drop_duplicates("sha256")
+        runs, jobs, offset = [], [], 0
+        for sha, path, ncam, img_T in zip(frame["sha256"], frame["path"], frame["ncam"], frame["img_T"], strict=True):
+            file_runs = []
+            for cam in range(int(ncam)):
+                file_runs.append((cam, offset, int(img_T)))
+                runs.append({"sha256": sha, "cam": cam, "offset": offset, "length": int(img_T)})
+                offset += int(img_T)
+            jobs.append((path, file_runs))
+        directory.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
+        try:
+            frames_path = str(tmp / FRAMES)
+            mm = np.lib.format.open_memmap(frames_path, mode="w+", dtype=np.uint8, shape=(offset, *img_size, 3))
+            del mm
+            payload = [(frames_path, path, file_runs, img_size, offset) for path, file_runs in jobs]
+            desc = f"cache {img_size[0]}x{img_size[1]}"
+            results = map_progress(_fill, payload, workers, desc=desc, unit="traj", progress=progress, min_items=2)
+            failed = [error for error in results if error]
+            failed_paths = {e.split(": ", 1)[0] for e in failed}
+            bad_shas = set(frame.loc[frame["path"].isin(failed_paths), "sha256"])
+            index = pd.DataFrame([r for r in runs if r["sha256"] not in bad_shas])
+            index.to_parquet(tmp / INDEX)
+            (tmp / INFO).write_text(json.dumps({"img_size": list(img_size), "frames": offset,
+                                                "trajectories": len(frame) - len(bad_shas), "failed": failed}))
+            if directory.exists():
+                shutil.rmtree(directory)
+            os.replace(tmp, directory)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        return cls(directory)

@@ -1,0 +1,32 @@
+"""``robonet cache build``: decode a collection once at the training resolution."""
+
+from __future__ import annotations
+
+import argparse
+
+from robonet.catalog.catalog import Catalog
+from robonet.data.cache import FrameCache
+from robonet.data.config import parse_size
+
+
+def _cache_build(args: argparse.Namespace) -> int:
+    cat = Catalog.build(args.root, progress=not args.quiet)
+    if args.where:
+        cat = cat.query(args.where)
+    cache = FrameCache.build(cat, parse_size(args.img_size), args.out, workers=args.workers,
+                             progress=not args.quiet)
+    print(f"cached {len(cache)} camera streams of {len(cat)} trajectories at {args.img_size} in {cache.directory}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("cache", help="decoded-frame caches for training")
+    cache_sub = p.add_subparsers(dest="cache_command", required=True, metavar="ACTION")
+    b = cache_sub.add_parser("build", help="decode every camera at the training size into a memory-mapped cache")
+    b.add_argument("root", help="collection directory or fsspec URL")
+    b.add_argument("--img-size", default="48x64", help="H x W (default 48x64)")
+    b.add_argument("--where", default=None, help="catalog query selecting the trajectories")
+    b.add_argument("--out", default=None, help="cache directory (default <root>/.robonet/cache-HxW)")
+    b.add_argument("--workers", type=int, default=None)
+    b.add_argument("--quiet", action="store_true")
+    b.set_defaults(func=_cache_build)

@@ -1,0 +1,44 @@
+"""Run one function over many files in worker processes, with a progress bar."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from typing import TypeVar
+
+from tqdm.auto import tqdm
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+# Below this many items a process pool costs more than it saves.
+PARALLEL_MIN_ITEMS = 16
+
+
+def map_progress(fn: Callable[[T], R], items: Sequence[T], workers: int | None = None, desc: str = "",
+                 unit: str = "file", progress: bool = True, min_items: int = PARALLEL_MIN_ITEMS) -> Iterator[R]:
+    """``fn`` over ``items`` in order, in up to ``workers`` processes (default: the cores).
+
+    ``fn`` must be a module-level function. Workers come from a forkserver: forking a
+    process that holds open HDF5 files or torch's thread pool can hang.
+    """
+    workers = workers or min(os.cpu_count() or 1, 8)
+    bar = tqdm(total=len(items), desc=desc, unit=unit, disable=not progress or not items)
+    try:
+        if workers > 1 and len(items) >= min_items:
+            context = multiprocessing.get_context("forkserver")
+            # Import fn's module once in the server, not once per worker.
+            context.set_forkserver_preload([fn.__module__])
+            with ProcessPoolExecutor(workers, mp_context=context) as pool:
+                for result in pool.map(fn, items, chunksize=max(1, min(8, len(items) // (4 * workers)))):
+                    bar.update()
+                    yield result
+        else:
+            for item in items:
+                result = fn(item)
+                bar.update()
+                yield result
+    finally:
+        bar.close()
