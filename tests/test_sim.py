@@ -127,7 +127,7 @@ def test_object_pixels_lie_in_their_annotation_boxes():
     assert boxes.shape == (3, 4, 2, 2)
     renderer = robot.renderer
     renderer.enable_segmentation_rendering()
-    checked = 0
+    ratios = []
     try:
         for c, cam in enumerate(robot.scene.cameras[:3]):
             renderer.update_scene(robot.data, camera=int(cam), scene_option=robot._option)
@@ -140,11 +140,13 @@ def test_object_pixels_lie_in_their_annotation_boxes():
                 assert x0 - 1 <= cols.min() and cols.max() <= x1 + 1
                 assert y0 - 1 <= rows.min() and rows.max() <= y1 + 1
                 pixel_area = (np.ptp(cols) + 1) * (np.ptp(rows) + 1)
-                assert (x1 - x0 + 1) * (y1 - y0 + 1) < 6 * pixel_area + 30
-                checked += 1
+                ratios.append((x1 - x0 + 1) * (y1 - y0 + 1) / pixel_area)
     finally:
         renderer.disable_segmentation_rendering()
-    assert checked >= 6
+    assert len(ratios) >= 6
+    # Boxes bound the whole object, so a partly hidden one has a larger box than pixels;
+    # typically they are tight.
+    assert np.median(ratios) < 3, ratios
 
 
 def test_trajectory_round_trip_at_96x128(tmp_path, panda):

@@ -15,6 +15,7 @@ import numpy as np
 
 from robonet.collect import Bounds, Robot
 from robonet.sim.annotate import bounding_boxes, camera_matrix
+from robonet.sim.exceptions import SimError
 from robonet.sim.kinematics import frame_yaw, solve_ik, yaw_quat
 from robonet.sim.randomize import SceneRandomization, SceneSample, apply
 from robonet.sim.robots import robot_spec
@@ -90,7 +91,12 @@ class SimRobot(Robot):
     def renderer(self) -> mujoco.Renderer:
         if self._renderer is None:
             height, width = self.config.image_size
-            self._renderer = mujoco.Renderer(self.model, height, width)
+            try:
+                self._renderer = mujoco.Renderer(self.model, height, width)
+            except mujoco.FatalError as exc:
+                raise SimError(
+                    f"no headless OpenGL context ({exc}): set MUJOCO_GL=egl or osmesa before "
+                    "anything imports mujoco (importing robonet.sim first does it)") from exc
         return self._renderer
 
     def close(self) -> None:

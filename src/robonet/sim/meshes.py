@@ -14,6 +14,7 @@ import numpy as np
 
 # Meshes smaller than this are cheap already; simplifying them only risks holes.
 _MIN_FACES = 400
+_GRID = 150  # well under a pixel at 128 px for a link seen whole
 
 
 def cache_dir() -> Path:
@@ -29,7 +30,7 @@ def decimated(source: str | Path, keep: float, max_faces: int) -> Path:
     ``max_faces`` (binary STL, cached)."""
     source = Path(source)
     stat = source.stat()
-    tag = f"{source.resolve()}|{stat.st_size}|{stat.st_mtime_ns}|{keep}|{max_faces}"
+    tag = f"{source.resolve()}|{stat.st_size}|{stat.st_mtime_ns}|{keep}|{max_faces}|{_GRID}"
     target = cache_dir() / f"{source.stem}-{hashlib.sha1(tag.encode()).hexdigest()[:16]}.stl"
     if not target.exists():
         _simplify(source, target, keep, max_faces)
@@ -41,15 +42,20 @@ def _simplify(source: Path, target: Path, keep: float, max_faces: int) -> None:
     import trimesh
 
     mesh = trimesh.load(source, force="mesh", process=False)
-    # UV and normal seams split vertices; merged, the simplifier sees one closed surface
-    # instead of many patches it must keep the borders of.
-    mesh = trimesh.Trimesh(vertices=mesh.vertices, faces=mesh.faces, process=True)
+    # Seams and cracks split vertices, and the simplifier keeps every border it sees (the
+    # iiwa's links stop at 11k faces); snapping vertices to a grid of 1/_GRID of the
+    # mesh's size first closes them.
     if len(mesh.faces) > _MIN_FACES:
-        kept = min(keep, max(max_faces, _MIN_FACES) / len(mesh.faces))
+        target_faces = max(min(keep * len(mesh.faces), max_faces), _MIN_FACES)
+        step = max(float(np.max(mesh.extents)), 1e-9) / _GRID
+        mesh = trimesh.Trimesh(vertices=np.round(mesh.vertices / step) * step,
+                               faces=mesh.faces, process=True)
+        mesh.update_faces(mesh.nondegenerate_faces())
+        mesh.remove_unreferenced_vertices()
         points, faces = fast_simplification.simplify(
             np.asarray(mesh.vertices, dtype=np.float32),
             np.asarray(mesh.faces, dtype=np.int64),
-            target_reduction=1.0 - kept,
+            target_reduction=max(0.0, 1.0 - target_faces / len(mesh.faces)),
         )
         if len(faces) >= 4:
             mesh = trimesh.Trimesh(vertices=points, faces=faces, process=True)

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 from robonet.sim.cameras import NAMED_CAMERAS, CameraConfig, random_camera
-from robonet.sim.scene import MAX_CAMERAS, MAX_OBJECTS, N_SURFACES, Scene
+from robonet.sim.scene import MAX_CAMERAS, MAX_OBJECTS, N_LIGHTS, N_SURFACES, Scene
 
 SHAPES = {
     "box": mujoco.mjtGeom.mjGEOM_BOX,
@@ -59,8 +59,9 @@ class SceneSample:
     table_rgba: tuple[float, ...]
     wall_material: int
     wall_rgba: tuple[float, ...]
-    lights: tuple[tuple[np.ndarray, np.ndarray, float], ...]  # (pos, dir, intensity)
+    lights: tuple[tuple[np.ndarray, np.ndarray, tuple[float, float, float]], ...]  # pos, dir, rgb
     ambient: float
+    headlight: float
     objects: tuple[ObjectSample, ...]
     cameras: tuple[CameraConfig, ...]
 
@@ -89,15 +90,17 @@ class SceneRandomization:
                workspace_high: np.ndarray) -> SceneSample:
         tint = lambda: tuple(rng.uniform(0.55, 1.0, 3)) + (1.0,)  # noqa: E731
         lights = []
-        for _ in range(3):
+        for _ in range(N_LIGHTS):
             pos = np.array([rng.uniform(-1.5, 1.5), rng.uniform(-1.5, 1.5), rng.uniform(1.2, 3)])
             aim = np.array([rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), 0.0]) - pos
-            lights.append((pos, aim / np.linalg.norm(aim), float(rng.uniform(0.15, 0.5))))
+            colour = rng.uniform(0.3, 0.7) * rng.uniform(0.8, 1.0, 3)  # warm to cool whites
+            lights.append((pos, aim / np.linalg.norm(aim), tuple(float(c) for c in colour)))
         n_obj = int(rng.integers(self.n_objects[0], self.n_objects[1] + 1))
         return SceneSample(
             table_material=int(rng.integers(N_SURFACES)), table_rgba=tint(),
             wall_material=int(rng.integers(N_SURFACES)), wall_rgba=tint(),
             lights=tuple(lights), ambient=float(rng.uniform(0.1, 0.35)),
+            headlight=float(rng.uniform(0.2, 0.45)),
             objects=_objects(rng, min(n_obj, MAX_OBJECTS), workspace_low, workspace_high),
             cameras=self._cameras(rng),
         )
@@ -194,13 +197,13 @@ def _dress(scene: Scene, sample: SceneSample) -> None:
         material = (sample.wall_material + i) % N_SURFACES
         model.geom_matid[geom] = scene.surface_materials[material]
         model.geom_rgba[geom] = sample.wall_rgba
-    for light, (pos, direction, intensity) in zip(scene.lights, sample.lights, strict=True):
+    for light, (pos, direction, colour) in zip(scene.lights, sample.lights, strict=True):
         model.light_pos[light] = pos
         model.light_dir[light] = direction
-        model.light_diffuse[light] = intensity
+        model.light_diffuse[light] = colour
         model.light_specular[light] = 0.1
     model.vis.headlight.ambient[:] = sample.ambient
-    model.vis.headlight.diffuse[:] = 0.3
+    model.vis.headlight.diffuse[:] = sample.headlight
     for slot in range(MAX_OBJECTS):
         body, geom = scene.object_bodies[slot], scene.object_geoms[slot]
         if slot >= len(sample.objects):

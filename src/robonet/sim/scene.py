@@ -18,6 +18,9 @@ from robonet.sim.robots import RobotSpec
 
 MAX_OBJECTS = 4
 MAX_CAMERAS = 5
+# Each light costs about a tenth of a frame on the CPU rasteriser; one random light plus
+# the random headlight still varies direction, colour and contrast.
+N_LIGHTS = 1
 N_SURFACES = 8  # table/wall materials the randomiser chooses from
 TABLE_HALF = (0.45, 0.6, 0.03)
 TIMESTEP = 0.002
@@ -115,7 +118,7 @@ def _add_world(spec: mujoco.MjSpec) -> None:
                        material=f"surface{i + 1}", contype=0, conaffinity=0)
     world.add_geom(name="pedestal", type=mujoco.mjtGeom.mjGEOM_BOX, size=(0.08, 0.08, 0.3),
                    pos=(-1, 0, -0.4), rgba=(0.2, 0.2, 0.22, 1), contype=0, conaffinity=0)
-    for i in range(3):
+    for i in range(N_LIGHTS):
         world.add_light(name=f"light{i}", pos=(0, 0, 2), dir=(0, 0, -1), castshadow=False)
     for i in range(MAX_OBJECTS):
         body = world.add_body(name=f"obj{i}", pos=(3 + i, 0, 0.5))
@@ -183,7 +186,7 @@ def _index(spec: mujoco.MjSpec, model: mujoco.MjModel, robot: RobotSpec,
         wall_geoms=_ids(model, mujoco.mjtObj.mjOBJ_GEOM, [f"wall{i}" for i in range(3)]),
         surface_materials=_ids(model, mujoco.mjtObj.mjOBJ_MATERIAL,
                                [f"surface{i}" for i in range(N_SURFACES)]),
-        lights=_ids(model, mujoco.mjtObj.mjOBJ_LIGHT, [f"light{i}" for i in range(3)]),
+        lights=_ids(model, mujoco.mjtObj.mjOBJ_LIGHT, [f"light{i}" for i in range(N_LIGHTS)]),
         pedestal_geom=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "pedestal"),
         base_body=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "base"),
     )
