@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
 
 # The robot list is repeated here (and checked against the registry in the tests) so the
 # CLI starts without importing MuJoCo.
@@ -18,12 +17,24 @@ def _size(text: str) -> tuple[int, int]:
     return height, width
 
 
+def _cams(text: str) -> tuple[int, int]:
+    low, _, high = text.partition("-")
+    try:
+        bounds = int(low), int(high or low)
+    except ValueError:
+        bounds = (0, 0)
+    if not 1 <= bounds[0] <= bounds[1] <= 5:
+        raise argparse.ArgumentTypeError(f"expected N or MIN-MAX within 1-5, got {text!r}")
+    return bounds
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("collect", help="collect simulated trajectories (MuJoCo)")
     p.add_argument("--robot", default="panda", choices=(*ROBOT_NAMES, "all"),
                    help="which arm; 'all' collects --n per robot for a mixed lab")
     p.add_argument("--n", type=int, default=10, help="trajectories per robot")
-    p.add_argument("--cams", default="1", help="cameras per trajectory: N or MIN-MAX (1-5)")
+    p.add_argument("--cams", type=_cams, default=(1, 1),
+                   help="cameras per trajectory: N or MIN-MAX (1-5)")
     p.add_argument("--cameras", choices=("named", "random"), default="named",
                    help="draw viewpoints from the 120 named ones or make free random ones")
     p.add_argument("--size", type=_size, default=(96, 128), help="frame size HxW")
@@ -35,23 +46,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _collect(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
+    from robonet.sim.dataset import collect_dataset
 
-    from robonet.sim.dataset import CollectConfig, pending, run_jobs
-    from robonet.sim.randomize import SceneRandomization
-
-    low, _, high = args.cams.partition("-")
-    cams = (int(low), int(high or low))
     robots = ROBOT_NAMES if args.robot == "all" else (args.robot,)
-    config = CollectConfig(
-        robots=robots, n_per_robot=args.n, seed=args.seed, steps=args.steps,
-        image_size=args.size,
-        randomization=replace(SceneRandomization(), n_cams=cams, cameras=args.cameras))
-    jobs = config.jobs(args.out)
-    todo = pending(jobs)
-    skipped = len(jobs) - len(todo)
-    with tqdm(total=len(jobs), initial=skipped, unit="traj", desc="collect") as bar:
-        for _ in run_jobs(config, todo, args.workers):
-            bar.update()
-    print(f"{len(jobs)} trajectories in {args.out} ({skipped} already there)")
+    paths = collect_dataset(args.out, robots=robots, n_per_robot=args.n, seed=args.seed,
+                            workers=args.workers, cams=args.cams,
+                            cameras=args.cameras, image_size=args.size, steps=args.steps,
+                            progress=True)
+    print(f"{len(paths)} trajectories in {args.out}")
     return 0

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from robonet.collect import Policy, RecordConfig, default_policy, record
 from robonet.sim.env import SimConfig, SimRobot
@@ -125,17 +126,24 @@ def pending(jobs: Sequence[Job]) -> list[Job]:
 
 def collect_dataset(out_dir: str | os.PathLike, robots: Sequence[str] = ("panda",),
                     n_per_robot: int = 10, seed: int = 0, workers: int = 1,
-                    cams: int = 1, image_size: tuple[int, int] = (96, 128),
-                    steps: int = 30) -> list[str]:
+                    cams: int | tuple[int, int] = 1, cameras: str = "named",
+                    image_size: tuple[int, int] = (96, 128), steps: int = 30,
+                    progress: bool = False) -> list[str]:
     """Write ``n_per_robot`` trajectories per robot into ``out_dir``; return all paths.
 
-    Files already there are kept (a rerun resumes); the same arguments always give the
-    same trajectories. ``robots`` may name any of :data:`robonet.sim.ROBOTS`.
+    ``cams`` is a count or a (min, max) range per trajectory; ``cameras`` is "named" (the
+    120 fixed viewpoints) or "random". Files already there are kept (a rerun resumes); the
+    same arguments always give the same trajectories, whatever ``workers`` is.
     """
+    n_cams = (cams, cams) if isinstance(cams, int) else tuple(cams)
     config = CollectConfig(robots=tuple(robots), n_per_robot=n_per_robot, seed=seed,
                            steps=steps, image_size=image_size,
-                           randomization=replace(SceneRandomization(), n_cams=(cams, cams)))
+                           randomization=replace(SceneRandomization(), n_cams=n_cams,
+                                                 cameras=cameras))
     jobs = config.jobs(out_dir)
-    for _ in run_jobs(config, pending(jobs), workers):
-        pass
+    todo = pending(jobs)
+    with tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit="traj", desc="collect",
+              disable=not progress) as bar:
+        for _ in run_jobs(config, todo, workers):
+            bar.update()
     return [job.path for job in jobs]

@@ -29,12 +29,13 @@ def rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
 
 
 def solve_ik(model: mujoco.MjModel, data: mujoco.MjData, body: int, qpos_adr: np.ndarray,
-             dof_adr: np.ndarray, pos: np.ndarray, yaw: float, iterations: int = 150,
+             dof_adr: np.ndarray, pos: np.ndarray, yaw: float, iterations: int = 40,
              damping: float = 0.05) -> float:
     """Move ``data.qpos[qpos_adr]`` so ``body`` reaches (pos, level frame at yaw).
 
     Damped least squares with a pull towards the current posture in the null space;
-    returns the remaining position error in metres.
+    returns the remaining position error in metres. The two terms settle within about 30
+    iterations at under a millimetre, which the tool weld then removes.
     """
     target = np.zeros(9)
     mujoco.mju_quat2Mat(target, yaw_quat(yaw))
