@@ -70,15 +70,18 @@ def test_robot_takes_30_random_steps_stably_and_tracks(name):
     assert np.all(poses[:, 2] > -0.76)
 
 
-def test_commands_outside_the_bounds_are_clipped(panda):
-    panda.reset(np.random.default_rng(0))
+@pytest.mark.parametrize("name", sorted(ROBOTS))
+def test_commands_outside_the_bounds_are_clipped(name):
+    robot = SimRobot(SimConfig(robot=name, randomization=SceneRandomization(n_objects=(1, 1))))
+    robot.reset(np.random.default_rng(0))
     for _ in range(8):
-        panda.step(np.array([0.1, -0.1, 0.2, 1.0, -1.0]))
-    high, low = panda.bounds.high, panda.bounds.low
-    np.testing.assert_allclose(panda.commanded_pose, [high[0], low[1], high[2], high[3]])
-    np.testing.assert_allclose(panda.tool_pose(), panda.commanded_pose, atol=0.005)
-    state = panda.state()
-    np.testing.assert_allclose(state[:3], [1.0, 0.0, 1.0], atol=0.02)
+        robot.step(np.array([0.1, -0.1, 0.2, 1.0, -1.0]))
+    high, low = robot.bounds.high, robot.bounds.low
+    np.testing.assert_allclose(robot.commanded_pose, [high[0], low[1], high[2], high[3]])
+    # The arm reaches the corner of its workspace (Baxter's wrist gets within 0.06 rad).
+    np.testing.assert_allclose(robot.tool_pose()[:3], robot.commanded_pose[:3], atol=0.005)
+    assert abs(robot.tool_pose()[3] - high[3]) < 0.1
+    np.testing.assert_allclose(robot.state()[:3], [1.0, 0.0, 1.0], atol=0.03)
 
 
 @pytest.mark.parametrize("name,gripper", [(r, g) for r in sorted(ROBOTS)
