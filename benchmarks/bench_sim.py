@@ -87,7 +87,8 @@ def main() -> None:
     parser.add_argument("--robosuite-python", help="python of an env with robosuite 1.5.2")
     args = parser.parse_args()
     robots = tuple(args.robots)
-    detail: dict = {"steps_per_traj": STEPS, "robots": {}}
+    detail: dict = {"steps_per_traj": STEPS, "robots": {},
+                    "load_average_at_start": os.getloadavg()}
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
@@ -106,6 +107,7 @@ def main() -> None:
         with LabPool(mixed, 2) as pool:
             list(pool.imap(mixed.jobs(out / "mixed")))
         elapsed = time.perf_counter() - start
+    detail["load_average_at_end"] = os.getloadavg()
     n_mixed = args.mixed * len(robots)
     seconds_per_1000 = elapsed / n_mixed * 1000
     detail["mixed_lab"] = {"trajectories": n_mixed, "seconds": elapsed,

@@ -62,8 +62,8 @@ class SimRobot(Robot):
         self.data = mujoco.MjData(self.model)
         self.substeps = max(1, round(self.config.control_dt / self.model.opt.timestep))
         self._place_base()
-        self._option = mujoco.MjvOption()
-        self._option.sitegroup[:] = 0  # robosuite's marker sites are not part of the robot
+        self.scene_option = mujoco.MjvOption()  # what the cameras draw
+        self.scene_option.sitegroup[:] = 0  # robosuite's marker sites are not part of the robot
         self._renderer: mujoco.Renderer | None = None
         self.sample: SceneSample | None = None
         self._target_yaw = 0.0
@@ -150,7 +150,7 @@ class SimRobot(Robot):
         renderer = self.renderer
         frames = []
         for cam in self.scene.cameras[: len(self.sample.cameras)]:
-            renderer.update_scene(self.data, camera=int(cam), scene_option=self._option)
+            renderer.update_scene(self.data, camera=int(cam), scene_option=self.scene_option)
             frames.append(renderer.render())
         return frames
 
