@@ -149,6 +149,13 @@ def test_cache_gives_the_same_frames_as_decoding(sample_catalog, tmp_path):
         a, b = direct[i], cached[i]
         assert a["start"] == b["start"]
         torch.testing.assert_close(a["images"], b["images"], rtol=0, atol=0)
+        torch.testing.assert_close(a["actions"], b["actions"], rtol=0, atol=0)
+        torch.testing.assert_close(a["states"], b["states"], rtol=0, atol=0)
+    # A cached sample reads no trajectory file at all.
+    expected = cached[3]
+    for path in sample_catalog.files:
+        Path(path).unlink()
+    torch.testing.assert_close(RoboNetDataset(sample_catalog, config, cache=cache)[3]["images"], expected["images"])
     with pytest.raises(ValueError, match="cache holds"):
         RoboNetDataset(sample_catalog, LoaderConfig(img_size=(24, 32)), cache=cache)
 

@@ -1,7 +1,8 @@
 """A decoded-frame cache: every camera of every trajectory at the training resolution.
 
 One memory-mapped ``frames.npy`` of shape (total frames, H, W, 3) uint8 and an index that
-maps (sha256, camera) to a run of rows. Built once, in parallel, with a progress bar;
+maps (sha256, camera) to a run of rows, plus every file's raw states and actions, so a
+cached sample touches no HDF5 file at all. Built once, in parallel, with a progress bar;
 keyed by content hash, so a changed file misses the cache instead of reading stale frames.
 """
 
@@ -22,6 +23,7 @@ from robonet.parallel import map_progress
 
 FRAMES = "frames.npy"
 INDEX = "index.parquet"
+ARRAYS = "arrays.npz"
 INFO = "info.json"
 
 
@@ -34,19 +36,20 @@ def default_cache_dir(root: str, img_size: tuple[int, int]) -> Path:
     return Path(root) / ".robonet" / name
 
 
-def _fill(job: tuple[str, str, list[tuple[int, int, int]], tuple[int, int], int]) -> str | None:
-    frames_path, path, runs, img_size, total = job
+def _fill(job: tuple[str, str, list[tuple[int, int, int]], tuple[int, int]]):
+    """Decode one file into its rows of the cache; return (error, states, actions)."""
+    frames_path, path, runs, img_size = job
     out = np.lib.format.open_memmap(frames_path, mode="r+")
     try:
         with TrajectoryFile(path) as f:
             for cam, offset, length in runs:
                 out[offset : offset + length] = f.frames(cam, 0, length, size=img_size)
+            return None, f.states, f.actions
     except Exception as exc:  # noqa: BLE001 - reported per file, the rest of the cache is built
-        return f"{path}: {exc}"
+        return f"{path}: {exc}", None, None
     finally:
         out.flush()
         del out
-    return None
 
 
 class FrameCache:
@@ -59,6 +62,8 @@ class FrameCache:
         index = pd.read_parquet(self.directory / INDEX)
         self._runs = {(sha, int(cam)): (int(o), int(n)) for sha, cam, o, n in
                       zip(index["sha256"], index["cam"], index["offset"], index["length"], strict=True)}
+        with np.load(self.directory / ARRAYS) as arrays:
+            self._arrays = {key: arrays[key] for key in arrays.files}
         self._frames: np.ndarray | None = None  # opened lazily: once per worker process
 
     @property
@@ -82,6 +87,11 @@ class FrameCache:
         if run is None or stop > run[1]:
             return None
         return np.asarray(self.frames[run[0] + start : run[0] + stop])
+
+    def arrays(self, sha256: str) -> tuple[np.ndarray, np.ndarray] | None:
+        """The file's raw (states, actions), or None when the cache does not hold them."""
+        states = self._arrays.get(f"{sha256}/states")
+        return None if states is None else (states, self._arrays[f"{sha256}/actions"])
 
     @classmethod
     def build(
@@ -117,12 +127,17 @@ class FrameCache:
             frames_path = str(tmp / FRAMES)
             mm = np.lib.format.open_memmap(frames_path, mode="w+", dtype=np.uint8, shape=(offset, *img_size, 3))
             del mm
-            payload = [(frames_path, path, file_runs, img_size, offset) for path, file_runs in jobs]
+            payload = [(frames_path, path, file_runs, img_size) for path, file_runs in jobs]
             desc = f"cache {img_size[0]}x{img_size[1]}"
+            failed, bad_shas, arrays = [], set(), {}
             results = map_progress(_fill, payload, workers, desc=desc, unit="traj", progress=progress, min_items=2)
-            failed = [error for error in results if error]
-            failed_paths = {e.split(": ", 1)[0] for e in failed}
-            bad_shas = set(frame.loc[frame["path"].isin(failed_paths), "sha256"])
+            for sha, (error, states, actions) in zip(frame["sha256"], results, strict=True):
+                if error:
+                    failed.append(error)
+                    bad_shas.add(sha)
+                else:
+                    arrays[f"{sha}/states"], arrays[f"{sha}/actions"] = states, actions
+            np.savez(tmp / ARRAYS, **arrays)
             index = pd.DataFrame([r for r in runs if r["sha256"] not in bad_shas])
             index.to_parquet(tmp / INDEX)
             (tmp / INFO).write_text(json.dumps({"img_size": list(img_size), "frames": offset,

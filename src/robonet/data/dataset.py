@@ -92,8 +92,11 @@ class RoboNetDataset(Dataset):
     def arrays(self, index: int) -> tuple[np.ndarray, np.ndarray]:
         """Full-length (actions, states) of one file, at the target dimensions."""
         row = self.rows[index]
-        f = self._file(row["path"])
-        states, actions = f.states.astype(np.float64), f.actions.astype(np.float64)
+        cached = None if self.cache is None else self.cache.arrays(row["sha256"])
+        if cached is None:
+            f = self._file(row["path"])
+            cached = f.states, f.actions
+        states, actions = cached[0].astype(np.float64), cached[1].astype(np.float64)
         return fit_actions(actions, states, row, self.config, row["path"]), fit_states(states, self.config, row["path"])
 
     def __getitem__(self, index: int) -> dict[str, Any]:
