@@ -34,7 +34,8 @@ def median_time(fn: Callable[[], object], repeat: int, warmup: int = 1) -> float
 def machine() -> dict:
     cpu = ""
     with contextlib.suppress(OSError, StopIteration):
-        cpu = next(line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name"))
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+        cpu = next(line.split(":", 1)[1].strip() for line in lines if line.startswith("model name"))
     return {"cpu": cpu or platform.processor(), "cores": os.cpu_count(), "python": sys.version.split()[0],
             "platform": platform.platform()}
 
