@@ -3,11 +3,15 @@ rendering, annotations, determinism and state save/restore."""
 
 from __future__ import annotations
 
+import importlib.util
+
 import numpy as np
 import pytest
 
 # Through robonet.sim, so that MUJOCO_GL is set before MuJoCo loads.
 pytest.importorskip("robonet.sim.env")
+if importlib.util.find_spec("robosuite") is None:  # its model files, not its code
+    pytest.skip("needs: pip install --no-deps robosuite==1.5.2", allow_module_level=True)
 
 import mujoco  # noqa: E402
 
@@ -133,7 +137,7 @@ def test_object_pixels_lie_in_their_annotation_boxes():
     ratios = []
     try:
         for c, cam in enumerate(robot.scene.cameras[:3]):
-            renderer.update_scene(robot.data, camera=int(cam), scene_option=robot._option)
+            renderer.update_scene(robot.data, camera=int(cam), scene_option=robot.scene_option)
             ids = renderer.render()[..., 0]
             for k, geom in enumerate(robot.scene.object_geoms[:4]):
                 rows, cols = np.nonzero(ids == geom)

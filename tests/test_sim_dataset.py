@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 
 import numpy as np
 import pytest
 
 pytest.importorskip("robonet.sim.env")  # sets MUJOCO_GL before MuJoCo loads
+if importlib.util.find_spec("robosuite") is None:  # its model files, not its code
+    pytest.skip("needs: pip install --no-deps robosuite==1.5.2", allow_module_level=True)
 
 import robonet  # noqa: E402
 from robonet.catalog import Catalog  # noqa: E402
