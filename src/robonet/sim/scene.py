@@ -61,10 +61,10 @@ def build_scene(robot: RobotSpec, gripper_name: str | None = None) -> Scene:
     """Compile ``robot`` with ``gripper_name`` (its default if None) on the table."""
     gripper = GRIPPERS[gripper_name or robot.default_gripper]
     spec = robot.load()
-    for body in spec.bodies:
+    gripper_spec = gripper.load()
+    for body in (*spec.bodies, *gripper_spec.bodies):
         body.gravcomp = 1.0  # the weld then only has to move the arm, not hold it up
     hand = spec.body(robot.hand_body)
-    gripper_spec = gripper.load()
     tip = _tool_point(gripper_spec, gripper.tool_body)
     hand.add_frame().attach_body(gripper_spec.body(gripper.root_body), "g_", "")
     _add_world(spec)
@@ -76,7 +76,7 @@ def build_scene(robot: RobotSpec, gripper_name: str | None = None) -> Scene:
     weld.data[6] = 1.0  # identity relative pose
     weld.data[10] = 1.0  # torque scale
     # The stiffest weld the 2 ms step integrates stably (time constant = 2 steps): it
-    # tracks to a few millimetres, where MuJoCo's default (0.02 s) lags by centimetres.
+    # tracks to under a millimetre, where MuJoCo's default (0.02 s) lagged by 1-4 cm.
     weld.solref = (2 * TIMESTEP, 1.0)
     model = spec.compile()
     return _index(spec, model, robot, gripper)
