@@ -106,6 +106,30 @@ def test_every_gripper_closes_and_opens(name, gripper):
     assert robot.healthy()
 
 
+@pytest.mark.parametrize("name,gripper", [("panda", "panda"), ("sawyer", "rethink"),
+                                          ("widowx", "widowx")])
+def test_a_scripted_grasp_lifts_an_object(name, gripper):
+    robot = SimRobot(SimConfig(robot=name, gripper=gripper,
+                               randomization=SceneRandomization(n_objects=(1, 1))))
+    robot.reset(np.random.default_rng(0))  # one small box
+    start = robot.annotations()["env/object_poses"][0]
+    height = robot.sample.objects[0].half_height()
+
+    def move(x, y, z, grip, steps):
+        for _ in range(steps):
+            delta = np.clip(np.array([x, y, z, 0.0]) - robot.commanded_pose, -0.05, 0.05)
+            robot.step(np.array([*delta, grip]))
+
+    move(start[0], start[1], 0.12, -1.0, 8)
+    move(start[0], start[1], height, -1.0, 6)
+    move(start[0], start[1], height, 1.0, 4)
+    move(start[0], start[1], 0.2, 1.0, 6)
+    lifted = robot.annotations()["env/object_poses"][0][2] - start[2]
+    assert lifted > 0.1, lifted
+    assert robot.finger_sensor() == 1.0
+    assert robot.gripper_value() < 0.9  # the box holds the jaws apart
+
+
 def test_frames_change_where_the_arm_moves(panda):
     panda.reset(np.random.default_rng(2))
     before = panda.images()[0].astype(int)
