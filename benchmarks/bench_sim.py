@@ -42,16 +42,19 @@ def _config(robots: tuple[str, ...], setting: str, n: int, seed: int = 0) -> Col
                          randomization=replace(SceneRandomization(), n_cams=(cams, cams)))
 
 
-def one_process(robot: str, setting: str, n: int, out: Path) -> float:
-    """Seconds per trajectory in this process, robots already built."""
+def one_process(robot: str, setting: str, n: int, out: Path) -> tuple[float, float]:
+    """Seconds per trajectory in this process, robots already built: the mean, and the
+    fastest single trajectory (the figure least disturbed by other work on the machine)."""
     config = _config((robot,), setting, n + 1)
     jobs = config.jobs(out)
     lab = _Lab(config)
     lab.run(jobs[0])  # builds the scene(s) and the renderer
-    start = time.perf_counter()
+    times = []
     for job in jobs[1:]:
+        start = time.perf_counter()
         lab.run(job)
-    return (time.perf_counter() - start) / n
+        times.append(time.perf_counter() - start)
+    return sum(times) / n, min(times)
 
 
 def two_workers(robots: tuple[str, ...], setting: str, n: int, out: Path) -> float:
@@ -66,21 +69,22 @@ def two_workers(robots: tuple[str, ...], setting: str, n: int, out: Path) -> flo
         return (time.perf_counter() - start) / len(jobs)
 
 
-def robosuite_steps_per_s(python: str, robot: str) -> float | None:
+def robosuite_steps_per_s(python: str, robot: str) -> dict | None:
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    cmd = [python, str(ROOT / "benchmarks" / "robosuite_baseline.py"), "--robot", robot]
+    cmd = [python, str(ROOT / "benchmarks" / "robosuite_baseline.py"), "--robot", robot,
+           "--episodes", "6"]
     try:
         out = subprocess.run(cmd, capture_output=True, text=True, check=True, env=env)
     except (OSError, subprocess.CalledProcessError) as exc:
         print(f"robosuite baseline for {robot} failed: {exc}", file=sys.stderr)
         return None
-    return float(json.loads(out.stdout.strip().splitlines()[-1])["steps_per_s"])
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", nargs="*", default=sorted(ROBOTS))
-    parser.add_argument("--n", type=int, default=6, help="timed trajectories per robot, 1 process")
+    parser.add_argument("--n", type=int, default=10, help="timed trajectories per robot, 1 process")
     parser.add_argument("--n2", type=int, default=12, help="per robot and setting, 2 workers")
     parser.add_argument("--mixed", type=int, default=20,
                         help="per robot in the mixed-lab run behind seconds_per_1000_traj")
@@ -95,9 +99,10 @@ def main() -> None:
         for robot in robots:
             entry = {}
             for setting in SETTINGS:
-                t1 = one_process(robot, setting, args.n, out / f"{robot}-{setting}-1")
+                t1, best = one_process(robot, setting, args.n, out / f"{robot}-{setting}-1")
                 t2 = two_workers((robot,), setting, args.n2, out / f"{robot}-{setting}-2")
                 entry[setting] = {"traj_per_s_1proc": 1 / t1, "steps_per_s_1proc": STEPS / t1,
+                                  "best_steps_per_s_1proc": STEPS / best,
                                   "traj_per_s_2workers": 1 / t2, "steps_per_s_2workers": STEPS / t2}
                 print(f"{robot:7s} {setting}: 1 proc {STEPS / t1:6.1f} steps/s, "
                       f"2 workers {STEPS / t2:6.1f} steps/s", flush=True)
@@ -118,21 +123,28 @@ def main() -> None:
             if robot in ROBOSUITE_NAMES:
                 theirs = robosuite_steps_per_s(args.robosuite_python, ROBOSUITE_NAMES[robot])
                 if theirs:
-                    ours = detail["robots"][robot]["1cam_64x64"]["steps_per_s_1proc"]
-                    ratios[robot] = ours / theirs
-                    detail["robots"][robot]["robosuite_steps_per_s"] = theirs
-                    detail["robots"][robot]["speedup_vs_robosuite"] = ours / theirs
+                    ours = detail["robots"][robot]["1cam_64x64"]
+                    entry = detail["robots"][robot]
+                    entry["robosuite_steps_per_s"] = theirs["steps_per_s"]
+                    entry["robosuite_best_steps_per_s"] = theirs["best_steps_per_s"]
+                    entry["speedup_vs_robosuite_mean"] = (ours["steps_per_s_1proc"]
+                                                          / theirs["steps_per_s"])
+                    entry["speedup_vs_robosuite"] = (ours["best_steps_per_s_1proc"]
+                                                     / theirs["best_steps_per_s"])
+                    ratios[robot] = entry["speedup_vs_robosuite"]
     for robot in robots:
         e = detail["robots"][robot]
-        rows.append([robot,
+        rows.append([robot, e["1cam_64x64"]["best_steps_per_s_1proc"],
                      e["1cam_64x64"]["steps_per_s_1proc"], e["1cam_64x64"]["steps_per_s_2workers"],
                      e["1cam_64x64"]["traj_per_s_2workers"],
                      e["2cam_96x128"]["steps_per_s_1proc"], e["2cam_96x128"]["steps_per_s_2workers"],
-                     e.get("robosuite_steps_per_s", "-"), e.get("speedup_vs_robosuite", "-")])
+                     e.get("robosuite_best_steps_per_s", "-"), e.get("robosuite_steps_per_s", "-"),
+                     e.get("speedup_vs_robosuite", "-"), e.get("speedup_vs_robosuite_mean", "-")])
     table = markdown_table(
-        ["robot", "64x64 steps/s (1 proc)", "64x64 steps/s (2 workers)", "64x64 traj/s (2 workers)",
-         "2x96x128 steps/s (1 proc)", "2x96x128 steps/s (2 workers)", "robosuite steps/s",
-         "speedup (1 proc, 64x64)"], rows)
+        ["robot", "64x64 steps/s best (1 proc)", "64x64 steps/s mean (1 proc)",
+         "64x64 steps/s (2 workers)", "64x64 traj/s (2 workers)", "2x96x128 steps/s (1 proc)",
+         "2x96x128 steps/s (2 workers)", "robosuite steps/s best", "robosuite steps/s mean",
+         "speedup best", "speedup mean"], rows)
     print(table)
     print(f"mixed lab, 2 workers, one 64x64 camera: {n_mixed} trajectories in {elapsed:.1f} s "
           f"-> {seconds_per_1000:.0f} s per 1000")
@@ -142,7 +154,10 @@ def main() -> None:
         "seconds_per_1000_traj": seconds_per_1000,
     }
     notes = ("speedup_vs_robosuite is the smallest per-robot ratio of env steps/s in one "
-             "process with one 64x64 camera (ours include resets and file writing). "
+             "process with one 64x64 camera, each side's fastest episode (ours include the "
+             "reset and the file write, robosuite's exclude its reset); the mean-based ratio "
+             "is beside it. The machine was shared with other work (load averages in the "
+             "JSON). "
              f"seconds_per_1000_traj is extrapolated from {n_mixed} trajectories of a mixed lab "
              "(all robots), 2 workers, 30 steps, one 64x64 camera, worker start included.")
     path = write_results("sim", summary, detail, table, notes)

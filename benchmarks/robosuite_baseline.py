@@ -3,7 +3,8 @@
 Runs in its own environment (robosuite needs mujoco==3.3.7), e.g.
     python3 -m venv /tmp/rs-venv && /tmp/rs-venv/bin/pip install mujoco==3.3.7 robosuite==1.5.2
     MUJOCO_GL=egl /tmp/rs-venv/bin/python benchmarks/robosuite_baseline.py --robot Panda
-Prints one JSON object: steps per second over 30-step episodes (resets excluded).
+Prints one JSON object: steps per second over 30-step episodes (resets excluded), over
+all episodes and in the fastest one (the figure least disturbed by other work).
 """
 
 from __future__ import annotations
@@ -32,15 +33,15 @@ def main() -> None:
     )
     low, high = env.action_spec
     rng = np.random.default_rng(0)
-    stepped, seconds = 0, 0.0
+    seconds = []
     for _ in range(args.episodes):
         env.reset()
         start = time.perf_counter()
         for _ in range(args.steps):
             env.step(rng.uniform(low, high))
-        seconds += time.perf_counter() - start
-        stepped += args.steps
-    print(json.dumps({"robot": args.robot, "steps_per_s": stepped / seconds,
+        seconds.append(time.perf_counter() - start)
+    print(json.dumps({"robot": args.robot, "steps_per_s": args.steps * len(seconds) / sum(seconds),
+                      "best_steps_per_s": args.steps / min(seconds),
                       "robosuite": robosuite.__version__,
                       "controller": "robosuite default (OSC_POSE)", "camera": "agentview 64x64",
                       "control_freq": 10}))
