@@ -18,6 +18,7 @@ _COMMAND_MODULES = [
     "robonet.format.commands",
     "robonet.catalog.commands",
     "robonet.data.commands",
+    "robonet.train.commands",
     "robonet.models.commands",
     "robonet.sim.commands",
     "robonet.demo",

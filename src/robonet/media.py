@@ -50,6 +50,17 @@ def save_png(image: np.ndarray, path: str | os.PathLike) -> Path:
     return path
 
 
+def grid_video(rows: list[list[np.ndarray]], gap: int = 2) -> np.ndarray:
+    """Clips (T, H, W, 3) laid out as a grid, frame by frame: (T, rows*H, cols*W, 3) with white gaps."""
+    t, h, w, _ = rows[0][0].shape
+    cols = max(len(r) for r in rows)
+    out = np.full((t, len(rows) * (h + gap) - gap, cols * (w + gap) - gap, 3), 255, np.uint8)
+    for i, row in enumerate(rows):
+        for j, clip in enumerate(row):
+            out[:, i * (h + gap) : i * (h + gap) + h, j * (w + gap) : j * (w + gap) + w] = clip[:t]
+    return out
+
+
 def save_frames(frames: np.ndarray, path: str | os.PathLike, fps: int = DEFAULT_FPS) -> Path:
     """Write frames by the file's suffix: .gif, .mp4 (H.264) or .png (a strip of frames)."""
     suffix = Path(path).suffix.lower()

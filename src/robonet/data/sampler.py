@@ -44,7 +44,7 @@ class BalancedSampler(Sampler[int]):
         self.probabilities = w / w.sum()
         if not 0 <= rank < world_size:
             raise ValueError(f"rank {rank} outside world size {world_size}")
-        self.num_samples = num_samples or -(-len(dataset) // world_size)
+        self.num_samples = -(-len(dataset) // world_size) if num_samples is None else num_samples
         self.seed, self.rank, self.world_size, self.epoch = seed, rank, world_size, 0
 
     def set_epoch(self, epoch: int) -> None:

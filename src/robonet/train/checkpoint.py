@@ -1,0 +1,58 @@
+"""Checkpoints that carry their configs: model, optimiser, schedule and step, written atomically."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from robonet.models.configs import PredictorConfig
+from robonet.models.predictor import VideoPredictor
+from robonet.train.config import TrainConfig
+
+
+def save(path: str | os.PathLike, model: torch.nn.Module, train_config: TrainConfig, step: int,
+         optimizer: torch.optim.Optimizer | None = None, scheduler: Any = None, extra: dict | None = None) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    state = {
+        "model": model.state_dict(),
+        "model_config": dataclasses.asdict(model.config),
+        "train_config": train_config.to_dict(),
+        "step": step,
+        "optimizer": None if optimizer is None else optimizer.state_dict(),
+        "scheduler": None if scheduler is None else scheduler.state_dict(),
+        "extra": extra or {},
+    }
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        torch.save(state, tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load(path: str | os.PathLike) -> dict[str, Any]:
+    """The checkpoint's contents; ``load_model`` builds the model from it."""
+    return torch.load(path, map_location="cpu", weights_only=False)
+
+
+def model_config(state: dict[str, Any]) -> PredictorConfig:
+    values = dict(state["model_config"])
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+    return PredictorConfig(**values)
+
+
+def load_model(path: str | os.PathLike) -> tuple[VideoPredictor, dict[str, Any]]:
+    """The model of a checkpoint with its weights, in eval mode, and the checkpoint itself."""
+    state = load(path)
+    model = VideoPredictor(model_config(state))
+    model.load_state_dict(state["model"])
+    return model.eval(), state

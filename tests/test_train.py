@@ -1,0 +1,101 @@
+"""Training runs end to end: checkpoints, resume, fine-tuning, evaluation, torchrun."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from robonet.format.exceptions import RoboNetError
+from robonet.synthetic import SyntheticConfig, write_dataset
+from robonet.train import TrainConfig, train
+from robonet.train import checkpoint
+from robonet.train.evaluate import evaluate
+from robonet.train.metrics import psnr, ssim
+
+
+@pytest.fixture(scope="module")
+def collection(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("collection")
+    write_dataset(root, 24, robots=("sawyer", "franka", "widowx"), config=SyntheticConfig(T=8, height=48, width=64),
+                  progress=False)
+    return root
+
+
+def _cfg(collection: Path, out: Path, **changes) -> TrainConfig:
+    values = dict(data=str(collection), out=str(out), model="tiny", steps=4, batch_size=4, load_T=6,
+                  img_size=(24, 32), val_every=2, val_batches=1, checkpoint_every=2, gif_every=4)
+    return TrainConfig(**{**values, **changes})
+
+
+def test_train_writes_checkpoint_gif_and_tensorboard(collection, tmp_path):
+    path = train(_cfg(collection, tmp_path / "run"))
+    state = checkpoint.load(path)
+    assert state["step"] == 4
+    assert state["train_config"]["model"] == "tiny" and state["model_config"]["action_dim"] == 4
+    model, _ = checkpoint.load_model(path)
+    assert model.config.channels == (8, 16, 16)
+    assert (tmp_path / "run" / "predictions_step000004.gif").exists()
+    assert list((tmp_path / "run" / "tensorboard").glob("events.out.tfevents.*"))
+
+
+def test_resume_continues_where_it_stopped(collection, tmp_path):
+    out = tmp_path / "run"
+    train(_cfg(collection, out, steps=4))
+    first = checkpoint.load(out / "last.pt")
+    again = train(_cfg(collection, out, steps=4))  # already finished: nothing to do
+    assert torch.equal(checkpoint.load(again)["model"]["flow_head.bias"], first["model"]["flow_head.bias"])
+    train(_cfg(collection, out, steps=6))
+    resumed = checkpoint.load(out / "last.pt")
+    assert resumed["step"] == 6
+    adam_steps = {int(s["step"]) for s in resumed["optimizer"]["state"].values()}
+    assert adam_steps == {6}  # the optimiser state came back with the weights
+    fresh = train(_cfg(collection, tmp_path / "other", steps=4), resume=False)
+    assert checkpoint.load(fresh)["step"] == 4
+
+
+def test_finetune_starts_from_the_checkpoint(collection, tmp_path):
+    base = train(_cfg(collection, tmp_path / "base", where="robot != 'widowx'"))
+    tuned = train(_cfg(collection, tmp_path / "tuned", where="robot == 'widowx'", steps=2), init_from=str(base))
+    a, b = checkpoint.load(base)["model"], checkpoint.load(tuned)["model"]
+    assert a.keys() == b.keys() and any(not torch.equal(a[k], b[k]) for k in a)
+    assert checkpoint.load(tuned)["train_config"]["where"] == "robot == 'widowx'"
+    with pytest.raises(RoboNetError, match="model takes 4-D actions"):
+        train(_cfg(collection, tmp_path / "bad", target_adim=5), init_from=str(base))
+
+
+def test_evaluate_reports_per_step_metrics_against_copy_last(collection, tmp_path):
+    path = train(_cfg(collection, tmp_path / "run"))
+    result = evaluate(path, split="train", max_batches=2, batch_size=4)
+    assert result["predicted_steps"] == 4 and result["clips"] == 8
+    for key in ("psnr", "ssim", "copy_last_psnr", "copy_last_ssim"):
+        assert len(result["per_step"][key]) == 4
+    saved = json.loads((tmp_path / "run" / "eval_train.json").read_text())
+    assert saved["mean"] == result["mean"]
+    assert (tmp_path / "run" / "eval_train.gif").exists()
+    assert "not computed" in result["lpips"]
+
+
+def test_metrics_on_known_images():
+    a = torch.rand(2, 3, 3, 16, 16)
+    assert torch.all(ssim(a, a) > 0.999)
+    noisy = (a + 0.1).clamp(0, 1)
+    assert torch.all(psnr(a, a) > 90)
+    assert torch.all(psnr(noisy, a) < psnr(a + 0.01, a))
+
+
+@pytest.mark.slow
+def test_torchrun_two_processes(collection, tmp_path):
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29517",
+           "-m", "robonet.cli", "train", "--data", str(collection), "--out", str(tmp_path / "ddp"), "--model", "tiny",
+           "--steps", "3", "--batch-size", "2", "--load-t", "6", "--img-size", "24x32", "--val-every", "3",
+           "--checkpoint-every", "3", "--gif-every", "3"]
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert checkpoint.load(tmp_path / "ddp" / "last.pt")["step"] == 3
