@@ -13,8 +13,7 @@ import torch
 
 from robonet.format.exceptions import RoboNetError
 from robonet.synthetic import SyntheticConfig, write_dataset
-from robonet.train import TrainConfig, train
-from robonet.train import checkpoint
+from robonet.train import TrainConfig, checkpoint, train
 from robonet.train.evaluate import evaluate
 from robonet.train.metrics import psnr, ssim
 
