@@ -14,6 +14,7 @@ from robonet.collect import (
     CorrelatedPolicy,
     GaussianPolicy,
     Observation,
+    PolicyConfig,
     RandomGripperFlips,
     RecordConfig,
     Robot,
@@ -131,6 +132,15 @@ def test_random_flips_happen_at_the_given_rate():
     flipped = np.mean([policy.act(_obs())[4] == GRIPPER_CLOSE for _ in range(4000)])
     assert abs(flipped - 0.15) < 0.02
     assert policy.policy_desc.endswith("+gripper_flips(p=0.15)")
+
+
+def test_policy_config_builds_the_described_policy():
+    assert PolicyConfig().build().policy_desc.startswith("gaussian(")
+    policy = PolicyConfig(noise="correlated", autograsp=False, flip_p=0.15).build()
+    assert policy.policy_desc.startswith("correlated(") and "gripper_flips(p=0.15)" in policy.policy_desc
+    assert policy.adim == 5 and policy.primitives == "none"
+    with pytest.raises(ValueError):
+        PolicyConfig(noise="brownian").build()
 
 
 def test_record_writes_a_complete_trajectory(tmp_path):

@@ -71,7 +71,8 @@ def test_same_seed_same_files_whatever_the_worker_count(small_lab, tmp_path):
 
 def test_cli_collects_with_a_progress_bar(tmp_path, capsys):
     code = main(["collect", "--robot", "sawyer", "--n", "2", "--steps", "5", "--cams", "1-3",
-                 "--size", "48x64", "--out", str(tmp_path), "--seed", "1"])
+                 "--size", "48x64", "--out", str(tmp_path), "--seed", "1",
+                 "--noise", "correlated", "--no-autograsp", "--flip-p", "0.15"])
     assert code == 0
     captured = capsys.readouterr()
     assert "2 trajectories" in captured.out and "collect" in captured.err
@@ -80,3 +81,5 @@ def test_cli_collects_with_a_progress_bar(tmp_path, capsys):
     traj = robonet.read(files[0])
     assert traj.images[0].shape[1:] == (48, 64, 3)
     assert 1 <= traj.ncam <= 3
+    assert traj.actions.shape == (5, 5) and traj.metadata["primitives"] == "none"
+    assert traj.metadata["policy_desc"].startswith("correlated(")

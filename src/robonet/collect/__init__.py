@@ -11,6 +11,7 @@ from robonet.collect.policies import (
     GaussianPolicy,
     Observation,
     Policy,
+    PolicyConfig,
     RandomGripperFlips,
     default_policy,
 )
@@ -26,6 +27,7 @@ __all__ = [
     "GaussianPolicy",
     "Observation",
     "Policy",
+    "PolicyConfig",
     "RandomGripperFlips",
     "RecordConfig",
     "Robot",

@@ -169,6 +169,30 @@ class RandomGripperFlips(Policy):
         return f"{self.base.policy_desc}+gripper_flips(p={self.p:g})"
 
 
+@dataclass(frozen=True)
+class PolicyConfig:
+    """A recipe for an exploration policy: plain data, so worker processes can receive it.
+
+    ``noise`` is "gaussian" or "correlated"; ``autograsp`` wraps it in the primitive;
+    ``flip_p`` > 0 adds random gripper flips.
+    """
+
+    noise: str = "gaussian"
+    autograsp: bool = True
+    flip_p: float = 0.0
+
+    def build(self) -> Policy:
+        kinds = {"gaussian": GaussianPolicy, "correlated": CorrelatedPolicy}
+        if self.noise not in kinds:
+            raise ValueError(f"noise must be one of {sorted(kinds)}, got {self.noise!r}")
+        policy: Policy = kinds[self.noise]()
+        if self.autograsp:
+            policy = Autograsp(policy)
+        if self.flip_p > 0:
+            policy = RandomGripperFlips(policy, p=self.flip_p)
+        return policy
+
+
 def default_policy() -> Policy:
     """RoboNet's usual exploration: Gaussian deltas with autograsp."""
-    return Autograsp(GaussianPolicy())
+    return PolicyConfig().build()

@@ -39,6 +39,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="draw viewpoints from the 120 named ones or make free random ones")
     p.add_argument("--size", type=_size, default=(96, 128), help="frame size HxW")
     p.add_argument("--steps", type=int, default=30, help="actions per trajectory")
+    p.add_argument("--noise", choices=("gaussian", "correlated"), default="gaussian",
+                   help="exploration noise: per-step Gaussian or low-pass with a z bias")
+    p.add_argument("--no-autograsp", action="store_true",
+                   help="store a gripper column instead of the autograsp primitive")
+    p.add_argument("--flip-p", type=float, default=0.0,
+                   help="probability of flipping the gripper command at each step")
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, help="output folder")
@@ -46,12 +52,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _collect(args: argparse.Namespace) -> int:
+    from robonet.collect import PolicyConfig
     from robonet.sim.dataset import collect_dataset
 
     robots = ROBOT_NAMES if args.robot == "all" else (args.robot,)
     paths = collect_dataset(args.out, robots=robots, n_per_robot=args.n, seed=args.seed,
                             workers=args.workers, cams=args.cams,
                             cameras=args.cameras, image_size=args.size, steps=args.steps,
+                            policy=PolicyConfig(args.noise, not args.no_autograsp, args.flip_p),
                             progress=True)
     print(f"{len(paths)} trajectories in {args.out}")
     return 0

@@ -5,14 +5,14 @@ from __future__ import annotations
 import multiprocessing
 import os
 import zlib
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-from robonet.collect import Policy, RecordConfig, default_policy, record
+from robonet.collect import PolicyConfig, RecordConfig, record
 from robonet.sim.env import SimConfig, SimRobot
 from robonet.sim.randomize import SceneRandomization
 from robonet.sim.robots import ROBOTS, robot_spec
@@ -37,7 +37,7 @@ class CollectConfig:
     steps: int = 30
     image_size: tuple[int, int] = (96, 128)
     randomization: SceneRandomization = field(default_factory=SceneRandomization)
-    policy: Callable[[], Policy] = default_policy
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
 
     def jobs(self, out_dir: str | os.PathLike) -> list[Job]:
         for name in self.robots:
@@ -68,7 +68,8 @@ class _Lab:
             sim = SimConfig(robot=job.robot, gripper=gripper, image_size=self.config.image_size,
                             randomization=self.config.randomization)
             self.robots[key] = SimRobot(sim)
-        traj = record(self.robots[key], self.config.policy(), rng, RecordConfig(self.config.steps))
+        traj = record(self.robots[key], self.config.policy.build(), rng,
+                      RecordConfig(self.config.steps))
         robonet.write(traj, job.path)
         return job.path
 
@@ -128,16 +129,17 @@ def collect_dataset(out_dir: str | os.PathLike, robots: Sequence[str] = ("panda"
                     n_per_robot: int = 10, seed: int = 0, workers: int = 1,
                     cams: int | tuple[int, int] = 1, cameras: str = "named",
                     image_size: tuple[int, int] = (96, 128), steps: int = 30,
-                    progress: bool = False) -> list[str]:
+                    policy: PolicyConfig | None = None, progress: bool = False) -> list[str]:
     """Write ``n_per_robot`` trajectories per robot into ``out_dir``; return all paths.
 
     ``cams`` is a count or a (min, max) range per trajectory; ``cameras`` is "named" (the
-    120 fixed viewpoints) or "random". Files already there are kept (a rerun resumes); the
-    same arguments always give the same trajectories, whatever ``workers`` is.
+    120 fixed viewpoints) or "random"; ``policy`` defaults to Gaussian exploration with
+    autograsp. Files already there are kept (a rerun resumes); the same arguments always
+    give the same trajectories, whatever ``workers`` is.
     """
     n_cams = (cams, cams) if isinstance(cams, int) else tuple(cams)
     config = CollectConfig(robots=tuple(robots), n_per_robot=n_per_robot, seed=seed,
-                           steps=steps, image_size=image_size,
+                           steps=steps, image_size=image_size, policy=policy or PolicyConfig(),
                            randomization=replace(SceneRandomization(), n_cams=n_cams,
                                                  cameras=cameras))
     jobs = config.jobs(out_dir)
