@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import ROOT, markdown_table, write_results  # noqa: E402
 
 from robonet.sim import ROBOTS, CollectConfig, SceneRandomization  # noqa: E402
-from robonet.sim.dataset import LabPool, _Lab  # noqa: E402
+from robonet.sim.dataset import Lab, LabPool  # noqa: E402
 
 STEPS = 30
 SETTINGS = {"1cam_64x64": ((64, 64), 1), "2cam_96x128": ((96, 128), 2)}
@@ -47,7 +47,7 @@ def one_process(robot: str, setting: str, n: int, out: Path) -> tuple[float, flo
     fastest single trajectory (the figure least disturbed by other work on the machine)."""
     config = _config((robot,), setting, n + 1)
     jobs = config.jobs(out)
-    lab = _Lab(config)
+    lab = Lab(config)
     lab.run(jobs[0])  # builds the scene(s) and the renderer
     times = []
     for job in jobs[1:]:

@@ -13,6 +13,7 @@ import numpy as np
 from tqdm import tqdm
 
 from robonet.collect import PolicyConfig, RecordConfig, record
+from robonet.format import write
 from robonet.sim.env import SimConfig, SimRobot
 from robonet.sim.randomize import SceneRandomization
 from robonet.sim.robots import ROBOTS, robot_spec
@@ -50,7 +51,7 @@ class CollectConfig:
         return np.random.default_rng([self.seed, zlib.crc32(job.robot.encode()), job.index])
 
 
-class _Lab:
+class Lab:
     """One process's robots, built on first use: a compile costs 0.1-1 s, a reset nothing."""
 
     def __init__(self, config: CollectConfig):
@@ -58,8 +59,7 @@ class _Lab:
         self.robots: dict[tuple[str, str], SimRobot] = {}
 
     def run(self, job: Job) -> str:
-        import robonet
-
+        """Record the job's trajectory and write its file."""
         rng = self.config.rng(job)
         grippers = ROBOTS[job.robot].grippers
         gripper = grippers[int(rng.integers(len(grippers)))]
@@ -70,16 +70,16 @@ class _Lab:
             self.robots[key] = SimRobot(sim)
         traj = record(self.robots[key], self.config.policy.build(), rng,
                       RecordConfig(self.config.steps))
-        robonet.write(traj, job.path)
+        write(traj, job.path)
         return job.path
 
 
-_worker_lab: _Lab | None = None
+_worker_lab: Lab | None = None
 
 
 def _init_worker(config: CollectConfig) -> None:
     global _worker_lab
-    _worker_lab = _Lab(config)
+    _worker_lab = Lab(config)
 
 
 def _run_in_worker(job: Job) -> str:
@@ -112,7 +112,7 @@ class LabPool:
 def run_jobs(config: CollectConfig, jobs: Sequence[Job], workers: int = 1) -> Iterator[str]:
     """Write every job's file, yielding paths as they finish (in completion order)."""
     if workers <= 1 or len(jobs) <= 1:
-        lab = _Lab(config)
+        lab = Lab(config)
         for job in jobs:
             yield lab.run(job)
         return
