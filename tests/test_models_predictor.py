@@ -53,6 +53,10 @@ def test_predict_batches_action_sequences_over_a_shared_context(model):
     )
     assert torch.allclose(out.frames, repeated.frames, atol=1e-5)
     assert torch.allclose(out.maps, repeated.maps, atol=1e-5)
+    # Chunking the sequences changes nothing but speed.
+    chunked = model.predict(frames, ctx_actions, future, pixel_maps=maps, chunk_size=7)
+    assert torch.allclose(out.frames, chunked.frames, atol=1e-5)
+    assert torch.allclose(out.maps, chunked.maps, atol=1e-5)
 
 
 def test_untrained_model_starts_near_copy_last_frame(model):

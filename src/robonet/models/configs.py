@@ -13,9 +13,9 @@ class PredictorConfig:
     """Architecture of :class:`~robonet.models.predictor.VideoPredictor`.
 
     ``channels`` lists the encoder widths from the first (H/2 x W/2) level down to the
-    bottleneck; each level halves the resolution, so H and W must be divisible by
-    ``2 ** len(channels)``. The model is fully convolutional: ``image_size`` is the default
-    used for cost figures, not a limit.
+    bottleneck; each level halves the resolution (H and W divisible by ``2 ** len(channels)``
+    keep the levels exactly aligned). The model is fully convolutional: ``image_size`` is the
+    size its cost figures are quoted at, not a limit.
     """
 
     name: str
