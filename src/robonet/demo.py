@@ -1,4 +1,8 @@
-"""``robonet demo``: the main job end to end on an embedded default, nothing to download."""
+"""``robonet demo``: the main job end to end on an embedded default, nothing to download.
+
+Collects trajectories in the simulated lab (six robots), catalogs them, saves a GIF of one,
+trains the ``tiny`` video model briefly and evaluates it against copy-last-frame.
+"""
 
 from __future__ import annotations
 
@@ -10,34 +14,50 @@ from robonet.catalog.catalog import Catalog
 from robonet.catalog.commands import print_summary
 from robonet.format.hdf5 import TrajectoryFile
 from robonet.media import save_frames
-from robonet.synthetic import write_dataset
+
+ROBOTS = ("sawyer", "panda", "kuka", "baxter", "ur5e", "widowx")
 
 
-def run_demo(out: Path, n: int, seed: int = 0) -> Path:
-    """Write ``n`` trajectories, catalog them, print the summary, save one as a GIF."""
+def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> None:
+    from robonet.sim import collect_dataset
+    from robonet.train import TrainConfig, train
+    from robonet.train.evaluate import evaluate, format_table
+
     data = out / "data"
     if data.exists():
         shutil.rmtree(data)
-    print(f"[1/3] writing {n} trajectories to {data}")
-    paths = write_dataset(data, n, seed=seed)
-    print("[2/3] building the catalog")
+    print(f"[1/4] collecting {n_per_robot} trajectories per robot ({', '.join(ROBOTS)}) into {data}")
+    paths = collect_dataset(data, robots=ROBOTS, n_per_robot=n_per_robot, seed=seed, workers=2, cams=1,
+                            image_size=(96, 128), steps=30, progress=True)
+    print("[2/4] building the catalog")
     cat = Catalog.build(data)
     print_summary(cat)
-    print("[3/3] saving camera 0 of one trajectory")
     with TrajectoryFile(paths[0]) as f:
         gif = save_frames(f.frames(0), out / "trajectory.gif")
     print(f"wrote {gif}")
-    return gif
+    print(f"[3/4] training the tiny video model for {train_steps} steps")
+    run = out / "run"
+    if run.exists():
+        shutil.rmtree(run)
+    config = TrainConfig(data=str(data), out=str(run), model="tiny", steps=train_steps, batch_size=8,
+                         val_every=max(train_steps // 4, 1), checkpoint_every=train_steps, gif_every=train_steps,
+                         cache=True, schedule_k=30.0, seed=seed)
+    ckpt = train(config)
+    print("[4/4] evaluating on the held-out split")
+    result = evaluate(ckpt, split="test", out=out)
+    print(format_table(result))
+    print(f"wrote {out / 'eval_test.gif'} (ground truth | prediction) and {out / 'eval_test.json'}")
 
 
 def _demo(args: argparse.Namespace) -> int:
-    run_demo(Path(args.out), args.n, args.seed)
+    run_demo(Path(args.out), args.n_per_robot, args.train_steps, args.seed)
     return 0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="run the main job end to end on embedded data")
     p.add_argument("--out", default="demo_out")
-    p.add_argument("--n", type=int, default=20, help="trajectories to write")
+    p.add_argument("--n-per-robot", type=int, default=8, help="trajectories per simulated robot")
+    p.add_argument("--train-steps", type=int, default=300)
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=_demo)
