@@ -18,8 +18,11 @@ system-deps:
 	  if [ -n "$$missing" ]; then apt-get update -qq && apt-get install -y -qq $$missing; fi; \
 	fi
 
+# robosuite is installed for its model files only: its own code and dependencies do not work
+# with MuJoCo 4 (DESIGN.md section 6), hence --no-deps.
 $(STAMP): pyproject.toml | $(PY)
-	$(PY) -m pip install --quiet -e ".[test,bench]"
+	$(PY) -m pip install --quiet -e ".[test,bench,sim]"
+	$(PY) -m pip install --quiet --no-deps robosuite==1.5.2
 	touch $(STAMP)
 
 demo: system-deps $(STAMP)
@@ -31,8 +34,11 @@ test: system-deps $(STAMP)
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"
 
-bench: $(STAMP)
+bench: system-deps $(STAMP)
 	$(PY) benchmarks/bench_io.py
+	$(PY) benchmarks/bench_loader.py
+	$(PY) benchmarks/bench_model.py
+	$(PY) benchmarks/bench_sim.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks
