@@ -218,7 +218,7 @@ def main(argv: list[str] | None = None) -> int:
             )
     result = {
         "summary": summary,
-        "command": " ".join([Path(sys.executable).name, *sys.argv]),
+        "command": " ".join([os.path.relpath(sys.executable), *sys.argv]),
         "machine": machine(),
         # Other work on these shared cores slows every figure; the 1-minute load says how much.
         "load_average_1min": {"before": load_before[0], "after": os.getloadavg()[0]},

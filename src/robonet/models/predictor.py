@@ -150,7 +150,8 @@ class VideoPredictor(nn.Module):
         (N or 1, context_frames, S) is required when the config uses states.
         Sequences are rolled out ``chunk_size`` at a time (default: 64 on a CPU, where a
         working set that stays in cache made 600 sequences 1.3-1.6x faster than one batch;
-        all at once elsewhere). Returns the N predicted futures of T frames, with the transported maps.
+        all at once elsewhere). Returns the N predicted futures of T frames, with the
+        transported maps.
         """
         cfg = self.config
         n = cfg.context_frames
@@ -188,7 +189,11 @@ class VideoPredictor(nn.Module):
             chunks.append(self._rollout(
                 # Materialised, not views: every step then sees the same strides, so a
                 # compiled step (compile_step) is not recompiled for the first one.
-                [(_materialise(h, rows, batch), _materialise(c, rows, batch)) for h, c in lstm],
+                [
+                    None if st is None
+                    else (_materialise(st[0], rows, batch), _materialise(st[1], rows, batch))
+                    for st in lstm
+                ],
                 context=_rows(context_frames, rows, batch),
                 actions=future_actions[rows],
                 state=None if context_states is None
