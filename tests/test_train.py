@@ -43,19 +43,18 @@ def test_train_writes_checkpoint_gif_and_tensorboard(collection, tmp_path):
     assert list((tmp_path / "run" / "tensorboard").glob("events.out.tfevents.*"))
 
 
-def test_resume_continues_where_it_stopped(collection, tmp_path):
-    out = tmp_path / "run"
-    train(_cfg(collection, out, steps=4))
-    first = checkpoint.load(out / "last.pt")
-    again = train(_cfg(collection, out, steps=4))  # already finished: nothing to do
-    assert torch.equal(checkpoint.load(again)["model"]["flow_head.bias"], first["model"]["flow_head.bias"])
-    train(_cfg(collection, out, steps=6))
-    resumed = checkpoint.load(out / "last.pt")
+def test_resume_continues_to_the_same_state(collection, tmp_path):
+    straight = checkpoint.load(train(_cfg(collection, tmp_path / "straight", steps=6, checkpoint_every=3)))
+    out = tmp_path / "interrupted"
+    train(_cfg(collection, out, steps=6, checkpoint_every=3), stop_at=3)
+    assert checkpoint.load(out / "last.pt")["step"] == 3
+    resumed = checkpoint.load(train(_cfg(collection, out, steps=6, checkpoint_every=3)))
     assert resumed["step"] == 6
-    adam_steps = {int(s["step"]) for s in resumed["optimizer"]["state"].values()}
-    assert adam_steps == {6}  # the optimiser state came back with the weights
-    fresh = train(_cfg(collection, tmp_path / "other", steps=4), resume=False)
-    assert checkpoint.load(fresh)["step"] == 4
+    for name, value in straight["model"].items():
+        torch.testing.assert_close(resumed["model"][name], value, rtol=0, atol=0, msg=name)
+    assert {int(s["step"]) for s in resumed["optimizer"]["state"].values()} == {6}
+    done = train(_cfg(collection, out, steps=6))  # finished: nothing more to do
+    assert checkpoint.load(done)["step"] == 6
 
 
 def test_finetune_starts_from_the_checkpoint(collection, tmp_path):
@@ -98,3 +97,4 @@ def test_torchrun_two_processes(collection, tmp_path):
     out = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     assert checkpoint.load(tmp_path / "ddp" / "last.pt")["step"] == 3
+    assert "parameters across 2 processes differ by at most 0" in out.stdout  # gradients in sync

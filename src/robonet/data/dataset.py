@@ -99,9 +99,12 @@ class RoboNetDataset(Dataset):
         states, actions = cached[0].astype(np.float64), cached[1].astype(np.float64)
         return fit_actions(actions, states, row, self.config, row["path"]), fit_states(states, self.config, row["path"])
 
-    def __getitem__(self, index: int) -> dict[str, Any]:
+    def __getitem__(self, key: int | tuple[int, int]) -> dict[str, Any]:
+        """Item ``key``: an index (its clip drawn from the epoch), or ``(index, draw)`` as a
+        keyed :class:`~robonet.data.sampler.BalancedSampler` yields (drawn from ``draw``)."""
+        index, draw = key if isinstance(key, tuple) else (key, self.epoch)
         cfg, row = self.config, self.rows[index]
-        rng = np.random.default_rng([cfg.seed, self.epoch, index])
+        rng = np.random.default_rng([cfg.seed, draw, index])
         start = int(rng.integers(0, usable_length(row) - cfg.load_T + 1))
         stop = start + cfg.load_T
         cams = cfg.cams if cfg.cams is not None else [int(rng.integers(0, row["ncam"]))]

@@ -18,6 +18,10 @@ class BalancedSampler(Sampler[int]):
     several columns) to its weight, uniform by default. With ``rank``/``world_size`` each
     process of a distributed run draws its own stream of ``num_samples`` indices; call
     :meth:`set_epoch` every epoch for fresh draws.
+
+    ``keyed=True`` yields ``(index, position)`` keys instead: the dataset then draws each
+    clip from the position in the stream, so a run resumed with ``start=position`` sees
+    exactly the clips the uninterrupted run would have seen.
     """
 
     def __init__(
@@ -29,6 +33,8 @@ class BalancedSampler(Sampler[int]):
         seed: int = 0,
         rank: int = 0,
         world_size: int = 1,
+        keyed: bool = False,
+        start: int = 0,
     ):
         columns = [by] if isinstance(by, str) else list(by)
         frame = dataset.catalog.frame
@@ -46,15 +52,19 @@ class BalancedSampler(Sampler[int]):
             raise ValueError(f"rank {rank} outside world size {world_size}")
         self.num_samples = -(-len(dataset) // world_size) if num_samples is None else num_samples
         self.seed, self.rank, self.world_size, self.epoch = seed, rank, world_size, 0
+        self.keyed, self.start = keyed, start
 
     def set_epoch(self, epoch: int) -> None:
         self.epoch = epoch
 
     def __len__(self) -> int:
-        return self.num_samples
+        return self.num_samples - self.start
 
-    def __iter__(self) -> Iterator[int]:
+    def __iter__(self) -> Iterator[int | tuple[int, int]]:
         rng = np.random.default_rng([self.seed, self.epoch, self.rank, self.world_size])
         sources = rng.choice(len(self.sources), size=self.num_samples, p=self.probabilities)
-        for s in sources:
-            yield int(self.members[s][rng.integers(len(self.members[s]))])
+        for position, s in enumerate(sources):
+            index = int(self.members[s][rng.integers(len(self.members[s]))])
+            if position < self.start:
+                continue
+            yield (index, position * self.world_size + self.rank) if self.keyed else index

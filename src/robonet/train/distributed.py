@@ -48,3 +48,22 @@ def mean(value: float, world: World) -> float:
 def shutdown(world: World) -> None:
     if world.size > 1 and dist.is_initialized():
         dist.destroy_process_group()
+
+
+def gather_rng(world: World) -> list[torch.Tensor]:
+    """Every process's torch random state, rank by rank (for exact resumption)."""
+    state = torch.get_rng_state()
+    if world.size == 1:
+        return [state]
+    states: list = [None] * world.size
+    dist.all_gather_object(states, state)
+    return states
+
+
+def parameter_spread(model: torch.nn.Module, world: World) -> float:
+    """The largest difference of any parameter between processes: 0 when gradients were in sync."""
+    flat = torch.cat([p.detach().reshape(-1).float() for p in model.parameters()])
+    low, high = flat.clone(), flat.clone()
+    dist.all_reduce(low, op=dist.ReduceOp.MIN)
+    dist.all_reduce(high, op=dist.ReduceOp.MAX)
+    return float((high - low).max())

@@ -102,11 +102,14 @@ def prediction_grid(model: VideoPredictor, dataset: RoboNetDataset, cfg: TrainCo
     return grid_video([[to_uint8(frames[i]), to_uint8(predicted[i])] for i in range(len(items))])
 
 
-def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True) -> Path:
+def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
+          stop_at: int | None = None) -> Path:
     """Train (or fine-tune from ``init_from``) and return the path of the last checkpoint.
 
     With ``resume`` and a ``last.pt`` in ``cfg.out``, the run continues from it: model,
-    optimiser, learning-rate schedule and step.
+    optimiser, learning-rate schedule, random state and position in the data stream, so the
+    result is the one an uninterrupted run gives. ``stop_at`` ends the run early at that
+    step (with a checkpoint), as an interruption would.
     """
     world = distributed.init()
     torch.manual_seed(cfg.seed + world.rank)
@@ -125,6 +128,7 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True) -
         optimizer.load_state_dict(state["optimizer"])
         scheduler.load_state_dict(state["scheduler"])
         start = int(state["step"])
+        torch.set_rng_state(state["extra"]["torch_rng"][world.rank])
         if world.main:
             print(f"resuming {out / LAST} at step {start}")
     if start >= cfg.steps:
@@ -137,11 +141,9 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True) -
         from torch.utils.tensorboard import SummaryWriter
 
         writer = SummaryWriter(str(out / "tensorboard"))
-    remaining = cfg.steps - start
-    sampler = BalancedSampler(train_set, by=cfg.balance_by, num_samples=remaining * cfg.batch_size,
-                              seed=cfg.seed, rank=world.rank, world_size=world.size)
-    sampler.set_epoch(start)  # a resumed run draws new clips, not the ones it already saw
-    train_set.set_epoch(start)
+    sampler = BalancedSampler(train_set, by=cfg.balance_by, num_samples=cfg.steps * cfg.batch_size,
+                              seed=cfg.seed, rank=world.rank, world_size=world.size, keyed=True,
+                              start=start * cfg.batch_size)
     loader = DataLoader(train_set, batch_size=cfg.batch_size, sampler=sampler, num_workers=cfg.num_workers,
                         drop_last=True, persistent_workers=False)
     n = model.config.context_frames
@@ -168,7 +170,7 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True) -
             writer.add_scalar("train/loss", loss_value, step)
             writer.add_scalar("train/lr", scheduler.get_last_lr()[0], step)
             writer.add_scalar("train/ground_truth_prob", prob, step)
-        last = step == cfg.steps
+        last = step == cfg.steps or step == stop_at
         if world.main and (step % cfg.val_every == 0 or last):
             metrics = validate(model, val_set, cfg, world.device, cfg.val_batches)
             for key, value in metrics.items():
@@ -179,11 +181,17 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True) -
             grid = prediction_grid(model, val_set, cfg, world.device)
             save_gif(grid, out / f"predictions_step{step:06d}.gif")
             writer.add_image("val/prediction_last_frame", grid[-1], step, dataformats="HWC")
-        if world.main and (step % cfg.checkpoint_every == 0 or last):
-            checkpoint.save(out / LAST, model, cfg, step, optimizer, scheduler)
+        if step % cfg.checkpoint_every == 0 or last:
+            rng_states = distributed.gather_rng(world)
+            if world.main:
+                checkpoint.save(out / LAST, model, cfg, step, optimizer, scheduler, {"torch_rng": rng_states})
         if last:
             break
     bar.close()
+    if world.size > 1:
+        spread = distributed.parameter_spread(model, world)
+        if world.main:
+            print(f"parameters across {world.size} processes differ by at most {spread:.3g}")
     if writer is not None:
         writer.close()
     distributed.shutdown(world)
