@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import io
+import os
 import shutil
 import statistics
 import tempfile
@@ -74,13 +75,13 @@ def time_loader(ds: RoboNetDataset, n: int, workers: int) -> float:
 
 
 def simulated_collection(n: int) -> Path:
-    out = Path(tempfile.gettempdir()) / f"robonet-bench-sim-{n}"
-    if not (out / ".done").exists():
-        from robonet.synthetic import write_dataset
+    """At least ``n`` trajectories from the simulated lab (six robots, one 96x128 camera), kept in /tmp."""
+    from robonet.sim import collect_dataset
 
-        shutil.rmtree(out, ignore_errors=True)
-        write_dataset(out, n)
-        (out / ".done").touch()
+    robots = ("sawyer", "panda", "kuka", "baxter", "ur5e", "widowx")
+    out = Path(tempfile.gettempdir()) / f"robonet-bench-sim-{n}"
+    collect_dataset(out, robots=robots, n_per_robot=-(-n // len(robots)), seed=0, workers=2, cams=1,
+                    image_size=(96, 128), steps=30, progress=True)  # resumes: files already there are kept
     return out
 
 
@@ -152,7 +153,9 @@ def main() -> None:
     DOCS.mkdir(parents=True, exist_ok=True)
     fig.savefig(DOCS / "loader.png", dpi=120)
     notes = ("Clips/s are medians over runs; `w0`/`w2` = DataLoader workers. Speed-ups take the better "
-             "worker setting. The simulated collection is `robonet.synthetic` at 96x128, one camera.")
+             "worker setting. The simulated collection comes from `robonet.sim.collect_dataset` (six robots, "
+             "one 96x128 camera, 31 frames).")
+    detail["load_average_after"] = os.getloadavg()[0]
     write_results("loader", summary, detail, table, notes)
 
 
