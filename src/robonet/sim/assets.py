@@ -11,10 +11,10 @@ from robonet.sim.exceptions import SimError
 from robonet.sim.meshes import decimated
 
 # Fraction of visual-mesh faces kept: DESIGN.md §6 measured 90% decimation at ~5x the
-# frame rate with no visible change at 64-128 px. The cap catches the iiwa's links, which
-# still have 11k faces each at a tenth.
-VISUAL_MESH_KEEP = 0.1
-VISUAL_MESH_MAX_FACES = 2500
+# frame rate with no visible change at 64-128 px; a twentieth, capped per mesh (the
+# iiwa's links have 100k+ faces each), still looks the same at 96x128.
+VISUAL_MESH_KEEP = 0.05
+VISUAL_MESH_MAX_FACES = 1200
 
 # Geom groups: the renderer shows 0-2; collision shapes go to 3 so they stay invisible.
 COLLISION_GROUP = 3

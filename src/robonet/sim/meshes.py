@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 # Meshes smaller than this are cheap already; simplifying them only risks holes.
-_MIN_FACES = 400
+_MIN_FACES = 150
 _GRID = 150  # well under a pixel at 128 px for a link seen whole
 
 
@@ -30,7 +30,7 @@ def decimated(source: str | Path, keep: float, max_faces: int) -> Path:
     ``max_faces`` (binary STL, cached)."""
     source = Path(source)
     stat = source.stat()
-    tag = f"{source.resolve()}|{stat.st_size}|{stat.st_mtime_ns}|{keep}|{max_faces}|{_GRID}"
+    tag = f"{source.resolve()}|{stat.st_size}|{stat.st_mtime_ns}|{keep}|{max_faces}|{_GRID}|{_MIN_FACES}"
     target = cache_dir() / f"{source.stem}-{hashlib.sha1(tag.encode()).hexdigest()[:16]}.stl"
     if not target.exists():
         _simplify(source, target, keep, max_faces)
