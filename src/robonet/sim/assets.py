@@ -6,9 +6,10 @@ import importlib.util
 from pathlib import Path
 
 import mujoco
+import numpy as np
 
 from robonet.sim.exceptions import SimError
-from robonet.sim.meshes import decimated
+from robonet.sim.meshes import decimated, merged
 
 # Fraction of visual-mesh faces kept: DESIGN.md §6 measured 90% decimation at ~5x the
 # frame rate with no visible change at 64-128 px; a twentieth, capped per mesh (the
@@ -67,3 +68,38 @@ def prepare_part(spec: mujoco.MjSpec, meshdir: Path | None = None) -> None:
     for texture in spec.textures:
         if texture.file:
             texture.file = str(meshdir / texture.file)
+    _merge_visuals(spec)
+
+
+def _merge_visuals(spec: mujoco.MjSpec) -> None:
+    """Fuse each body's visual meshes of one look into one mesh.
+
+    robosuite splits links into up to 17 meshes, one per colour patch; on a CPU
+    rasteriser each draw call costs about as much as a thousand triangles (a Panda frame:
+    1.4-2.0 ms with its 53 visual geoms, 1.0 ms with one per link).
+    """
+    groups: dict[tuple, list[mujoco.MjsGeom]] = {}
+    for geom in spec.geoms:
+        if (geom.contype or geom.conaffinity or geom.type != mujoco.mjtGeom.mjGEOM_MESH
+                or geom.alt.type != mujoco.mjtOrientation.mjORIENTATION_QUAT):
+            continue
+        groups.setdefault((geom.parent.name, geom.group, *_look(spec, geom)), []).append(geom)
+    for n, geoms in enumerate(g for g in groups.values() if len(g) > 1):
+        parts = [(Path(spec.mesh(g.meshname).file), np.array(spec.mesh(g.meshname).scale),
+                  np.array(g.pos), np.array(g.quat)) for g in geoms]
+        mesh = spec.add_mesh(name=f"merged{n}_{geoms[0].parent.name}", file=str(merged(parts)))
+        keep = geoms[0]
+        keep.meshname, keep.pos, keep.quat = mesh.name, (0, 0, 0), (1, 0, 0, 0)
+        for geom in geoms[1:]:
+            spec.delete(geom)
+
+
+def _look(spec: mujoco.MjSpec, geom: mujoco.MjsGeom) -> tuple:
+    """What a geom's surface looks like: its colour, or its material's colour and shine."""
+    if not geom.material:
+        return (tuple(np.round(geom.rgba, 4)),)
+    material = spec.material(geom.material)
+    if any(material.textures):
+        return (geom.material,)
+    return (tuple(np.round(material.rgba, 4)), round(material.specular, 3),
+            round(material.shininess, 3), round(material.reflectance, 3))

@@ -37,6 +37,27 @@ def decimated(source: str | Path, keep: float, max_faces: int) -> Path:
     return target
 
 
+def merged(parts: list[tuple[Path, np.ndarray, np.ndarray, np.ndarray]]) -> Path:
+    """One cached STL holding every (file, scale, pos, quat) part placed in a common frame."""
+    tag = "|".join(f"{p}:{p.stat().st_mtime_ns}:{scale}:{pos}:{quat}"
+                   for p, scale, pos, quat in parts)
+    target = cache_dir() / f"merged-{hashlib.sha1(tag.encode()).hexdigest()[:16]}.stl"
+    if not target.exists():
+        import trimesh
+
+        meshes = []
+        for path, scale, pos, quat in parts:
+            mesh = trimesh.load(path, force="mesh", process=False)
+            transform = trimesh.transformations.quaternion_matrix(quat / np.linalg.norm(quat))
+            transform[:3, :3] *= np.asarray(scale)  # scale first, then rotate
+            transform[:3, 3] = pos
+            meshes.append(mesh.apply_transform(transform))
+        tmp = target.with_suffix(f".{os.getpid()}.tmp")
+        trimesh.util.concatenate(meshes).export(tmp, file_type="stl")
+        os.replace(tmp, target)
+    return target
+
+
 def _simplify(source: Path, target: Path, keep: float, max_faces: int) -> None:
     import fast_simplification
     import trimesh
