@@ -3,35 +3,21 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 from PIL import Image
 
+from robonet.atomic import atomic_path
 from robonet.format.video import DEFAULT_FPS, encode_mp4
-
-
-def _atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    with os.fdopen(fd, "wb") as f:
-        f.write(data)
-    os.replace(tmp, path)
-    return path
 
 
 def save_gif(frames: np.ndarray, path: str | os.PathLike, fps: int = DEFAULT_FPS) -> Path:
     """Write frames as a looping GIF."""
     images = [Image.fromarray(np.ascontiguousarray(f)) for f in frames]
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".gif", dir=path.parent)
-    os.close(fd)
-    images[0].save(tmp, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
-    os.replace(tmp, path)
-    return path
+    with atomic_path(path, ".gif") as tmp:
+        images[0].save(tmp, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+    return Path(path)
 
 
 def png_strip(frames: np.ndarray, max_frames: int = 10) -> np.ndarray:
@@ -41,13 +27,9 @@ def png_strip(frames: np.ndarray, max_frames: int = 10) -> np.ndarray:
 
 
 def save_png(image: np.ndarray, path: str | os.PathLike) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=path.parent)
-    os.close(fd)
-    Image.fromarray(np.ascontiguousarray(image)).save(tmp)
-    os.replace(tmp, path)
-    return path
+    with atomic_path(path, ".png") as tmp:
+        Image.fromarray(np.ascontiguousarray(image)).save(tmp)
+    return Path(path)
 
 
 def grid_video(rows: list[list[np.ndarray]], gap: int = 2) -> np.ndarray:
@@ -68,7 +50,9 @@ def save_frames(frames: np.ndarray, path: str | os.PathLike, fps: int = DEFAULT_
         return save_gif(frames, path, fps)
     if suffix == ".mp4":
         even = frames[:, : frames.shape[1] // 2 * 2, : frames.shape[2] // 2 * 2]
-        return _atomic_write_bytes(path, encode_mp4(even, fps))
+        with atomic_path(path) as tmp:
+            Path(tmp).write_bytes(encode_mp4(even, fps))
+        return Path(path)
     if suffix == ".png":
         return save_png(png_strip(frames), path)
     raise ValueError(f"{path}: unknown output type {suffix!r} (use .gif, .mp4 or .png)")

@@ -11,7 +11,6 @@ from __future__ import annotations
 import builtins
 import io
 import os
-import tempfile
 from collections.abc import Iterator
 from typing import IO, Any
 
@@ -19,6 +18,7 @@ import fsspec
 import h5py
 import numpy as np
 
+from robonet.atomic import atomic_path
 from robonet.format.attrs import to_hdf5, to_python
 from robonet.format.exceptions import FormatError, VideoError
 from robonet.format.trajectory import Trajectory
@@ -346,18 +346,8 @@ def write(
         fs.pipe_file(tmp, buf.getvalue())
         fs.mv(tmp, fs_path)
         return
-    directory = os.path.dirname(os.path.abspath(target))
-    os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(target)}.", suffix=".tmp", dir=directory)
-    os.close(fd)
-    try:
-        with h5py.File(tmp, "w") as h5:
-            _write_h5(traj, h5, lossless, jpeg_quality)
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    with atomic_path(target) as tmp, h5py.File(tmp, "w") as h5:
+        _write_h5(traj, h5, lossless, jpeg_quality)
 
 
 def iter_files(root: PathLike) -> Iterator[str]:

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import torch
 
+from robonet.atomic import atomic_path
 from robonet.models.configs import PredictorConfig
 from robonet.models.predictor import VideoPredictor
 from robonet.train.config import TrainConfig
@@ -18,7 +18,6 @@ from robonet.train.config import TrainConfig
 def save(path: str | os.PathLike, model: torch.nn.Module, train_config: TrainConfig, step: int,
          optimizer: torch.optim.Optimizer | None = None, scheduler: Any = None, extra: dict | None = None) -> Path:
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     state = {
         "model": model.state_dict(),
         "model_config": dataclasses.asdict(model.config),
@@ -28,14 +27,8 @@ def save(path: str | os.PathLike, model: torch.nn.Module, train_config: TrainCon
         "scheduler": None if scheduler is None else scheduler.state_dict(),
         "extra": extra or {},
     }
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         torch.save(state, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path
 
 

@@ -10,6 +10,7 @@ scalars and prediction GIFs, and data-parallel training under torchrun.
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -103,13 +104,13 @@ def prediction_grid(model: VideoPredictor, dataset: RoboNetDataset, cfg: TrainCo
 
 
 def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
-          stop_at: int | None = None) -> Path:
+          stop_at: int | None = None, deadline: float | None = None) -> Path:
     """Train (or fine-tune from ``init_from``) and return the path of the last checkpoint.
 
     With ``resume`` and a ``last.pt`` in ``cfg.out``, the run continues from it: model,
     optimiser, learning-rate schedule, random state and position in the data stream, so the
-    result is the one an uninterrupted run gives. ``stop_at`` ends the run early at that
-    step (with a checkpoint), as an interruption would.
+    result is the one an uninterrupted run gives. ``stop_at`` (a step) or ``deadline`` (a
+    ``time.time()`` value) ends the run early with a checkpoint, as an interruption would.
     """
     world = distributed.init()
     torch.manual_seed(cfg.seed + world.rank)
@@ -171,6 +172,8 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
             writer.add_scalar("train/lr", scheduler.get_last_lr()[0], step)
             writer.add_scalar("train/ground_truth_prob", prob, step)
         last = step == cfg.steps or step == stop_at
+        if deadline is not None:
+            last = last or distributed.mean(float(time.time() >= deadline), world) > 0
         if world.main and (step % cfg.val_every == 0 or last):
             metrics = validate(model, val_set, cfg, world.device, cfg.val_batches)
             for key, value in metrics.items():
