@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import io
+import os
 import statistics
 
 import av
@@ -26,7 +27,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from common import DOCS, SAMPLES, markdown_table, median_time, write_results  # noqa: E402
+from common import DOCS, SAMPLES, interleaved_medians, markdown_table, write_results  # noqa: E402
 
 import robonet  # noqa: E402
 
@@ -65,10 +66,13 @@ def main() -> None:
     for path in sorted(SAMPLES.glob("*.hdf5")):
         with h5py.File(path) as h5:
             data = h5["env/cam0_video/frames"][()].tobytes()
-        t_raw = median_time(lambda d=data: raw_pyav(d), args.repeat)
-        t_full = median_time(lambda p=str(path): project(p, None), args.repeat)
-        t_small = median_time(lambda p=str(path): project(p, SIZE), args.repeat)
-        t_orig = median_time(lambda p=str(path): original_way(p), args.repeat)
+        times = interleaved_medians({
+            "raw": lambda d=data: raw_pyav(d),
+            "full": lambda p=str(path): project(p, None),
+            "small": lambda p=str(path): project(p, SIZE),
+            "orig": lambda p=str(path): original_way(p),
+        }, args.repeat)
+        t_raw, t_full, t_small, t_orig = times["raw"], times["full"], times["small"], times["orig"]
         n = len(raw_pyav(data))
         detail[path.name] = {"frames": n, "raw_pyav_ms": t_raw * 1e3, "project_full_ms": t_full * 1e3,
                              "project_48x64_ms": t_small * 1e3, "original_way_ms": t_orig * 1e3,
@@ -100,6 +104,7 @@ def main() -> None:
     notes = ("`project/raw` compares full-size decodes (goal <= 1.2); `original/project` compares the "
              "original's whole-file read + SHA-256 + imageio + OpenCV resize against the project's "
              "decoder-side resize, both to 48x64 (goal >= 5). Medians over runs, then over files.")
+    detail["load_average_after"] = os.getloadavg()[0]
     write_results("io", summary, detail, table, notes)
 
 
