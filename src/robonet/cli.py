@@ -22,6 +22,7 @@ _COMMAND_MODULES = [
     "robonet.models.commands",
     "robonet.sim.commands",
     "robonet.demo",
+    "robonet.hub.commands",
 ]
 
 

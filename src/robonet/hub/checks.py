@@ -4,7 +4,8 @@ Every check reports a name, a verdict (``pass``, ``fail`` or ``skip`` when an ea
 failure leaves nothing to measure), the measured value and the threshold it was held to.
 The thresholds' defaults were set on the real RoboNet samples and the synthetic world:
 each real camera moves over at least 13% of its pixels, changes between at least 87% of
-its frames, and no real action moves more than 0.26 m or 0.5 rad in one step.
+its frames, and no real arm action moves more than 0.26 m or 0.5 rad in one step
+(Fetch's x,y actions reach 0.5).
 """
 
 from __future__ import annotations
@@ -36,7 +37,8 @@ class CheckConfig:
     min_size: tuple[int, int] = (48, 64)
     aspect_ratios: tuple[float, ...] = (4 / 3, 1.0, 5 / 4)
     aspect_tolerance: float = 0.02
-    max_position_delta: float = 0.5
+    # Fetch's x,y actions reach 0.495 (a mobile base, not metres of arm travel): room above it.
+    max_position_delta: float = 1.0
     max_rotation_delta: float = math.pi / 2
     state_tolerance: float = 0.1
     changed_level: float = 0.1
@@ -230,7 +232,8 @@ def _frozen(s: _Subject) -> Outcome:
 
 def _black(s: _Subject) -> Outcome:
     value, detail = _per_camera([float(c.mean()) for c in s.clips], min)
-    return (PASS if value >= s.config.min_brightness else FAIL), value, f"mean level >= {s.config.min_brightness}", detail
+    threshold = f"mean level >= {s.config.min_brightness}"
+    return (PASS if value >= s.config.min_brightness else FAIL), value, threshold, detail
 
 
 def _overexposed(s: _Subject) -> Outcome:

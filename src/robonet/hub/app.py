@@ -1,0 +1,87 @@
+"""The hub's HTTP service: JSON API for contributors and scripts, plus the web pages.
+
+``POST /api/trajectories`` takes one file as the raw body (name in ``X-Filename`` or
+``?name=``) or a batch as a multipart form of ``file`` parts, with ``Authorization:
+Bearer <token>``. Answers: 201 with the verdict and QC report per file (``accepted``,
+``quarantined``, or ``duplicate`` of a file already received), 401 without a valid token,
+413 over the size limit.
+"""
+
+from __future__ import annotations
+
+import os
+
+from fastapi import FastAPI, Request
+from fastapi.responses import JSONResponse, Response
+
+from robonet.hub import browse, pages
+from robonet.hub.exceptions import HubError
+from robonet.hub.receive import authenticate, check_declared_length, form_files, receive_body, receive_files
+from robonet.hub.service import Hub, HubConfig
+
+# How ``robonet serve --workers N`` hands its config to the worker processes it starts.
+ENV_CONFIG = "ROBONET_HUB_CONFIG"
+
+
+def create_app(config: HubConfig, recover: bool = True) -> FastAPI:
+    hub = Hub(config)
+    if recover:
+        hub.recover()
+    app = FastAPI(title="RoboNet Hub", docs_url="/api/docs", openapi_url="/api/openapi.json")
+    app.state.hub = hub
+
+    @app.exception_handler(HubError)
+    async def hub_error(request: Request, exc: HubError) -> Response:
+        # Closing the connection: the client may still be sending a body we will not read.
+        headers = {"Connection": "close"} if exc.status in (401, 413) else None
+        if request.url.path.startswith("/api/"):
+            return JSONResponse({"error": str(exc)}, status_code=exc.status, headers=headers)
+        return pages.error_page(hub, request, exc, headers)
+
+    @app.post("/api/trajectories", status_code=201)
+    async def post_trajectories(request: Request) -> Response:
+        user = authenticate(hub, request.headers.get("authorization"))
+        check_declared_length(request, hub.config.max_upload_bytes)
+        if request.headers.get("content-type", "").startswith("multipart/form-data"):
+            async with request.form(max_files=1000) as form:
+                results = await receive_files(hub, form_files(form), user)
+            return JSONResponse({"results": [r.to_dict() for r in results]}, status_code=201)
+        name = request.headers.get("x-filename") or request.query_params.get("name") or ""
+        result = await receive_body(hub, request, name, user)
+        return JSONResponse(result.to_dict(), status_code=200 if result.status == "duplicate" else 201)
+
+    @app.get("/api/trajectories")
+    def list_trajectories(request: Request, start: int = 0, limit: int = 100) -> dict:
+        selected = browse.select(hub.catalog, request.query_params)
+        return {"matched": len(selected), "trajectories": browse.rows(selected, start, min(limit, 1000))}
+
+    @app.get("/api/trajectories/{sha256}")
+    def get_trajectory(sha256: str) -> Response:
+        upload = hub.upload(sha256)
+        if upload is None:
+            return JSONResponse({"error": "no such trajectory"}, status_code=404)
+        return JSONResponse({"sha256": upload.sha256, "name": upload.name, "status": upload.status,
+                             "size": upload.size, "report": upload.report,
+                             "contributor": upload.user.name if upload.user else None})
+
+    @app.get("/api/trajectories/{sha256}/file")
+    def get_file(sha256: str) -> Response:
+        upload = hub.upload(sha256)
+        if upload is None:
+            return JSONResponse({"error": "no such trajectory"}, status_code=404)
+        return Response(hub.storage.read(upload.key), media_type="application/x-hdf5",
+                        headers={"Content-Disposition": f'attachment; filename="{upload.sha256}.hdf5"'})
+
+    @app.get("/api/health")
+    def health() -> dict:
+        return {"ok": True, "counts": hub.counts()}
+
+    app.include_router(pages.router(hub))
+    return app
+
+
+def app_from_env() -> FastAPI:
+    """The app of a worker process started by ``robonet serve --workers N`` (uvicorn factory)."""
+    config = HubConfig.from_json(os.environ[ENV_CONFIG])
+    # The parent ran recovery once before starting its workers.
+    return create_app(config, recover=False)

@@ -1,0 +1,88 @@
+"""The hub's index: contributors and every trajectory file received, in SQLite or PostgreSQL.
+
+Only what the files do not say lives here (who sent a file, under what name, the verdict
+and its report); the trajectories' metadata is the collection's :class:`Catalog`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import secrets
+from datetime import UTC, datetime
+
+from sqlalchemy import JSON, DateTime, ForeignKey, Integer, String, create_engine, event, select
+from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, relationship, sessionmaker
+
+ACCEPTED, QUARANTINED = "accepted", "quarantined"
+TOKEN_PREFIX = "rn_"
+
+
+class Base(DeclarativeBase):
+    pass
+
+
+class User(Base):
+    __tablename__ = "users"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(100), unique=True)
+    # Tokens are 256 random bits, so one SHA-256 is as strong as a slow password hash.
+    token_hash: Mapped[str] = mapped_column(String(64), unique=True, index=True)
+    created: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=lambda: datetime.now(UTC))
+
+
+class Upload(Base):
+    """One distinct file (by content) the hub has received, accepted or quarantined."""
+
+    __tablename__ = "uploads"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    sha256: Mapped[str] = mapped_column(String(64), unique=True, index=True)
+    name: Mapped[str] = mapped_column(String(200))
+    key: Mapped[str] = mapped_column(String(300))
+    status: Mapped[str] = mapped_column(String(20), index=True)
+    size: Mapped[int] = mapped_column(Integer)
+    report: Mapped[dict] = mapped_column(JSON)
+    user_id: Mapped[int | None] = mapped_column(ForeignKey("users.id"), nullable=True)
+    created: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=lambda: datetime.now(UTC), index=True)
+
+    user: Mapped[User | None] = relationship()
+
+
+def hash_token(token: str) -> str:
+    return hashlib.sha256(token.encode()).hexdigest()
+
+
+def connect(url: str) -> sessionmaker[Session]:
+    """A session factory on ``url`` (``sqlite:///path`` or ``postgresql://...``), schema created."""
+    if url.startswith("postgresql://"):
+        url = "postgresql+psycopg://" + url[len("postgresql://"):]
+    kwargs: dict = {"pool_pre_ping": True}
+    if url.startswith("sqlite"):
+        # Several upload threads (and worker processes) write at once: wait for the lock.
+        kwargs["connect_args"] = {"timeout": 30, "check_same_thread": False}
+    engine = create_engine(url, **kwargs)
+    if url.startswith("sqlite"):
+        event.listen(engine, "connect", _sqlite_pragmas)
+    Base.metadata.create_all(engine)
+    return sessionmaker(engine, expire_on_commit=False)
+
+
+def _sqlite_pragmas(connection: object, _record: object) -> None:
+    cursor = connection.cursor()  # type: ignore[attr-defined]
+    cursor.execute("PRAGMA journal_mode=WAL")
+    cursor.execute("PRAGMA foreign_keys=ON")
+    cursor.close()
+
+
+def add_user(sessions: sessionmaker[Session], name: str) -> str:
+    """Register contributor ``name`` and return their token; only its hash is stored."""
+    token = TOKEN_PREFIX + secrets.token_urlsafe(32)
+    with sessions.begin() as session:
+        session.add(User(name=name, token_hash=hash_token(token)))
+    return token
+
+
+def user_for_token(sessions: sessionmaker[Session], token: str) -> User | None:
+    with sessions() as session:
+        return session.scalar(select(User).where(User.token_hash == hash_token(token)))

@@ -1,0 +1,27 @@
+"""Errors of the hub: each maps to one HTTP status in the service."""
+
+from __future__ import annotations
+
+from robonet.format.exceptions import RoboNetError
+
+
+class HubError(RoboNetError):
+    """Base class of the hub's own errors."""
+
+    status = 400
+
+
+class Unauthorized(HubError):
+    """No contributor token, or one the hub did not issue."""
+
+    status = 401
+
+
+class TooLarge(HubError):
+    """The upload is over the hub's size limit."""
+
+    status = 413
+
+
+class UploadFailed(HubError):
+    """The client gave up on a file after its retries."""
