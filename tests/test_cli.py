@@ -55,3 +55,11 @@ def test_bad_file_gives_one_clear_line(tmp_path):
     out = robonet("info", bad)
     assert out.returncode == 2
     assert out.stderr.strip().startswith(f"robonet info: error: {bad}: not a readable HDF5 file")
+
+
+def test_cache_build(sample_copy):
+    out = robonet("cache", "build", sample_copy, "--img-size", "24x32", "--where", "robot != 'fetch'", "--quiet")
+    assert out.returncode == 0, out.stderr
+    assert "cached 18 camera streams of 5 trajectories at 24x32" in out.stdout
+    frames = np.load(sample_copy / ".robonet" / "cache-24x32" / "frames.npy", mmap_mode="r")
+    assert frames.shape == (18 * 31, 24, 32, 3)
