@@ -1,0 +1,222 @@
+"""The hub's API against a real uvicorn server on loopback, with a real SQLite database and
+the same suite on a real PostgreSQL server (a throwaway cluster started here when the
+PostgreSQL binaries are installed, or the server named by ROBONET_TEST_POSTGRES_URL)."""
+
+from __future__ import annotations
+
+import glob
+import os
+import shutil
+import subprocess
+import tempfile
+import uuid
+from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import httpx
+import pytest
+import sqlalchemy
+
+from robonet.hub import db
+from robonet.hub.defects import file_bytes, planted
+from robonet.hub.server import free_port, running
+from robonet.hub.service import HubConfig
+from robonet.synthetic import make_trajectory
+
+POSTGRES_URL_ENV = "ROBONET_TEST_POSTGRES_URL"
+
+
+def _postgres_bindir() -> str | None:
+    found = shutil.which("initdb") or next(iter(sorted(glob.glob("/usr/lib/postgresql/*/bin/initdb"))), None)
+    return os.path.dirname(found) if found else None
+
+
+@pytest.fixture(scope="session")
+def postgres_server() -> Iterator[str]:
+    """A PostgreSQL server URL (without database): the CI's, or a throwaway local cluster."""
+    if os.environ.get(POSTGRES_URL_ENV):
+        yield os.environ[POSTGRES_URL_ENV].rstrip("/")
+        return
+    bindir = _postgres_bindir()
+    if bindir is None:
+        pytest.skip(f"PostgreSQL is not installed (Debian: apt-get install postgresql) and {POSTGRES_URL_ENV} "
+                    "is not set")
+    # PostgreSQL refuses to run as root: as root, the cluster belongs to the postgres user.
+    as_user = ["runuser", "-u", "postgres", "--"] if os.geteuid() == 0 else []
+    data = tempfile.mkdtemp(prefix="robonet-pg-")
+    if as_user:
+        shutil.chown(data, "postgres")
+    port = free_port()
+    subprocess.run([*as_user, f"{bindir}/initdb", "-D", data, "-U", "postgres", "--auth=trust", "-E", "UTF8"],
+                   check=True, capture_output=True)
+    options = f"-p {port} -k {data} -c listen_addresses=127.0.0.1 -c fsync=off"
+    subprocess.run([*as_user, f"{bindir}/pg_ctl", "-D", data, "-o", options, "-w", "-l", f"{data}/log", "start"],
+                   check=True, capture_output=True)
+    try:
+        yield f"postgresql://postgres@127.0.0.1:{port}"
+    finally:
+        subprocess.run([*as_user, f"{bindir}/pg_ctl", "-D", data, "-m", "immediate", "stop"], capture_output=True)
+        shutil.rmtree(data, ignore_errors=True)
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def db_url(request: pytest.FixtureRequest, tmp_path: Path) -> str | None:
+    """None: the hub's default SQLite file; else a fresh PostgreSQL database."""
+    if request.param == "sqlite":
+        return None
+    server = request.getfixturevalue("postgres_server")
+    name = f"hub_{uuid.uuid4().hex[:12]}"
+    admin = sqlalchemy.create_engine(f"{server.replace('postgresql://', 'postgresql+psycopg://')}/postgres",
+                                     isolation_level="AUTOCOMMIT")
+    with admin.connect() as conn:
+        conn.execute(sqlalchemy.text(f'CREATE DATABASE "{name}"'))
+    admin.dispose()
+    return f"{server}/{name}"
+
+
+@dataclass
+class LiveHub:
+    url: str
+    config: HubConfig
+    token: str
+
+    @property
+    def root(self) -> Path:
+        return Path(self.config.data)
+
+    def post(self, data: bytes, name: str = "traj.hdf5", token: str | None = None, **kw: object) -> httpx.Response:
+        headers = {"X-Filename": name, "Authorization": f"Bearer {token or self.token}"}
+        return httpx.post(f"{self.url}/api/trajectories", content=data, headers=headers, timeout=60, **kw)
+
+    def rows(self) -> list[db.Upload]:
+        with db.connect(self.config.db_url)() as session:
+            return list(session.scalars(sqlalchemy.select(db.Upload)))
+
+    def stored(self) -> list[str]:
+        """Every file under the hub's storage, relative, catalog tables excluded."""
+        files = self.root / "files"
+        return sorted(p.relative_to(files).as_posix() for p in files.rglob("*")
+                      if p.is_file() and ".robonet" not in p.parts)
+
+
+@pytest.fixture
+def hub(tmp_path: Path, db_url: str | None) -> Iterator[LiveHub]:
+    config = HubConfig(tmp_path / "hub", db=db_url, max_upload_bytes=2_000_000)
+    with running(config) as url:
+        token = db.add_user(db.connect(config.db_url), "alice")
+        yield LiveHub(url, config, token)
+
+
+def clean(seed: int) -> bytes:
+    return file_bytes(make_trajectory(seed))
+
+
+def test_clean_upload_is_accepted_and_catalogued(hub: LiveHub, samples: list[Path]) -> None:
+    response = hub.post(samples[0].read_bytes(), name=samples[0].name)
+    assert response.status_code == 201
+    body = response.json()
+    assert body["status"] == "accepted" and body["report"]["passed"]
+    sha = body["sha256"]
+    assert hub.stored() == [f"collection/{sha[:2]}/{sha}.hdf5"]
+    [row] = hub.rows()
+    assert (row.sha256, row.status, row.name) == (sha, "accepted", samples[0].name)
+    listing = httpx.get(f"{hub.url}/api/trajectories").json()
+    assert listing["matched"] == 1 and listing["trajectories"][0]["robot"] == "sawyer"
+    detail = httpx.get(f"{hub.url}/api/trajectories/{sha}").json()
+    assert detail["contributor"] == "alice" and detail["report"]["sha256"] == sha
+    assert httpx.get(f"{hub.url}/api/trajectories/{sha}/file").content == samples[0].read_bytes()
+
+
+def test_same_file_twice_is_recognised_not_stored_twice(hub: LiveHub) -> None:
+    data = clean(1)
+    assert hub.post(data, "a.hdf5").json()["status"] == "accepted"
+    again = hub.post(data, "b.hdf5")
+    assert again.status_code == 200 and again.json() | {"report": None} == again.json()
+    assert again.json()["status"] == "duplicate" and again.json()["existing"] == "accepted"
+    assert len(hub.rows()) == 1 and len(hub.stored()) == 1
+
+
+def test_without_valid_token_401_and_nothing_stored(hub: LiveHub) -> None:
+    data = clean(2)
+    no_token = httpx.post(f"{hub.url}/api/trajectories", content=data)
+    wrong = hub.post(data, token="rn_not-a-token")
+    assert no_token.status_code == wrong.status_code == 401
+    assert hub.rows() == [] and hub.stored() == []
+    assert list((hub.root / "incoming").iterdir()) == []
+
+
+def test_path_in_file_name_is_never_used_as_path(hub: LiveHub) -> None:
+    body = hub.post(clean(3), name="../../x.hdf5").json()
+    assert body["name"] == "x.hdf5"
+    assert not (hub.root.parent / "x.hdf5").exists() and not (hub.root / "x.hdf5").exists()
+    assert hub.stored() == [f"collection/{body['sha256'][:2]}/{body['sha256']}.hdf5"]
+    body = hub.post(clean(4), name="..\\..\\evil/..\\").json()
+    assert "/" not in body["name"] and "\\" not in body["name"] and ".." not in body["name"]
+
+
+def test_over_size_limit_413_and_nothing_stored(hub: LiveHub) -> None:
+    big = os.urandom(hub.config.max_upload_bytes + 1)
+    assert hub.post(big).status_code == 413
+
+    def chunked() -> Iterator[bytes]:  # no Content-Length: the limit holds while streaming
+        for i in range(0, len(big), 65536):
+            yield big[i:i + 65536]
+
+    assert hub.post(chunked()).status_code == 413  # type: ignore[arg-type]
+    assert hub.rows() == [] and hub.stored() == []
+    assert list((hub.root / "incoming").iterdir()) == []
+
+
+@pytest.mark.parametrize("defect, check", [
+    ("random_bytes", "readable"), ("truncated", "readable"), ("wrong_frame_size", "frame_size"),
+    ("actions_out_of_bounds", "action_magnitude"), ("frozen_video", "frozen"),
+    ("robot_not_visible", "robot_visible"), ("wrong_action_dimension", "action_space"),
+])
+def test_defective_upload_is_quarantined_with_its_report(hub: LiveHub, defect: str, check: str) -> None:
+    body = hub.post(planted(defect, seed=11), name=f"{defect}.hdf5").json()
+    assert body["status"] == "quarantined"
+    assert check in body["report"]["failed"]
+    sha = body["sha256"]
+    assert hub.stored() == [f"quarantine/{sha[:2]}/{sha}.hdf5"]
+    [row] = hub.rows()
+    assert row.status == "quarantined" and check in row.report["failed"]
+    assert httpx.get(f"{hub.url}/api/trajectories").json()["matched"] == 0
+
+
+def test_batch_upload_as_multipart(hub: LiveHub) -> None:
+    files = [("file", ("a.hdf5", clean(5))), ("file", ("b.hdf5", planted("frozen_video", 5))),
+             ("file", ("c.hdf5", clean(5)))]
+    response = httpx.post(f"{hub.url}/api/trajectories", files=files,
+                          headers={"Authorization": f"Bearer {hub.token}"}, timeout=60)
+    assert response.status_code == 201
+    assert [r["status"] for r in response.json()["results"]] == ["accepted", "quarantined", "duplicate"]
+
+
+def test_sql_injection_looking_filters_are_harmless(hub: LiveHub) -> None:
+    hub.post(clean(6))
+    for value in ["x' OR '1'='1", "sawyer'; DROP TABLE users; --", "robot == robot", "@__import__('os')"]:
+        for path in ("/api/trajectories", "/"):
+            response = httpx.get(f"{hub.url}{path}", params={"robot": value, "object_class": value})
+            assert response.status_code == 200
+        assert httpx.get(f"{hub.url}/api/trajectories", params={"robot": value}).json()["matched"] == 0
+    assert hub.post(clean(7)).json()["status"] == "accepted"  # users table and token intact
+    assert len(hub.rows()) == 2
+
+
+def test_twenty_concurrent_uploads_all_accounted_for(hub: LiveHub) -> None:
+    # 12 distinct clean files, 4 sent twice, 4 defective: 16 new rows, 4 duplicates.
+    payloads = [clean(100 + i) for i in range(12)] + [clean(100 + i) for i in range(4)]
+    payloads += [planted(d, 3) for d in ("frozen_video", "random_bytes", "wrong_frame_size", "robot_not_visible")]
+    with ThreadPoolExecutor(20) as pool:
+        responses = list(pool.map(lambda d: hub.post(d), payloads))
+    statuses = [r.json()["status"] for r in responses]
+    assert sorted(set(statuses)) == ["accepted", "duplicate", "quarantined"]
+    assert statuses.count("accepted") + statuses.count("duplicate") == 16
+    assert statuses.count("duplicate") == 4 and statuses.count("quarantined") == 4
+    rows = hub.rows()
+    assert len(rows) == 16 and sorted(r.key for r in rows) == hub.stored()
+    listing = httpx.get(f"{hub.url}/api/trajectories", params={"limit": 100}).json()
+    assert sorted(t["sha256"] for t in listing["trajectories"]) == sorted(r.sha256 for r in rows
+                                                                         if r.status == "accepted")
