@@ -5,11 +5,12 @@ from __future__ import annotations
 import argparse
 
 from robonet.catalog.catalog import Catalog
-from robonet.data.cache import FrameCache
 from robonet.data.config import parse_size
 
 
 def _cache_build(args: argparse.Namespace) -> int:
+    from robonet.data.cache import FrameCache
+
     cat = Catalog.build(args.root, progress=not args.quiet)
     if args.where:
         cat = cat.query(args.where)
