@@ -1,0 +1,121 @@
+"""The hub's commands (`robonet hub add-user`, `robonet upload`) and its crash safety: a
+server killed mid-upload leaves no half-written file visible and no row without a file."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+import sqlalchemy
+
+from robonet.cli import main
+from robonet.hub import db
+from robonet.hub.client import UploadConfig, upload_dir
+from robonet.hub.defects import file_bytes, planted
+from robonet.hub.server import free_port, running, wait_ready
+from robonet.hub.service import HubConfig
+from robonet.hub.storage import COLLECTION, Storage
+from robonet.synthetic import make_trajectory, write_dataset
+
+
+def test_add_user_prints_a_token_stored_only_hashed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["hub", "add-user", "carol", "--data", str(tmp_path)]) == 0
+    token = capsys.readouterr().out.strip()
+    assert token.startswith(db.TOKEN_PREFIX) and len(token) > 40
+    sessions = db.connect(HubConfig(tmp_path).db_url)
+    with sessions() as session:
+        [user] = session.scalars(sqlalchemy.select(db.User))
+    assert user.name == "carol" and user.token_hash == hashlib.sha256(token.encode()).hexdigest()
+    assert token.encode() not in (tmp_path / "hub.db").read_bytes()
+    assert db.user_for_token(sessions, token).name == "carol"
+
+
+def test_upload_command_sends_a_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    data = tmp_path / "mine"
+    write_dataset(data, 4, progress=False)
+    (data / "bad.hdf5").write_bytes(planted("wrong_frame_size"))
+    config = HubConfig(tmp_path / "hub")
+    with running(config) as url:
+        token = db.add_user(db.connect(config.db_url), "dave")
+        assert main(["upload", str(data), "--hub", url, "--token", token, "--quiet"]) == 0
+        out = capsys.readouterr().out
+        assert "4 accepted, 1 quarantined" in out and "failed frame_size" in out
+        assert main(["upload", str(data), "--hub", url, "--token", token, "--quiet"]) == 0
+        assert "5 duplicate" in capsys.readouterr().out
+        assert main(["upload", str(data), "--hub", url, "--token", "rn_wrong", "--quiet"]) == 1
+        assert "refused it (401" in capsys.readouterr().out
+
+
+def test_upload_retries_then_reports_undelivered(tmp_path: Path) -> None:
+    (tmp_path / "a.hdf5").write_bytes(file_bytes(make_trajectory(0)))
+    config = UploadConfig(f"http://127.0.0.1:{free_port()}", "rn_x", retries=2, backoff_s=0.01, timeout_s=2)
+    started = time.monotonic()
+    [result] = upload_dir(tmp_path, config, progress=False)
+    assert result["status"] == "failed" and "gave up after 3 tries" in result["error"]
+    assert time.monotonic() - started >= 0.03  # it waited between tries
+
+
+def _serve(data: Path, port: int) -> subprocess.Popen[bytes]:
+    return subprocess.Popen([sys.executable, "-m", "robonet.cli", "serve", "--data", str(data), "--port", str(port),
+                             "--log-level", "warning"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+
+@pytest.mark.slow
+def test_killed_mid_upload_leaves_hub_consistent(tmp_path: Path) -> None:
+    data, port = tmp_path / "hub", free_port()
+    config = HubConfig(data)
+    token = db.add_user(db.connect(config.db_url), "erin")
+    url = f"http://127.0.0.1:{port}"
+    server = _serve(data, port)
+    try:
+        wait_ready(url)
+        payload = file_bytes(make_trajectory(9))
+        assert httpx.post(f"{url}/api/trajectories", content=payload,
+                          headers={"Authorization": f"Bearer {token}"}).json()["status"] == "accepted"
+        half = file_bytes(make_trajectory(10))
+        with socket.create_connection(("127.0.0.1", port)) as sock:
+            sock.sendall(f"POST /api/trajectories HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer {token}\r\n"
+                         f"Content-Length: {len(half)}\r\n\r\n".encode() + half[: len(half) // 2])
+            time.sleep(0.5)
+            assert len(list((data / "incoming").glob("*.part"))) == 1  # the partial body is private
+            server.send_signal(signal.SIGKILL)
+            server.wait(10)
+    finally:
+        if server.poll() is None:
+            server.kill()
+    storage = Storage(config.storage_url)
+    sha = hashlib.sha256(payload).hexdigest()
+    assert storage.keys(COLLECTION) == [Storage.key(COLLECTION, sha)]  # only the complete file is visible
+    with db.connect(config.db_url)() as session:
+        assert [r.sha256 for r in session.scalars(sqlalchemy.select(db.Upload))] == [sha]
+
+    # A crash between storing a file and committing its row leaves a file without a row;
+    # a row can only lose its file by hand. The restart repairs both.
+    orphan = file_bytes(make_trajectory(11))
+    orphan_sha = hashlib.sha256(orphan).hexdigest()
+    orphan_path = data / "files" / Storage.key(COLLECTION, orphan_sha)
+    orphan_path.parent.mkdir(parents=True, exist_ok=True)
+    orphan_path.write_bytes(orphan)
+    with db.connect(config.db_url).begin() as session:
+        session.add(db.Upload(sha256="f" * 64, name="gone.hdf5", key=Storage.key(COLLECTION, "f" * 64),
+                              status=db.ACCEPTED, size=1, report={}))
+    server = _serve(data, port)
+    try:
+        wait_ready(url)
+        assert list((data / "incoming").iterdir()) == []
+        listed = httpx.get(f"{url}/api/trajectories").json()
+        assert sorted(t["sha256"] for t in listed["trajectories"]) == sorted([sha, orphan_sha])
+        assert httpx.get(f"{url}/api/trajectories/{'f' * 64}").status_code == 404
+        assert httpx.get(f"{url}/api/trajectories/{orphan_sha}").json()["status"] == "accepted"
+    finally:
+        server.send_signal(signal.SIGTERM)
+        server.wait(10)
+    assert os.path.exists(orphan_path)
