@@ -1,0 +1,56 @@
+"""Planning costs on predicted futures: designated pixels and goal images."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch import Tensor
+
+
+def pixel_distance_cost(maps: Tensor, goals: Tensor, last_weight: float = 10.0) -> Tensor:
+    """Expected Euclidean distance (pixels) of each designated-pixel map to its goal, summed over time.
+
+    ``maps`` (N, T, M, H, W), each map a distribution over pixels; ``goals`` (M, 2) as
+    (row, col). The last step weighs ``last_weight`` times the others, as in the original.
+    A map whose mass has left the frame costs the image diagonal: otherwise pushing the
+    pixel out of view would look like reaching the goal. Returns (N,).
+    """
+    n, t, m, h, w = maps.shape
+    if goals.shape != (m, 2):
+        raise ValueError(f"goals must be ({m}, 2) (row, col), got {tuple(goals.shape)}")
+    rows = torch.arange(h, dtype=maps.dtype, device=maps.device).view(h, 1)
+    cols = torch.arange(w, dtype=maps.dtype, device=maps.device).view(1, w)
+    goal = goals.to(maps.dtype)
+    distance = torch.sqrt((rows - goal[:, 0].view(m, 1, 1)) ** 2 + (cols - goal[:, 1].view(m, 1, 1)) ** 2)
+    mass = maps.sum(dim=(-2, -1))
+    expected = (maps * distance).sum(dim=(-2, -1)) / mass.clamp_min(1e-6)  # (N, T, M)
+    expected = torch.where(mass > 1e-3, expected, torch.full_like(expected, float(np.hypot(h, w))))
+    weights = torch.ones(t, dtype=maps.dtype, device=maps.device)
+    weights[-1] = last_weight
+    return (expected * weights.view(1, t, 1)).sum(dim=(1, 2))
+
+
+def goal_image_cost(frames: Tensor, goal: Tensor, last_weight: float = 10.0) -> Tensor:
+    """Mean squared distance of predicted frames (N, T, C, H, W) to a goal image (C, H, W), per sequence."""
+    t = frames.shape[1]
+    per_step = (frames - goal.unsqueeze(0).unsqueeze(0)).pow(2).mean(dim=(2, 3, 4))
+    weights = torch.ones(t, dtype=frames.dtype, device=frames.device)
+    weights[-1] = last_weight
+    return (per_step * weights).sum(dim=1)
+
+
+def one_hot_maps(pixels: Tensor, size: tuple[int, int]) -> Tensor:
+    """(M, H, W) maps with all mass on each (row, col) of ``pixels`` (M, 2)."""
+    maps = torch.zeros(pixels.shape[0], *size)
+    for i, (r, c) in enumerate(pixels.round().long().tolist()):
+        maps[i, min(max(r, 0), size[0] - 1), min(max(c, 0), size[1] - 1)] = 1.0
+    return maps
+
+
+def expected_pixels(maps: Tensor) -> Tensor:
+    """(M, 2) expected (row, col) of (M, H, W) maps."""
+    m, h, w = maps.shape
+    mass = maps.sum(dim=(-2, -1)).clamp_min(1e-12)
+    rows = (maps.sum(dim=-1) * torch.arange(h, dtype=maps.dtype)).sum(-1) / mass
+    cols = (maps.sum(dim=-2) * torch.arange(w, dtype=maps.dtype)).sum(-1) / mass
+    return torch.stack([rows, cols], dim=-1)

@@ -1,0 +1,19 @@
+"""What the planner needs of a model: batched prediction that transports pixel maps."""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+from torch import Tensor
+
+
+class Prediction(Protocol):
+    frames: Tensor  # (N, T, C, H, W)
+    maps: Tensor | None  # (N, T, M, H, W)
+
+
+class Predictor(Protocol):
+    """Any model with the video predictor's ``predict`` (the learned model, or the simulator)."""
+
+    def predict(self, context_frames: Tensor, context_actions: Tensor, future_actions: Tensor,
+                pixel_maps: Tensor | None = None) -> Prediction: ...

@@ -1,0 +1,59 @@
+"""Visual MPC with designated pixels: plan, execute the first action, observe, replan.
+
+Between steps the designated pixels are carried by the model's own predicted transport of
+the executed action ("predictor propagation"), so no tracker is needed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from robonet.planning.costs import expected_pixels, pixel_distance_cost
+from robonet.planning.interface import Predictor
+from robonet.planning.optimizer import PlannerConfig, PlanResult, SamplingPlanner
+
+
+@dataclass
+class Decision:
+    action: np.ndarray  # (A,): the action to execute now
+    plan: PlanResult  # the whole optimised sequence
+    maps: Tensor  # (M, H, W): the designated pixels after the action, as the model predicts
+    predicted_track: np.ndarray  # (T, M, 2): expected (row, col) of each pixel along the plan
+
+
+class PixelMPC:
+    """Chooses actions that move designated pixels to goal pixels under a :class:`Predictor`."""
+
+    def __init__(self, model: Predictor, goals: Tensor, config: PlannerConfig | None = None,
+                 last_weight: float = 10.0):
+        self.model = model
+        self.goals = goals.float()
+        self.planner = SamplingPlanner(config)
+        self.last_weight = last_weight
+        self._warm: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self._warm = None
+
+    @torch.no_grad()
+    def act(self, context_frames: Tensor, context_actions: Tensor, maps: Tensor) -> Decision:
+        """``context_frames`` (n, C, H, W) in [0, 1], ``context_actions`` (n-1, A), ``maps`` (M, H, W)."""
+        frames, actions, pixel_maps = context_frames[None], context_actions[None].float(), maps[None]
+
+        def rollout(sequences: np.ndarray):
+            future = torch.from_numpy(sequences).float()
+            return self.model.predict(frames, actions, future, pixel_maps=pixel_maps)
+
+        def cost(sequences: np.ndarray) -> np.ndarray:
+            return pixel_distance_cost(rollout(sequences).maps, self.goals, self.last_weight).numpy()
+
+        plan = self.planner.plan(cost, mean=self._warm)
+        # Warm start: the rest of this plan, shifted by the executed step, seeds the next one.
+        self._warm = np.concatenate([plan.mean[1:], np.zeros_like(plan.mean[:1])])
+        best = rollout(plan.actions[None])
+        track = np.stack([expected_pixels(best.maps[0, t]).numpy() for t in range(best.maps.shape[1])])
+        return Decision(plan.actions[0].copy(), plan, best.maps[0, 0].clone(), track)
