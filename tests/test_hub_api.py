@@ -220,3 +220,15 @@ def test_twenty_concurrent_uploads_all_accounted_for(hub: LiveHub) -> None:
     listing = httpx.get(f"{hub.url}/api/trajectories", params={"limit": 100}).json()
     assert sorted(t["sha256"] for t in listing["trajectories"]) == sorted(r.sha256 for r in rows
                                                                          if r.status == "accepted")
+
+
+def test_migrations_build_exactly_the_models_schema(tmp_path: Path, db_url: str | None) -> None:
+    from alembic.autogenerate import compare_metadata
+    from alembic.migration import MigrationContext
+
+    url = HubConfig(tmp_path, db=db_url).db_url
+    sessions = db.connect(url)
+    db.connect(url)  # a second start finds the schema at head and changes nothing
+    with sessions.kw["bind"].connect() as conn:
+        assert compare_metadata(MigrationContext.configure(conn), db.Base.metadata) == []
+        assert conn.execute(sqlalchemy.text("SELECT version_num FROM alembic_version")).scalar() == "0001"

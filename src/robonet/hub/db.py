@@ -1,5 +1,8 @@
 """The hub's index: contributors and every trajectory file received, in SQLite or PostgreSQL.
 
+The schema is the Alembic history in ``migrations/``; a change to these classes needs a
+new revision there (``alembic revision --autogenerate`` against a database at head).
+
 Only what the files do not say lives here (who sent a file, under what name, the verdict
 and its report); the trajectories' metadata is the collection's :class:`Catalog`.
 """
@@ -12,6 +15,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from sqlalchemy import JSON, DateTime, ForeignKey, Integer, String, create_engine, event, select
+from sqlalchemy.engine import Engine
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, relationship, sessionmaker
 
 ACCEPTED, QUARANTINED = "accepted", "quarantined"
@@ -67,8 +71,20 @@ def connect(url: str) -> sessionmaker[Session]:
     engine = create_engine(url, **kwargs)
     if url.startswith("sqlite"):
         event.listen(engine, "connect", _sqlite_pragmas)
-    Base.metadata.create_all(engine)
+    migrate(engine)
     return sessionmaker(engine, expire_on_commit=False)
+
+
+def migrate(engine: Engine) -> None:
+    """Bring the schema to the newest Alembic revision (creating it on an empty database)."""
+    from alembic import command
+    from alembic.config import Config
+
+    config = Config()
+    config.set_main_option("script_location", str(Path(__file__).parent / "migrations"))
+    with engine.begin() as connection:
+        config.attributes["connection"] = connection
+        command.upgrade(config, "head")
 
 
 def _sqlite_pragmas(connection: object, _record: object) -> None:

@@ -1,0 +1,1 @@
+"""Alembic migrations of the hub's index; :func:`robonet.hub.db.connect` applies them."""
