@@ -169,19 +169,23 @@ def test_over_size_limit_413_and_nothing_stored(hub: LiveHub) -> None:
     assert list((hub.root / "incoming").iterdir()) == []
 
 
-@pytest.mark.parametrize("defect, check", [
+DEFECTIVE = [
     ("random_bytes", "readable"), ("truncated", "readable"), ("wrong_frame_size", "frame_size"),
     ("actions_out_of_bounds", "action_magnitude"), ("frozen_video", "frozen"),
     ("robot_not_visible", "robot_visible"), ("wrong_action_dimension", "action_space"),
-])
-def test_defective_upload_is_quarantined_with_its_report(hub: LiveHub, defect: str, check: str) -> None:
-    body = hub.post(planted(defect, seed=11), name=f"{defect}.hdf5").json()
-    assert body["status"] == "quarantined"
-    assert check in body["report"]["failed"]
-    sha = body["sha256"]
-    assert hub.stored() == [f"quarantine/{sha[:2]}/{sha}.hdf5"]
-    [row] = hub.rows()
-    assert row.status == "quarantined" and check in row.report["failed"]
+]
+
+
+def test_defective_uploads_are_quarantined_with_their_reports(hub: LiveHub) -> None:
+    keys = []
+    for defect, check in DEFECTIVE:
+        body = hub.post(planted(defect, seed=11), name=f"{defect}.hdf5").json()
+        assert body["status"] == "quarantined", defect
+        assert check in body["report"]["failed"], (defect, body["report"]["failed"])
+        keys.append(f"quarantine/{body['sha256'][:2]}/{body['sha256']}.hdf5")
+        row = next(r for r in hub.rows() if r.sha256 == body["sha256"])
+        assert row.status == "quarantined" and check in row.report["failed"]
+    assert hub.stored() == sorted(keys)
     assert httpx.get(f"{hub.url}/api/trajectories").json()["matched"] == 0
 
 
@@ -205,6 +209,7 @@ def test_sql_injection_looking_filters_are_harmless(hub: LiveHub) -> None:
     assert len(hub.rows()) == 2
 
 
+@pytest.mark.slow
 def test_twenty_concurrent_uploads_all_accounted_for(hub: LiveHub) -> None:
     # 12 distinct clean files, 4 sent twice, 4 defective: 16 new rows, 4 duplicates.
     payloads = [clean(100 + i) for i in range(12)] + [clean(100 + i) for i in range(4)]
