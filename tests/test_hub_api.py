@@ -15,6 +15,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+import fsspec
 import httpx
 import pytest
 import sqlalchemy
@@ -237,3 +238,20 @@ def test_migrations_build_exactly_the_models_schema(tmp_path: Path, db_url: str 
     with sessions.kw["bind"].connect() as conn:
         assert compare_metadata(MigrationContext.configure(conn), db.Base.metadata) == []
         assert conn.execute(sqlalchemy.text("SELECT version_num FROM alembic_version")).scalar() == "0001"
+
+
+def test_any_fsspec_storage(tmp_path: Path) -> None:
+    url = f"memory://hub-{uuid.uuid4().hex}"
+    config = HubConfig(tmp_path / "hub", storage=url)
+    with running(config) as hub_url:
+        token = db.add_user(db.connect(config.db_url), "frank")
+        live = LiveHub(hub_url, config, token)
+        accepted = live.post(clean(8)).json()
+        quarantined = live.post(planted("black_video", 8)).json()
+        assert (accepted["status"], quarantined["status"]) == ("accepted", "quarantined")
+        assert httpx.get(f"{hub_url}/api/trajectories").json()["matched"] == 1
+        page = httpx.get(f"{hub_url}/trajectories/{accepted['sha256']}")
+        assert httpx.get(f"{hub_url}/trajectories/{accepted['sha256']}/cam0.mp4").content[4:8] == b"ftyp"
+        assert page.status_code == 200
+    assert live.stored() == []  # nothing went to the local folder
+    assert fsspec.filesystem("memory").exists(f"{url}/collection/{accepted['sha256'][:2]}/{accepted['sha256']}.hdf5")
