@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import mujoco
 
 from robonet.sim.assets import load_part, robosuite_assets
+from robonet.sim.widowx import build_gripper
 
 
 @dataclass(frozen=True)
@@ -28,11 +29,7 @@ def _robosuite(file: str) -> Callable[[], mujoco.MjSpec]:
 
 
 def _widowx(opening: float, finger_length: float) -> Callable[[], mujoco.MjSpec]:
-    from robonet.sim.widowx import build_gripper
-
     return lambda: build_gripper(opening, finger_length)
-
-
 
 
 GRIPPERS: dict[str, GripperSpec] = {

@@ -10,6 +10,7 @@ import numpy as np
 
 from robonet.sim.assets import load_part, robosuite_assets
 from robonet.sim.exceptions import SimError
+from robonet.sim.widowx import build_arm
 
 
 @dataclass(frozen=True)
@@ -52,12 +53,6 @@ def _robosuite(name: str) -> Callable[[], mujoco.MjSpec]:
     return load
 
 
-def _widowx() -> Callable[[], mujoco.MjSpec]:
-    from robonet.sim.widowx import build_arm
-
-    return build_arm
-
-
 _PI = np.pi
 ROBOTS: dict[str, RobotSpec] = {
     r.name: r
@@ -75,7 +70,7 @@ ROBOTS: dict[str, RobotSpec] = {
                   grippers=("rethink", "panda"), frozen_prefixes=("left_",)),
         RobotSpec("ur5e", _robosuite("ur5e"), (-0.47, -1.735, 2.48, -2.275, -1.59, -1.991),
                   grippers=("robotiq140", "jaco3")),
-        RobotSpec("widowx", _widowx(), (0, -0.3, 0.6, 1.27, 0),
+        RobotSpec("widowx", build_arm, (0, -0.3, 0.6, 1.27, 0),
                   grippers=("widowx", "widowx_wide"), hand_body="wrist_roll_link",
                   workspace_low=(-0.11, -0.14, 0.01), workspace_high=(0.11, 0.14, 0.16),
                   base_z=0.0),
