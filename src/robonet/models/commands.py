@@ -28,7 +28,9 @@ def _info(args: argparse.Namespace) -> int:
     print(f"context frames:   {config.context_frames}")
     print(f"sources:          {config.num_sources} (CDNA kernels: {config.num_cdna})")
     print(f"parameters:       {count_params(model):,}")
-    print(f"MACs/frame:       {macs_per_frame(model):,} (multiply-adds per predicted frame)")
+    macs = macs_per_frame(model)
+    print(f"MACs/frame:       {macs:,} (multiply-adds per predicted {h}x{w} frame)")
+    print(f"FLOPs/frame:      {2 * macs:,}")
     return 0
 
 
