@@ -19,6 +19,7 @@ from robonet.collect import (
     RecordConfig,
     Robot,
     record,
+    record_file,
 )
 from robonet.format import MANDATORY_METADATA
 
@@ -159,6 +160,9 @@ def test_record_writes_a_complete_trajectory(tmp_path):
     path = tmp_path / "point.hdf5"
     robonet.write(traj, path)
     back = robonet.read(path)
+    written = record_file(str(tmp_path / "again.hdf5"), PointRobot(), Autograsp(CorrelatedPolicy()),
+                          np.random.default_rng(3), RecordConfig(12))
+    np.testing.assert_array_equal(robonet.read(tmp_path / "again.hdf5").states, written.states)
     np.testing.assert_allclose(back.states, traj.states)
     assert back.metadata["policy_desc"] == traj.metadata["policy_desc"]
 

@@ -15,7 +15,7 @@ from robonet.collect.policies import (
     RandomGripperFlips,
     default_policy,
 )
-from robonet.collect.recorder import RecordConfig, record
+from robonet.collect.recorder import RecordConfig, record, record_file
 from robonet.collect.robot import GRIPPER_CLOSE, GRIPPER_OPEN, Robot, binarize_gripper
 
 __all__ = [
@@ -34,4 +34,5 @@ __all__ = [
     "binarize_gripper",
     "default_policy",
     "record",
+    "record_file",
 ]

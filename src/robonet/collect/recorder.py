@@ -9,7 +9,7 @@ import numpy as np
 
 from robonet.collect.policies import Observation, Policy
 from robonet.collect.robot import Robot
-from robonet.format import Trajectory
+from robonet.format import Trajectory, write
 
 
 @dataclass
@@ -70,6 +70,14 @@ def record(robot: Robot, policy: Policy, rng: np.random.Generator,
         misc={"traj_ok": ok},
         extra={key: np.asarray(values) for key, values in notes.items()},
     )
+
+
+def record_file(path: str, robot: Robot, policy: Policy, rng: np.random.Generator,
+                config: RecordConfig | None = None) -> Trajectory:
+    """:func:`record` one trajectory and write it to ``path`` (atomically: complete or absent)."""
+    traj = record(robot, policy, rng, config)
+    write(traj, path)
+    return traj
 
 
 def _metadata(robot: Robot, policy: Policy, bounds: np.ndarray, term_t: int,

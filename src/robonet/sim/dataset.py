@@ -12,8 +12,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from robonet.collect import PolicyConfig, RecordConfig, record
-from robonet.format import write
+from robonet.collect import PolicyConfig, RecordConfig, record_file
 from robonet.sim.env import SimConfig, SimRobot
 from robonet.sim.randomize import SceneRandomization
 from robonet.sim.robots import ROBOTS, robot_spec
@@ -68,9 +67,8 @@ class Lab:
             sim = SimConfig(robot=job.robot, gripper=gripper, image_size=self.config.image_size,
                             randomization=self.config.randomization)
             self.robots[key] = SimRobot(sim)
-        traj = record(self.robots[key], self.config.policy.build(), rng,
-                      RecordConfig(self.config.steps))
-        write(traj, job.path)
+        record_file(job.path, self.robots[key], self.config.policy.build(), rng,
+                    RecordConfig(self.config.steps))
         return job.path
 
 
