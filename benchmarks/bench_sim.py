@@ -86,7 +86,7 @@ def main() -> None:
     parser.add_argument("--robots", nargs="*", default=sorted(ROBOTS))
     parser.add_argument("--n", type=int, default=10, help="timed trajectories per robot, 1 process")
     parser.add_argument("--n2", type=int, default=12, help="per robot and setting, 2 workers")
-    parser.add_argument("--mixed", type=int, default=20,
+    parser.add_argument("--mixed", type=int, default=50,
                         help="per robot in the mixed-lab run behind seconds_per_1000_traj")
     parser.add_argument("--robosuite-python", help="python of an env with robosuite 1.5.2")
     args = parser.parse_args()
