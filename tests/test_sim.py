@@ -175,9 +175,9 @@ def test_object_pixels_lie_in_their_annotation_boxes():
     finally:
         renderer.disable_segmentation_rendering()
     assert len(ratios) >= 6
-    # Boxes bound the whole object, so a partly hidden one has a larger box than pixels;
-    # typically they are tight.
-    assert np.median(ratios) < 3, ratios
+    # Boxes bound the whole object, so a partly hidden one has a larger box than its
+    # pixels; the rest are tight up to the pixel rounding of small boxes.
+    assert np.median(ratios) < 2, ratios
 
 
 def test_trajectory_round_trip_at_96x128(tmp_path, panda):

@@ -8,6 +8,37 @@ import numpy as np
 _CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
 
 
+def _fibonacci_sphere(n: int) -> np.ndarray:
+    i = np.arange(n) + 0.5
+    z = 1 - 2 * i / n
+    phi = np.pi * (1 + 5**0.5) * i
+    r = np.sqrt(1 - z * z)
+    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+
+
+# Surface samples dense enough that a projected sphere's box is within 1% of its size.
+_SPHERE = _fibonacci_sphere(200)
+_ANGLES = np.linspace(0, 2 * np.pi, 48, endpoint=False)
+_CIRCLE = np.stack([np.cos(_ANGLES), np.sin(_ANGLES), np.zeros_like(_ANGLES)], axis=1)
+
+
+def surface_points(geom_type: int, size: np.ndarray) -> np.ndarray | None:
+    """Points on a primitive's surface in its geom frame; None for meshes and planes."""
+    r, a, b = size
+    if geom_type == mujoco.mjtGeom.mjGEOM_SPHERE:
+        return _SPHERE * r
+    if geom_type == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
+        return _SPHERE * size
+    if geom_type == mujoco.mjtGeom.mjGEOM_CYLINDER:
+        return np.concatenate([_CIRCLE * r + [0, 0, a], _CIRCLE * r - [0, 0, a]])
+    if geom_type == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        cap = _SPHERE * r
+        return np.concatenate([cap + [0, 0, a], cap - [0, 0, a]])
+    if geom_type == mujoco.mjtGeom.mjGEOM_BOX:
+        return _CORNERS * size
+    return None
+
+
 def camera_matrix(model: mujoco.MjModel, data: mujoco.MjData, cam: int, height: int,
                   width: int) -> np.ndarray:
     """The 3x4 matrix taking homogeneous world points to homogeneous pixels (x right,
@@ -28,12 +59,14 @@ def project(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 def bounding_boxes(model: mujoco.MjModel, data: mujoco.MjData, geoms: np.ndarray,
                    matrix: np.ndarray, height: int, width: int) -> np.ndarray:
-    """(n, 2, 2) integer boxes [[x_min, y_min], [x_max, y_max]] of each geom's projected
-    bounding box, clipped to the image."""
+    """(n, 2, 2) integer boxes [[x_min, y_min], [x_max, y_max]] around each geom's
+    projected surface, clipped to the image."""
     boxes = np.zeros((len(geoms), 2, 2), dtype=np.int64)
     for i, geom in enumerate(geoms):
-        aabb = model.geom_aabb[geom]
-        local = aabb[:3] + _CORNERS * aabb[3:]
+        local = surface_points(model.geom_type[geom], model.geom_size[geom])
+        if local is None:
+            aabb = model.geom_aabb[geom]
+            local = aabb[:3] + _CORNERS * aabb[3:]
         world = data.geom_xpos[geom] + local @ data.geom_xmat[geom].reshape(3, 3).T
         pixels = project(matrix, world)
         lo = np.floor(pixels.min(axis=0))
