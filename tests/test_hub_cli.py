@@ -9,6 +9,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -61,6 +62,30 @@ def test_upload_retries_then_reports_undelivered(tmp_path: Path) -> None:
     [result] = upload_dir(tmp_path, config, progress=False)
     assert result["status"] == "failed" and "gave up after 3 tries" in result["error"]
     assert time.monotonic() - started >= 0.03  # it waited between tries
+
+
+def test_upload_retries_until_the_hub_is_up(tmp_path: Path) -> None:
+    files = tmp_path / "files"
+    files.mkdir()
+    (files / "a.hdf5").write_bytes(file_bytes(make_trajectory(1)))
+    config, port = HubConfig(tmp_path / "hub"), free_port()
+    token = db.add_user(db.connect(config.db_url), "gina")
+    up = threading.Event()
+
+    def serve_late() -> None:
+        time.sleep(0.5)  # the first tries find nothing listening
+        with running(config, port):
+            up.wait(30)
+
+    server = threading.Thread(target=serve_late)
+    server.start()
+    try:
+        client = UploadConfig(f"http://127.0.0.1:{port}", token, retries=8, backoff_s=0.1)
+        [result] = upload_dir(files, client, progress=False)
+    finally:
+        up.set()
+        server.join(30)
+    assert result["status"] == "accepted"
 
 
 def _serve(data: Path, port: int) -> subprocess.Popen[bytes]:

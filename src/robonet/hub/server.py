@@ -37,9 +37,10 @@ def wait_ready(url: str, timeout_s: float = 30.0) -> None:
 
 
 @contextmanager
-def running(config: HubConfig) -> Iterator[str]:
-    """Serve ``config`` on 127.0.0.1 until the block ends; yields the hub's base URL."""
-    port = free_port()
+def running(config: HubConfig, port: int | None = None) -> Iterator[str]:
+    """Serve ``config`` on 127.0.0.1 (on ``port``, or a free one) until the block ends; yields
+    the hub's base URL."""
+    port = port or free_port()
     server = uvicorn.Server(uvicorn.Config(create_app(config), host="127.0.0.1", port=port, log_level="warning",
                                            timeout_graceful_shutdown=1))
     thread = threading.Thread(target=server.run, daemon=True)
