@@ -37,7 +37,3 @@ class Bounds:
         """The 5-D RoboNet state: normalised xyz, raw yaw, gripper value."""
         pose = np.asarray(pose, dtype=np.float64)
         return np.concatenate([self.normalize_xyz(pose[:3]), pose[3:4], [gripper]])
-
-    @property
-    def gripper_midpoint(self) -> float:
-        return float(0.5 * (self.low[4] + self.high[4]))

@@ -47,7 +47,6 @@ class Scene:
     object_bodies: np.ndarray
     object_geoms: np.ndarray
     object_qpos: np.ndarray  # first qpos address of each object's free joint
-    object_dofs: np.ndarray
     cameras: np.ndarray
     table_geom: int
     wall_geoms: np.ndarray
@@ -180,7 +179,6 @@ def _index(spec: mujoco.MjSpec, model: mujoco.MjModel, robot: RobotSpec,
         object_geoms=_ids(model, mujoco.mjtObj.mjOBJ_GEOM,
                           [f"obj{i}_geom" for i in range(MAX_OBJECTS)]),
         object_qpos=model.jnt_qposadr[object_joints],
-        object_dofs=model.jnt_dofadr[object_joints],
         cameras=_ids(model, mujoco.mjtObj.mjOBJ_CAMERA, [f"cam{i}" for i in range(MAX_CAMERAS)]),
         table_geom=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "table"),
         wall_geoms=_ids(model, mujoco.mjtObj.mjOBJ_GEOM, [f"wall{i}" for i in range(3)]),
