@@ -109,7 +109,9 @@ def test_killed_mid_upload_leaves_hub_consistent(tmp_path: Path) -> None:
         with socket.create_connection(("127.0.0.1", port)) as sock:
             sock.sendall(f"POST /api/trajectories HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer {token}\r\n"
                          f"Content-Length: {len(half)}\r\n\r\n".encode() + half[: len(half) // 2])
-            time.sleep(0.5)
+            deadline = time.monotonic() + 20
+            while not list((data / "incoming").glob("*.part")) and time.monotonic() < deadline:
+                time.sleep(0.05)
             assert len(list((data / "incoming").glob("*.part"))) == 1  # the partial body is private
             server.send_signal(signal.SIGKILL)
             server.wait(10)
