@@ -59,13 +59,15 @@ def main() -> None:
     t1 = time.time()
     train(probe, resume=False)
     step_s = (time.time() - t1) / 20
-    budget_s = args.minutes * 60
-    steps = max(int(budget_s / step_s), 50)
-    cfg = TrainConfig(data=str(data), out=str(out / "base"), model="base", steps=steps, batch_size=args.batch_size,
-                      val_every=max(steps // 10, 1), checkpoint_every=max(steps // 10, 1), gif_every=max(steps // 4, 1),
-                      schedule_k=schedule_k(steps), cache=True)
+    # The budget, not a step count, ends the run; the probe only sizes the sampling schedule
+    # and the logging intervals, and caps the steps at twice what it predicts.
+    expected = max(int(args.minutes * 60 / step_s), 50)
+    cfg = TrainConfig(data=str(data), out=str(out / "base"), model="base", steps=2 * expected,
+                      batch_size=args.batch_size, val_every=max(expected // 10, 1),
+                      checkpoint_every=max(expected // 10, 1), gif_every=max(expected // 4, 1),
+                      schedule_k=schedule_k(expected), cache=True, budget_minutes=args.minutes)
     t2 = time.time()
-    ckpt = train(cfg, resume=False, deadline=t2 + budget_s)
+    ckpt = train(cfg, resume=False)
     train_s = time.time() - t2
     done = int(torch.load(ckpt, weights_only=False)["step"])
     result = evaluate(ckpt, split="test")
@@ -78,7 +80,7 @@ def main() -> None:
     summary = {"psnr_gain_step10_db": gain, "psnr_gain_step1_db": per["psnr"][0] - per["copy_last_psnr"][0],
                "ssim_gain_step10": per["ssim"][9] - per["copy_last_ssim"][9], "train_steps": done,
                "train_minutes": train_s / 60, "trajectories": len(cat), "test_clips": result["clips"]}
-    detail = {"collect_s": collect_s, "probe_step_s": step_s, "planned_steps": steps, "schedule_k": cfg.schedule_k,
+    detail = {"collect_s": collect_s, "probe_step_s": step_s, "expected_steps": expected, "schedule_k": cfg.schedule_k,
               "batch_size": args.batch_size, "evaluation": result, "load_average_after": os.getloadavg()[0]}
     notes = (f"`base` trained for {train_s / 60:.1f} minutes ({done} steps of batch {args.batch_size}) on "
              f"{len(cat)} simulated trajectories (six robots, one 96x128 camera, cached at 48x64); "

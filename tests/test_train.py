@@ -98,3 +98,12 @@ def test_torchrun_two_processes(collection, tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     assert checkpoint.load(tmp_path / "ddp" / "last.pt")["step"] == 3
     assert "parameters across 2 processes differ by at most 0" in out.stdout  # gradients in sync
+
+
+def test_budgeted_run_stops_when_the_budget_is_spent(collection, tmp_path):
+    cfg = _cfg(collection, tmp_path / "budget", steps=10_000, budget_minutes=0.05, val_every=10_000,
+               checkpoint_every=10_000, gif_every=10_000)
+    state = checkpoint.load(train(cfg))
+    assert 1 <= state["step"] < 10_000
+    assert state["extra"]["seconds"] >= 3.0
+    assert state["optimizer"]["param_groups"][0]["lr"] < 0.2 * cfg.lr  # annealed over the budget

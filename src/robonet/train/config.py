@@ -12,7 +12,9 @@ class TrainConfig:
 
     ``where`` is a catalog query selecting the trajectories; ``steps`` optimiser updates, the
     learning rate annealed linearly from ``lr`` to 0; scheduled sampling feeds the ground
-    truth with probability ``k / (k + exp(step / k))``.
+    truth with probability ``k / (k + exp(step / k))``. With ``budget_minutes`` the run is
+    one of fixed compute instead: the learning rate anneals over the wall-clock budget and
+    the run stops when it is spent (``steps`` is then only an upper bound).
     """
 
     data: str = ""
@@ -39,6 +41,7 @@ class TrainConfig:
     gif_every: int = 500
     num_workers: int = 0
     cache: bool = False
+    budget_minutes: float | None = None
     seed: int = 0
 
     def __post_init__(self) -> None:

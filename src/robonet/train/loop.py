@@ -104,13 +104,14 @@ def prediction_grid(model: VideoPredictor, dataset: RoboNetDataset, cfg: TrainCo
 
 
 def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
-          stop_at: int | None = None, deadline: float | None = None) -> Path:
+          stop_at: int | None = None) -> Path:
     """Train (or fine-tune from ``init_from``) and return the path of the last checkpoint.
 
     With ``resume`` and a ``last.pt`` in ``cfg.out``, the run continues from it: model,
     optimiser, learning-rate schedule, random state and position in the data stream, so the
-    result is the one an uninterrupted run gives. ``stop_at`` (a step) or ``deadline`` (a
-    ``time.time()`` value) ends the run early with a checkpoint, as an interruption would.
+    result is the one an uninterrupted run gives (for step-scheduled runs; a budgeted run
+    depends on the machine's speed). ``stop_at`` ends the run early at that step with a
+    checkpoint, as an interruption would.
     """
     world = distributed.init()
     torch.manual_seed(cfg.seed + world.rank)
@@ -122,7 +123,7 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
         to_channels_last(model)
     optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: max(0.0, 1.0 - s / cfg.steps))
-    start = 0
+    start, spent = 0, 0.0
     if resume and (out / LAST).exists():
         state = checkpoint.load(out / LAST)
         model.load_state_dict(state["model"])
@@ -130,9 +131,11 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
         scheduler.load_state_dict(state["scheduler"])
         start = int(state["step"])
         torch.set_rng_state(state["extra"]["torch_rng"][world.rank])
+        spent = float(state["extra"].get("seconds", 0.0))
         if world.main:
             print(f"resuming {out / LAST} at step {start}")
-    if start >= cfg.steps:
+    budget = None if cfg.budget_minutes is None else cfg.budget_minutes * 60
+    if start >= cfg.steps or (budget is not None and spent >= budget):
         distributed.shutdown(world)
         return out / LAST
     net = DistributedDataParallel(model) if world.size > 1 else model
@@ -149,7 +152,7 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
                         drop_last=True, persistent_workers=False)
     n = model.config.context_frames
     bar = tqdm(total=cfg.steps, initial=start, desc="train", unit="step", disable=not world.main)
-    step = start
+    step, began = start, time.time() - spent
     for batch in loader:
         frames, actions, states = clip_tensors(batch, world.device)
         prob = inverse_sigmoid(step, cfg.schedule_k)
@@ -162,18 +165,21 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
         optimizer.step()
-        scheduler.step()
         step += 1
+        seconds = distributed.mean(time.time() - began, world)  # one clock for every rank
+        if budget is None:
+            scheduler.step()
+        else:
+            for group in optimizer.param_groups:
+                group["lr"] = cfg.lr * max(0.0, 1.0 - seconds / budget)
         loss_value = distributed.mean(loss.item(), world)
         bar.update()
         bar.set_postfix(loss=f"{loss_value:.4f}", gt=f"{prob:.2f}")
         if writer is not None:
             writer.add_scalar("train/loss", loss_value, step)
-            writer.add_scalar("train/lr", scheduler.get_last_lr()[0], step)
+            writer.add_scalar("train/lr", optimizer.param_groups[0]["lr"], step)
             writer.add_scalar("train/ground_truth_prob", prob, step)
-        last = step == cfg.steps or step == stop_at
-        if deadline is not None:
-            last = last or distributed.mean(float(time.time() >= deadline), world) > 0
+        last = step == cfg.steps or step == stop_at or (budget is not None and seconds >= budget)
         if world.main and (step % cfg.val_every == 0 or last):
             metrics = validate(model, val_set, cfg, world.device, cfg.val_batches)
             for key, value in metrics.items():
@@ -187,7 +193,8 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
         if step % cfg.checkpoint_every == 0 or last:
             rng_states = distributed.gather_rng(world)
             if world.main:
-                checkpoint.save(out / LAST, model, cfg, step, optimizer, scheduler, {"torch_rng": rng_states})
+                checkpoint.save(out / LAST, model, cfg, step, optimizer, scheduler,
+                                {"torch_rng": rng_states, "seconds": seconds})
         if last:
             break
     bar.close()
