@@ -8,7 +8,8 @@ Run: python benchmarks/bench_hub.py [--uploads 40] [--indexed 10000] [--browse-r
 (2) browse latency: a second hub whose collection holds ``--indexed`` accepted files (small
     synthetic trajectories placed in storage and indexed, then catalogued by the library's
     ``Catalog.build``), timing the browse page unfiltered, filtered by robot, and filtered by
-    robot + lab; p50/p95 over all requests.
+    robot + lab; p50/p95 over all requests. Then 20 more uploads to that hub (in-process
+    server): the rate once every accepted file updates a large catalog.
 (3) QC accuracy: detection rate = planted-defect files (every defect of
     ``robonet.hub.defects`` x 10 seeds) whose intended check failed; false-rejection rate =
     clean files rejected, over the 6 real samples, 50 synthetic and 20 MuJoCo-simulated files.
@@ -107,8 +108,15 @@ def bench_browse(tmp: Path, n: int, requests: int) -> dict:
                 latencies[name].append((time.perf_counter() - start) * 1000)
                 response.raise_for_status()
         shown = client.get(f"{url}/api/trajectories", params={"robot": "sawyer"}).json()["matched"]
+        # Each accepted upload updates the catalog of the whole collection before answering.
+        late = write_dataset(tmp / "late", 20, seed=20_000, progress=False)
+        token = db.add_user(db.connect(config.db_url), "late")
+        start = time.perf_counter()
+        upload_dir(tmp / "late", UploadConfig(url, token, workers=4), progress=False)
+        late_rate = len(late) / (time.perf_counter() - start)
     every = sorted(v for values in latencies.values() for v in values)
     return {"indexed": n, "setup_s": round(setup_s, 1), "requests": len(every), "sawyer_matched": shown,
+            "uploads_per_s_when_indexed": round(late_rate, 2),
             "p50_ms": round(statistics.median(every), 1), "p95_ms": round(every[int(0.95 * (len(every) - 1))], 1),
             "per_query_p95_ms": {k: round(sorted(v)[int(0.95 * (len(v) - 1))], 1) for k, v in latencies.items()}}
 
@@ -156,6 +164,7 @@ def main() -> None:
                "qc_false_rejection_rate": qc["qc_false_rejection_rate"]}
     table = markdown_table(["measure", "value", "goal"], [
         ["uploads/s with checks (2 server workers)", uploads["uploads_per_s"], ""],
+        [f"uploads/s with {browse['indexed']} indexed (1 server process)", browse["uploads_per_s_when_indexed"], ""],
         [f"browse p50 ms ({browse['indexed']} indexed)", browse["p50_ms"], ""],
         [f"browse p95 ms ({browse['indexed']} indexed)", browse["p95_ms"], "< 200"],
         [f"QC detection rate ({qc['planted']} planted defects)", qc["qc_detection_rate"], ">= 0.95"],
