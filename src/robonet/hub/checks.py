@@ -53,6 +53,8 @@ class CheckConfig:
 
 @dataclass
 class CheckResult:
+    """One check on one file: ``verdict`` is pass, fail or skip; ``value`` is what was measured."""
+
     name: str
     verdict: str
     value: Any = None
@@ -83,10 +85,6 @@ class Report:
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "sha256": self.sha256, "size": self.size, "passed": self.passed,
                 "failed": self.failed, "checks": [asdict(c) for c in self.checks]}
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> Report:
-        return cls(data["name"], data["sha256"], data["size"], [CheckResult(**c) for c in data["checks"]])
 
 
 class _Subject:

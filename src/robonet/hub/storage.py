@@ -54,9 +54,6 @@ class Storage:
     def read(self, key: str) -> bytes:
         return self.fs.cat_file(self._path(key))
 
-    def exists(self, key: str) -> bool:
-        return self.fs.exists(self._path(key))
-
     def delete(self, key: str) -> None:
         if self.fs.exists(self._path(key)):
             self.fs.rm(self._path(key))
