@@ -7,10 +7,11 @@ as a query expression, so a value like ``x' or 1=1 --`` is just a robot nobody h
 from __future__ import annotations
 
 import io
+import shutil
 import zipfile
 from collections import Counter
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 import pandas as pd
@@ -95,16 +96,16 @@ def _int(value: Any) -> int | None:
     return None if value is None or pd.isna(value) else int(value)
 
 
-def archive(catalog: Catalog, storage: Storage) -> bytes:
-    """A zip of the catalog's files (``<sha>.hdf5``) and its rows as ``catalog.parquet``."""
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", zipfile.ZIP_STORED) as zf:
+def write_archive(catalog: Catalog, storage: Storage, out: BinaryIO) -> None:
+    """A zip of the catalog's files (``<sha>.hdf5``) and its rows as ``catalog.parquet``,
+    written to ``out`` one file at a time (a large subset never sits in memory)."""
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_STORED) as zf:
         for sha in catalog.frame.get("sha256", pd.Series(dtype=str)):
-            zf.writestr(f"{sha}.hdf5", storage.read(Storage.key(COLLECTION, sha)))
+            with storage.open(Storage.key(COLLECTION, sha)) as src, zf.open(f"{sha}.hdf5", "w") as dst:
+                shutil.copyfileobj(src, dst, 1 << 20)
         table = io.BytesIO()
         # The hub's paths mean nothing inside the archive; the catalog's own Arrow coercion
         # keeps mixed-type metadata columns writable.
         frame = catalog.frame.drop(columns=["path", "mtime"], errors="ignore")
         pq.write_table(pa.Table.from_pandas(store._arrow_safe(frame), preserve_index=True), table)
         zf.writestr("catalog.parquet", table.getvalue())
-    return buf.getvalue()

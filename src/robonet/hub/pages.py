@@ -3,11 +3,14 @@ report), upload with QC reports, and the download of a filtered subset."""
 
 from __future__ import annotations
 
+import os
+import tempfile
 from typing import Any
 from urllib.parse import urlencode
 
 from fastapi import APIRouter, Request
-from fastapi.responses import HTMLResponse, Response
+from fastapi.responses import FileResponse, HTMLResponse, Response
+from starlette.background import BackgroundTask
 
 from robonet.format.hdf5 import TrajectoryFile
 from robonet.hub import browse
@@ -47,8 +50,12 @@ def router(hub: Hub) -> APIRouter:
     @r.get("/download")
     def download(request: Request) -> Response:
         selected = browse.select(hub.catalog, _filters(request))
-        return Response(browse.archive(selected, hub.storage), media_type="application/zip",
-                        headers={"Content-Disposition": 'attachment; filename="robonet-subset.zip"'})
+        # In incoming/ with the .part suffix, so a crash mid-download leaves nothing recovery misses.
+        fd, path = tempfile.mkstemp(suffix=".zip.part", dir=hub.incoming)
+        with os.fdopen(fd, "wb") as out:
+            browse.write_archive(selected, hub.storage, out)
+        return FileResponse(path, media_type="application/zip", filename="robonet-subset.zip",
+                            background=BackgroundTask(os.unlink, path))
 
     @r.get("/trajectories/{sha256}", response_class=HTMLResponse)
     def trajectory_page(sha256: str) -> Response:
