@@ -52,8 +52,12 @@ def router(hub: Hub) -> APIRouter:
         selected = browse.select(hub.catalog, _filters(request))
         # In incoming/ with the .part suffix, so a crash mid-download leaves nothing recovery misses.
         fd, path = tempfile.mkstemp(suffix=".zip.part", dir=hub.incoming)
-        with os.fdopen(fd, "wb") as out:
-            browse.write_archive(selected, hub.storage, out)
+        try:
+            with os.fdopen(fd, "wb") as out:
+                browse.write_archive(selected, hub.storage, out)
+        except BaseException:
+            os.unlink(path)
+            raise
         return FileResponse(path, media_type="application/zip", filename="robonet-subset.zip",
                             background=BackgroundTask(os.unlink, path))
 
