@@ -11,6 +11,7 @@ import subprocess
 import sys
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import httpx
@@ -88,9 +89,36 @@ def test_upload_retries_until_the_hub_is_up(tmp_path: Path) -> None:
     assert result["status"] == "accepted"
 
 
-def _serve(data: Path, port: int) -> subprocess.Popen[bytes]:
+def _serve(data: Path, port: int, *options: str) -> subprocess.Popen[bytes]:
     return subprocess.Popen([sys.executable, "-m", "robonet.cli", "serve", "--data", str(data), "--port", str(port),
-                             "--log-level", "warning"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                             "--log-level", "warning", *options], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+
+@pytest.mark.slow
+def test_two_worker_processes_share_index_catalog_and_check_config(tmp_path: Path, samples: list[Path]) -> None:
+    data, port = tmp_path / "hub", free_port()
+    token = db.add_user(db.connect(HubConfig(data).db_url), "hal")
+    server = _serve(data, port, "--workers", "2", "--allowed-size", "96x128")
+    url = f"http://127.0.0.1:{port}"
+    try:
+        wait_ready(url, timeout_s=60)
+        payloads = [file_bytes(make_trajectory(40 + i)) for i in range(6)] + [samples[0].read_bytes()]
+
+        def post(data: bytes) -> dict:
+            return httpx.post(f"{url}/api/trajectories", content=data, timeout=60,
+                              headers={"Authorization": f"Bearer {token}"}).json()
+
+        with ThreadPoolExecutor(7) as pool:
+            results = list(pool.map(post, payloads))
+        assert [r["status"] for r in results] == ["accepted"] * 6 + ["quarantined"]
+        assert results[-1]["report"]["failed"] == ["frame_size"]  # the workers got --allowed-size
+        # Fresh connections land on either worker: each sees every accepted file.
+        for _ in range(6):
+            with httpx.Client() as client:
+                assert client.get(f"{url}/api/trajectories").json()["matched"] == 6
+    finally:
+        server.send_signal(signal.SIGTERM)
+        server.wait(20)
 
 
 @pytest.mark.slow
