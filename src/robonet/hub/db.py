@@ -1,7 +1,8 @@
 """The hub's index: contributors and every trajectory file received, in SQLite or PostgreSQL.
 
 The schema is the Alembic history in ``migrations/``; a change to these classes needs a
-new revision there (``alembic revision --autogenerate`` against a database at head).
+new revision there, e.g. ``robonet.hub.db.revision(url, "add a column")`` against a
+database at head (tests/test_hub_api.py checks the history builds exactly these classes).
 
 Only what the files do not say lives here (who sent a file, under what name, the verdict
 and its report); the trajectories' metadata is the collection's :class:`Catalog`.
@@ -14,8 +15,10 @@ import secrets
 from datetime import UTC, datetime
 from pathlib import Path
 
+from alembic import command
+from alembic.config import Config
 from sqlalchemy import JSON, DateTime, ForeignKey, Integer, String, create_engine, event, select
-from sqlalchemy.engine import Engine
+from sqlalchemy.engine import Connection, Engine
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, relationship, sessionmaker
 
 ACCEPTED, QUARANTINED = "accepted", "quarantined"
@@ -75,16 +78,24 @@ def connect(url: str) -> sessionmaker[Session]:
     return sessionmaker(engine, expire_on_commit=False)
 
 
-def migrate(engine: Engine) -> None:
-    """Bring the schema to the newest Alembic revision (creating it on an empty database)."""
-    from alembic import command
-    from alembic.config import Config
-
+def _alembic(connection: Connection) -> Config:
     config = Config()
     config.set_main_option("script_location", str(Path(__file__).parent / "migrations"))
+    config.attributes["connection"] = connection
+    return config
+
+
+def migrate(engine: Engine) -> None:
+    """Bring the schema to the newest Alembic revision (creating it on an empty database)."""
     with engine.begin() as connection:
-        config.attributes["connection"] = connection
-        command.upgrade(config, "head")
+        command.upgrade(_alembic(connection), "head")
+
+
+def revision(url: str, message: str) -> None:
+    """Write a new migration in ``migrations/versions/`` from the difference between the
+    database at ``url`` (at head) and these classes."""
+    with create_engine(url).begin() as connection:
+        command.revision(_alembic(connection), message=message, autogenerate=True)
 
 
 def _sqlite_pragmas(connection: object, _record: object) -> None:
