@@ -4,28 +4,36 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-fast bench lint system-deps clean
+.PHONY: demo test test-fast bench lint demo-deps system-deps clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 
-# Debian packages for headless rendering (Mesa EGL/OSMesa) and video; only as root via apt.
-system-deps:
-	@if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
-	  missing=$$(for p in libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libosmesa6; do \
-	    dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
-	  if [ -n "$$missing" ]; then apt-get update -qq && apt-get install -y -qq $$missing; fi; \
+# Debian packages, only as root via apt: Mesa EGL/OSMesa for headless MuJoCo rendering
+# (demo and tests); PostgreSQL and Chromium for the hub's database and browser tests (the
+# tests start their own throwaway PostgreSQL cluster; Playwright drives Debian's Chromium).
+DEMO_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libosmesa6
+TEST_PACKAGES := $(DEMO_PACKAGES) postgresql chromium
+APT_INSTALL = if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  missing=$$(for p in $(1); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	  if [ -n "$$missing" ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing; fi; \
 	fi
+
+demo-deps:
+	@$(call APT_INSTALL,$(DEMO_PACKAGES))
+
+system-deps:
+	@$(call APT_INSTALL,$(TEST_PACKAGES))
 
 # robosuite is installed for its model files only: its own code and dependencies do not work
 # with MuJoCo 4 (DESIGN.md section 6), hence --no-deps.
 $(STAMP): pyproject.toml | $(PY)
-	$(PY) -m pip install --quiet -e ".[test,bench,sim]"
+	$(PY) -m pip install --quiet -e ".[test,bench,sim,hub]"
 	$(PY) -m pip install --quiet --no-deps robosuite==1.5.2
 	touch $(STAMP)
 
-demo: system-deps $(STAMP)
+demo: demo-deps $(STAMP)
 	$(VENV)/bin/robonet demo --out demo_out
 
 test: system-deps $(STAMP)
@@ -39,6 +47,7 @@ bench: system-deps $(STAMP)
 	$(PY) benchmarks/bench_loader.py
 	$(PY) benchmarks/bench_model.py
 	$(PY) benchmarks/bench_sim.py
+	$(PY) benchmarks/bench_hub.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks

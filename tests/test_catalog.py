@@ -111,3 +111,11 @@ def test_catalog_of_an_fsspec_url(samples):
     fs.rm("/bucket/data/" + samples[0].name)
     again = Catalog.build("memory://bucket/data", progress=False)
     assert len(again) == 2 and again.stats.removed == 1 and again.stats.read == 0
+
+
+def test_empty_folder_builds_twice(tmp_path):
+    assert len(Catalog.build(tmp_path, progress=False)) == 0
+    again = Catalog.build(tmp_path, progress=False)
+    assert len(again) == 0 and again.stats.read == 0
+    write_dataset(tmp_path, 2, progress=False)
+    assert Catalog.build(tmp_path, progress=False).stats.read == 2

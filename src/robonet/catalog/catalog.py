@@ -105,7 +105,8 @@ class Catalog:
             return known.get(key) == listing[key][1:]
 
         keep = [k for k in listing if unchanged(k)]
-        to_read = [(k, listing[k][0]) for k in listing if k not in set(keep)]
+        kept = set(keep)
+        to_read = [(k, listing[k][0]) for k in listing if k not in kept]
         rows: dict[str, dict[str, Any]] = {}
         bad: dict[str, dict[str, Any]] = {}
         for key, row, reason in map_progress(_read_one, to_read, workers, desc="catalog", progress=progress):
@@ -124,7 +125,7 @@ class Catalog:
             stats.removed = len(set(previous.index) - set(listing))
         if rows:
             frames.append(pd.DataFrame.from_dict(rows, orient="index"))
-        frame = pd.concat(frames) if frames else pd.DataFrame()
+        frame = pd.concat(frames) if frames else pd.DataFrame(columns=["path", "size", "mtime"])
         frame = frame.reindex([k for k in listing if k in frame.index])
         if previous_bad is not None:
             bad.update({k: previous_bad.loc[k].to_dict() for k in keep if k in previous_bad.index})
