@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import tempfile
 import time
@@ -29,14 +28,6 @@ from robonet.train import TrainConfig, train
 from robonet.train.evaluate import evaluate
 
 ROBOTS = ("sawyer", "panda", "kuka", "baxter", "ur5e", "widowx")
-
-
-def schedule_k(steps: int, centre: float = 0.4) -> float:
-    """k with the inverse-sigmoid drop (at k ln k) at ``centre`` of the run."""
-    k = 10.0
-    for _ in range(50):
-        k = max(centre * steps / math.log(k), 2.0)
-    return k
 
 
 def main() -> None:
@@ -59,13 +50,13 @@ def main() -> None:
     t1 = time.time()
     train(probe, resume=False)
     step_s = (time.time() - t1) / 20
-    # The budget, not a step count, ends the run; the probe only sizes the sampling schedule
-    # and the logging intervals, and caps the steps at twice what it predicts.
+    # The budget, not a step count, ends the run and drives both schedules; the probe only
+    # sizes the logging intervals.
     expected = max(int(args.minutes * 60 / step_s), 50)
-    cfg = TrainConfig(data=str(data), out=str(out / "base"), model="base", steps=2 * expected,
+    cfg = TrainConfig(data=str(data), out=str(out / "base"), model="base", steps=10**7,
                       batch_size=args.batch_size, val_every=max(expected // 10, 1),
                       checkpoint_every=max(expected // 10, 1), gif_every=max(expected // 4, 1),
-                      schedule_k=schedule_k(expected), cache=True, budget_minutes=args.minutes)
+                      schedule_k=100.0, cache=True, budget_minutes=args.minutes)
     t2 = time.time()
     ckpt = train(cfg, resume=False)
     train_s = time.time() - t2

@@ -13,8 +13,9 @@ class TrainConfig:
     ``where`` is a catalog query selecting the trajectories; ``steps`` optimiser updates, the
     learning rate annealed linearly from ``lr`` to 0; scheduled sampling feeds the ground
     truth with probability ``k / (k + exp(step / k))``. With ``budget_minutes`` the run is
-    one of fixed compute instead: the learning rate anneals over the wall-clock budget and
-    the run stops when it is spent (``steps`` is then only an upper bound).
+    one of fixed compute instead: the learning rate anneals and the sampling schedule runs
+    over the wall-clock budget (its drop at 40% of it), and the run stops when the budget is
+    spent (``steps`` is then only an upper bound).
     """
 
     data: str = ""

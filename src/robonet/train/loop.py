@@ -103,6 +103,12 @@ def prediction_grid(model: VideoPredictor, dataset: RoboNetDataset, cfg: TrainCo
     return grid_video([[to_uint8(frames[i]), to_uint8(predicted[i])] for i in range(len(items))])
 
 
+def _budget_step(seconds: float, budget: float, k: float) -> float:
+    """The schedule step at which a budgeted run stands: the inverse sigmoid's drop (at
+    ``k ln k``) falls at 40% of the budget, whatever the machine's speed."""
+    return seconds / budget * k * math.log(k) / 0.4
+
+
 def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
           stop_at: int | None = None) -> Path:
     """Train (or fine-tune from ``init_from``) and return the path of the last checkpoint.
@@ -155,7 +161,8 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
     step, began = start, time.time() - spent
     for batch in loader:
         frames, actions, states = clip_tensors(batch, world.device)
-        prob = inverse_sigmoid(step, cfg.schedule_k)
+        prob = inverse_sigmoid(step if budget is None else _budget_step(time.time() - began, budget, cfg.schedule_k),
+                               cfg.schedule_k)
         with autocast(cfg.precision):
             rollout = net(frames, actions, states if cfg.use_state else None, ground_truth_prob=prob)
         loss = loss_fn(rollout.frames.float(), frames[:, n:])
