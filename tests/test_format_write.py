@@ -123,3 +123,10 @@ def test_failed_write_keeps_the_old_file_and_leaves_no_temp(tmp_path, monkeypatc
 def test_write_to_fsspec_url():
     robonet.write(_valid(), "memory://out/t.hdf5")
     assert robonet.read("memory://out/t.hdf5").T == 4
+
+
+def test_written_files_get_the_usual_permissions(tmp_path):
+    robonet.write(_valid(), tmp_path / "p.hdf5")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (tmp_path / "p.hdf5").stat().st_mode & 0o777 == 0o666 & ~umask
