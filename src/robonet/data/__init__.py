@@ -6,7 +6,7 @@ torch when it runs a subcommand that needs none.
 
 from __future__ import annotations
 
-import importlib
+from robonet.lazy import lazy_exports
 
 _EXPORTS = {
     "BalancedSampler": "sampler",
@@ -20,13 +20,4 @@ _EXPORTS = {
 }
 
 __all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> object:
-    if name not in _EXPORTS:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -6,7 +6,7 @@ Requires the ``torch`` extra. Names are imported on first use, so that importing
 
 from __future__ import annotations
 
-import importlib
+from robonet.lazy import lazy_exports
 
 _EXPORTS = {
     "apply_cdna": "cdna",
@@ -37,13 +37,4 @@ _EXPORTS = {
 }
 
 __all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> object:
-    if name not in _EXPORTS:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

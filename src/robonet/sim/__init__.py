@@ -6,9 +6,7 @@ any of its modules loads MuJoCo. Names load lazily so that ``robonet --help`` st
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
-
+from robonet.lazy import lazy_exports
 from robonet.sim import _gl  # noqa: F401
 
 _EXPORTS = {
@@ -22,9 +20,4 @@ _EXPORTS = {
     "RoboNetSimEnv": "gym_env",
 }
 __all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'robonet.sim' has no attribute {name!r}")
-    return getattr(importlib.import_module(f"robonet.sim.{_EXPORTS[name]}"), name)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
