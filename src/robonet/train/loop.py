@@ -157,7 +157,9 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
     loader = DataLoader(train_set, batch_size=cfg.batch_size, sampler=sampler, num_workers=cfg.num_workers,
                         drop_last=True, persistent_workers=False)
     n = model.config.context_frames
-    bar = tqdm(total=cfg.steps, initial=start, desc="train", unit="step", disable=not world.main)
+    # A budgeted run has no known step count: its bar counts steps without a total.
+    bar = tqdm(total=cfg.steps if budget is None else None, initial=start, desc="train", unit="step",
+               disable=not world.main)
     step, began = start, time.time() - spent
     for batch in loader:
         frames, actions, states = clip_tensors(batch, world.device)
