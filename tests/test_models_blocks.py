@@ -45,10 +45,11 @@ def _centroid(m: torch.Tensor) -> tuple[float, float]:
 
 
 def test_integer_translation_moves_image_exactly():
-    image = torch.rand(2, 3, 12, 16)
+    image = torch.rand(2, 3, 12, 16, generator=torch.Generator().manual_seed(0))
     moved = warp(image, _translation(2, 12, 16, dx=3, dy=-2))
     # Content at (y, x) appears at (y - 2, x + 3); compare the region that stays in view.
-    assert torch.allclose(moved[:, :, :10, 3:], image[:, :, 2:, :13], atol=1e-6)
+    # float32 grid arithmetic leaves up to ~2e-6 (seen over 200 random images), hence 1e-5.
+    assert torch.allclose(moved[:, :, :10, 3:], image[:, :, 2:, :13], atol=1e-5)
 
 
 @pytest.mark.parametrize(("dx", "dy"), [(3.0, 0.0), (-2.0, 4.0), (1.5, -0.25), (0.3, 0.7)])
