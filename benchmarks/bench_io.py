@@ -15,21 +15,16 @@ from __future__ import annotations
 import argparse
 import hashlib
 import io
-import os
 import statistics
 
 import av
 import cv2
 import h5py
 import imageio.v2 as imageio
-import matplotlib
+import numpy as np
+from common import SAMPLES, bar_chart, interleaved_medians, markdown_table, write_results
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from common import DOCS, SAMPLES, interleaved_medians, markdown_table, write_results  # noqa: E402
-
-import robonet  # noqa: E402
+import robonet
 
 SIZE = (48, 64)
 
@@ -89,22 +84,14 @@ def main() -> None:
     print(table)
     print(f"\nmedian project/raw = {summary['decode_vs_raw']:.3f}   "
           f"median original/project = {summary['speedup_vs_original']:.2f}x")
-    DOCS.mkdir(parents=True, exist_ok=True)
-    fig, ax = plt.subplots(figsize=(8, 3.5))
-    names = [r[0].replace(".hdf5", "") for r in rows]
-    x = np.arange(len(rows))
-    for i, (label, col) in enumerate([("raw PyAV (full size)", 2), ("project (full size)", 3),
-                                      ("project (48x64)", 6), ("original way (48x64)", 5)]):
-        ax.bar(x + (i - 1.5) * 0.2, [r[col] for r in rows], 0.2, label=label)
-    ax.set_xticks(x, names, rotation=20, ha="right", fontsize=7)
-    ax.set_ylabel("ms per camera clip (median)")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(DOCS / "io.png", dpi=120)
+    bar_chart("io", [r[0].replace(".hdf5", "") for r in rows],
+              {label: [r[col] for r in rows] for label, col in [
+                  ("raw PyAV (full size)", 2), ("project (full size)", 3),
+                  ("project (48x64)", 6), ("original way (48x64)", 5)]},
+              "ms per camera clip (median)")
     notes = ("`project/raw` compares full-size decodes (goal <= 1.2); `original/project` compares the "
              "original's whole-file read + SHA-256 + imageio + OpenCV resize against the project's "
              "decoder-side resize, both to 48x64 (goal >= 5). Medians over runs, then over files.")
-    detail["load_average_after"] = os.getloadavg()[0]
     write_results("io", summary, detail, table, notes)
 
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import hashlib
 import io
-import os
 import shutil
 import statistics
 import tempfile
@@ -23,17 +22,13 @@ from pathlib import Path
 import cv2
 import h5py
 import imageio.v2 as imageio
-import matplotlib
+import numpy as np
+import torch
+from common import SAMPLES, bar_chart, markdown_table, write_results
+from torch.utils.data import DataLoader, RandomSampler
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-from common import DOCS, SAMPLES, markdown_table, write_results  # noqa: E402
-from torch.utils.data import DataLoader, RandomSampler  # noqa: E402
-
-from robonet.catalog import Catalog  # noqa: E402
-from robonet.data import FrameCache, LoaderConfig, RoboNetDataset  # noqa: E402
+from robonet.catalog import Catalog
+from robonet.data import FrameCache, LoaderConfig, RoboNetDataset
 
 LOAD_T, SIZE, BATCH = 15, (48, 64), 16
 
@@ -140,22 +135,12 @@ def main() -> None:
         "sim_direct_speedup_vs_original": detail["simulated"]["direct_speedup"],
         "sim_cached_speedup_vs_original": detail["simulated"]["cached_speedup"],
     }
-    fig, ax = plt.subplots(figsize=(7, 3.5))
     modes = ["original", "direct_w0", "direct_w2", "cached_w0", "cached_w2"]
-    x = np.arange(len(modes))
-    for i, (name, d) in enumerate(detail.items()):
-        ax.bar(x + (i - 0.5) * 0.4, [d[f"{m}_clips_per_s"] for m in modes], 0.4, label=name)
-    ax.set_xticks(x, modes)
-    ax.set_yscale("log")
-    ax.set_ylabel("clips/s (15 x 48x64, median)")
-    ax.legend()
-    fig.tight_layout()
-    DOCS.mkdir(parents=True, exist_ok=True)
-    fig.savefig(DOCS / "loader.png", dpi=120)
+    bar_chart("loader", modes, {name: [d[f"{m}_clips_per_s"] for m in modes] for name, d in detail.items()},
+              "clips/s (15 x 48x64, median)", log=True)
     notes = ("Clips/s are medians over runs; `w0`/`w2` = DataLoader workers. Speed-ups take the better "
              "worker setting. The simulated collection comes from `robonet.sim.collect_dataset` (six robots, "
              "one 96x128 camera, 31 frames).")
-    detail["load_average_after"] = os.getloadavg()[0]
     write_results("loader", summary, detail, table, notes)
 
 

@@ -72,7 +72,7 @@ def main() -> None:
                "ssim_gain_step10": per["ssim"][9] - per["copy_last_ssim"][9], "train_steps": done,
                "train_minutes": train_s / 60, "trajectories": len(cat), "test_clips": result["clips"]}
     detail = {"collect_s": collect_s, "probe_step_s": step_s, "expected_steps": expected, "schedule_k": cfg.schedule_k,
-              "batch_size": args.batch_size, "evaluation": result, "load_average_after": os.getloadavg()[0]}
+              "batch_size": args.batch_size, "evaluation": result}
     notes = (f"`base` trained for {train_s / 60:.1f} minutes ({done} steps of batch {args.batch_size}) on "
              f"{len(cat)} simulated trajectories (six robots, one 96x128 camera, cached at 48x64); "
              f"evaluated closed-loop on the {result['clips']} clips of the held-out test split.")

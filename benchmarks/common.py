@@ -55,7 +55,9 @@ def write_results(name: str, summary: dict, detail: dict, table: str, notes: str
     RESULTS.mkdir(parents=True, exist_ok=True)
     DOCS.mkdir(parents=True, exist_ok=True)
     command = "python " + " ".join([os.path.relpath(sys.argv[0], ROOT), *sys.argv[1:]])
+    # Other work on these shared cores slows every figure; the 1-minute load says how much.
     payload = {"summary": summary, "detail": detail, "command": command, "machine": machine(),
+               "load_average_after": os.getloadavg()[0],
                "commit": git_commit(), "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
     out = RESULTS / f"{name}.json"
     out.write_text(json.dumps(payload, indent=2) + "\n")
@@ -67,6 +69,34 @@ def write_results(name: str, summary: dict, detail: dict, table: str, notes: str
     if (DOCS / f"{name}.png").exists():
         page += [f"![{name}]({name}.png)", ""]
     (DOCS / f"{name}.md").write_text("\n".join(page))
+    return out
+
+
+def bar_chart(name: str, groups: list[str], series: dict[str, list[float]], ylabel: str,
+              log: bool = False) -> Path:
+    """Grouped bars, one colour per series, saved as docs/benchmarks/NAME.png."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(max(6, 1.3 * len(groups)), 3.5))
+    x = np.arange(len(groups))
+    width = 0.8 / len(series)
+    for i, (label, values) in enumerate(series.items()):
+        ax.bar(x + (i - (len(series) - 1) / 2) * width, values, width, label=label)
+    ax.set_xticks(x, groups, rotation=20 if len(groups) > 5 else 0, ha="right" if len(groups) > 5 else "center",
+                  fontsize=7)
+    if log:
+        ax.set_yscale("log")
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    DOCS.mkdir(parents=True, exist_ok=True)
+    out = DOCS / f"{name}.png"
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
     return out
 
 

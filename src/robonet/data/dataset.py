@@ -57,6 +57,7 @@ class RoboNetDataset(Dataset):
             self._check(row)
         self.epoch = 0
         self._open: OrderedDict[str, TrajectoryFile] = OrderedDict()
+        self._fitted: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._pid = os.getpid()
         self.stats = load_or_compute_stats(self) if self.config.normalize else None
 
@@ -90,7 +91,16 @@ class RoboNetDataset(Dataset):
         return handle
 
     def arrays(self, index: int) -> tuple[np.ndarray, np.ndarray]:
-        """Full-length (actions, states) of one file, at the target dimensions."""
+        """Full-length (actions, states) of one file, at the target dimensions.
+
+        Read and fitted once per process: they are small, and every clip of the file reuses them.
+        """
+        fitted = self._fitted.get(index)
+        if fitted is None:
+            fitted = self._fitted[index] = self._read_arrays(index)
+        return fitted
+
+    def _read_arrays(self, index: int) -> tuple[np.ndarray, np.ndarray]:
         row = self.rows[index]
         cached = None if self.cache is None else self.cache.arrays(row["sha256"])
         if cached is None:

@@ -41,6 +41,11 @@ def _to_array(frame: av.VideoFrame, size: tuple[int, int] | None, swap: bool) ->
     )
 
 
+def _raw(data: bytes | np.ndarray) -> bytes:
+    """Codec input as bytes: HDF5 hands encoded streams over as uint8 arrays."""
+    return data.tobytes() if isinstance(data, np.ndarray) else bytes(data)
+
+
 def encode_mp4(frames: np.ndarray, fps: int = DEFAULT_FPS, lossless: bool = False) -> bytes:
     """Encode (T, H, W, 3) uint8 RGB frames as the bytes of an MP4 file.
 
@@ -87,7 +92,7 @@ def decode_mp4(
     (H, W) to resize to inside the conversion; ``swap_rb`` reverses the channel order there
     (for streams whose pixels were stored BGR).
     """
-    raw = data.tobytes() if isinstance(data, np.ndarray) else bytes(data)
+    raw = _raw(data)
     out: list[np.ndarray] = []
     try:
         with av.open(io.BytesIO(raw), mode="r") as container:
@@ -109,7 +114,7 @@ def decode_mp4(
 
 def count_mp4_frames(data: bytes | np.ndarray) -> int:
     """Number of video packets (frames) in MP4 bytes, read from the container without decoding."""
-    raw = data.tobytes() if isinstance(data, np.ndarray) else bytes(data)
+    raw = _raw(data)
     try:
         with av.open(io.BytesIO(raw), mode="r") as container:
             stream = container.streams.video[0]
@@ -137,7 +142,7 @@ def decode_jpeg(
     data: bytes | np.ndarray, size: tuple[int, int] | None = None, swap_rb: bool = False
 ) -> np.ndarray:
     """Decode JPEG bytes into an (H, W, 3) uint8 array, resized to ``size`` (H, W) if given."""
-    raw = data.tobytes() if isinstance(data, np.ndarray) else bytes(data)
+    raw = _raw(data)
     try:
         ctx = av.CodecContext.create("mjpeg", "r")
         frames = ctx.decode(av.Packet(raw))

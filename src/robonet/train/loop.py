@@ -168,8 +168,9 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
         with autocast(cfg.precision):
             rollout = net(frames, actions, states if cfg.use_state else None, ground_truth_prob=prob)
         loss = loss_fn(rollout.frames.float(), frames[:, n:])
-        if not math.isfinite(loss.item()):
-            raise RoboNetError(f"training diverged at step {step}: loss {loss.item()}")
+        loss_item = loss.item()
+        if not math.isfinite(loss_item):
+            raise RoboNetError(f"training diverged at step {step}: loss {loss_item}")
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
@@ -181,7 +182,7 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
         else:
             for group in optimizer.param_groups:
                 group["lr"] = cfg.lr * max(0.0, 1.0 - seconds / budget)
-        loss_value = distributed.mean(loss.item(), world)
+        loss_value = distributed.mean(loss_item, world)
         bar.update()
         bar.set_postfix(loss=f"{loss_value:.4f}", gt=f"{prob:.2f}")
         if writer is not None:
