@@ -23,6 +23,7 @@ _COMMAND_MODULES = [
     "robonet.sim.commands",
     "robonet.demo",
     "robonet.hub.commands",
+    "robonet.control.commands",
 ]
 
 
