@@ -16,8 +16,8 @@ from robonet.models.precision import autocast
 from robonet.train import checkpoint
 from robonet.train.config import TrainConfig
 from robonet.train.data import datasets
-from robonet.train.loop import clip_tensors, prediction_grid
 from robonet.train.metrics import psnr, ssim
+from robonet.train.video import clip_tensors, prediction_grid
 
 
 @torch.no_grad()
@@ -31,6 +31,9 @@ def evaluate(ckpt: str | os.PathLike, data: str | None = None, split: str = "tes
     LPIPS is not reported: its backbone weights cannot be fetched here.
     """
     model, state = checkpoint.load_model(ckpt)
+    if checkpoint.kind(state) != "video":
+        raise RoboNetError(f"{ckpt}: an {checkpoint.kind(state)} model; evaluate scores video models "
+                           "(robonet bench reach runs inverse models)")
     cfg = TrainConfig.from_dict(state["train_config"])
     if data is not None:
         cfg.data = data

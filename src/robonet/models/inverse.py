@@ -1,0 +1,125 @@
+"""The one-step inverse model: which action takes the robot from the current image to the goal's.
+
+Each frame goes through one shared convolutional stem (trained from scratch, no pretrained
+weights); the stems' feature maps of the context frames, the current frame, the goal and
+the goal-minus-current difference are stacked and fused by strided convolutions that also
+see pixel coordinates. Fusing maps rather than pooled vectors matters: where the gripper is
+in one image and where it is in the other is what the action depends on, and a comparison
+of positioned features finds it within a few hundred steps where pooled codes took
+thousands. The context actions join the fused code in the head: how the scene moved under
+known actions tells it how image motion maps to actions from this viewpoint. The head
+regresses the action in units of the training data's spread (``target_scale``), so x, y, z
+and yaw weigh alike in the L1 loss.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor, nn
+
+from robonet.models.exceptions import ModelError
+
+
+@dataclass(frozen=True)
+class InverseConfig:
+    """Architecture of :class:`InverseModel`.
+
+    ``stem`` is the per-frame width (its second convolution halves the resolution);
+    ``channels`` the fusion widths, each after the first halving the resolution again;
+    ``hidden`` the width of the head's two layers. ``image_size`` (H, W) fixes the head's
+    input size: H and W divisible by ``2 ** len(channels)``.
+    """
+
+    name: str = "inverse"
+    stem: int = 16
+    channels: tuple[int, ...] = (64, 64, 64)
+    hidden: int = 256
+    image_size: tuple[int, int] = (48, 64)
+    image_channels: int = 3
+    action_dim: int = 4
+    context_frames: int = 2
+
+    def __post_init__(self) -> None:
+        if self.context_frames < 1:
+            raise ModelError(f"context_frames must be at least 1, got {self.context_frames}")
+        if not self.channels:
+            raise ModelError("channels must name at least one layer")
+        scale = 2 ** len(self.channels)
+        if self.image_size[0] % scale or self.image_size[1] % scale:
+            raise ModelError(f"image_size {self.image_size} must be divisible by {scale}")
+
+    def replace(self, **changes: object) -> InverseConfig:
+        return dataclasses.replace(self, **changes)
+
+
+INVERSE_CONFIGS: dict[str, InverseConfig] = {
+    # About 60M multiply-adds per 48x64 sample: a batch of 32 in about 0.1 s on one core (bf16).
+    "inverse": InverseConfig(),
+}
+
+
+def get_inverse_config(name: str) -> InverseConfig:
+    try:
+        return INVERSE_CONFIGS[name]
+    except KeyError:
+        raise ModelError(f"unknown inverse model config {name!r} (known: {', '.join(INVERSE_CONFIGS)})") from None
+
+
+def _block(inputs: int, outputs: int, stride: int) -> list[nn.Module]:
+    return [nn.Conv2d(inputs, outputs, 3, stride=stride, padding=1), nn.GroupNorm(8, outputs), nn.ReLU()]
+
+
+class InverseModel(nn.Module):
+    """Predicts the action towards a goal image from context (frame, action) pairs and the current frame."""
+
+    def __init__(self, config: InverseConfig):
+        super().__init__()
+        self.config = config
+        s = config.stem
+        self.stem = nn.Sequential(nn.Conv2d(config.image_channels, s, 3, padding=1), nn.ReLU(),
+                                  nn.Conv2d(s, s, 3, stride=2, padding=1), nn.ReLU())
+        n = config.context_frames
+        layers: list[nn.Module] = []
+        width = s * (n + 3) + 2  # context, current, goal, goal - current; x and y coordinates
+        for i, channels in enumerate(config.channels):
+            layers += _block(width, channels, 1 if i == 0 else 2)
+            width = channels
+        self.fusion = nn.Sequential(*layers)
+        h, w = (size // 2 ** len(config.channels) for size in config.image_size)
+        self.head = nn.Sequential(nn.Linear(width * h * w + n * config.action_dim, config.hidden), nn.ReLU(),
+                                  nn.Linear(config.hidden, config.hidden), nn.ReLU(),
+                                  nn.Linear(config.hidden, config.action_dim))
+        # Spreads of the context actions and of the targets, set from the training data.
+        self.register_buffer("action_scale", torch.ones(config.action_dim))
+        self.register_buffer("target_scale", torch.ones(config.action_dim))
+
+    def set_statistics(self, action_scale: Tensor, target_scale: Tensor) -> None:
+        """Per-dimension spreads of the context actions and of the regression targets."""
+        self.action_scale.copy_(action_scale.clamp_min(1e-6))
+        self.target_scale.copy_(target_scale.clamp_min(1e-6))
+
+    def forward(self, context_frames: Tensor, context_actions: Tensor, current: Tensor, goal: Tensor) -> Tensor:
+        """The action in units of ``target_scale``: ``context_frames`` (B, n, C, H, W) in [0, 1]
+        and ``context_actions`` (B, n, A) precede ``current`` (B, C, H, W); ``goal`` likewise."""
+        b, n = context_frames.shape[:2]
+        if n != self.config.context_frames:
+            raise ModelError(f"the model takes {self.config.context_frames} context frames, got {n}")
+        frames = torch.cat([context_frames, current[:, None], goal[:, None]], dim=1).flatten(0, 1)
+        maps = self.stem(frames - 0.5)
+        maps = maps.reshape(b, n + 2, *maps.shape[1:])
+        h, w = maps.shape[-2:]
+        ys = torch.linspace(-1, 1, h, device=maps.device, dtype=maps.dtype)[:, None].expand(h, w)
+        xs = torch.linspace(-1, 1, w, device=maps.device, dtype=maps.dtype)[None, :].expand(h, w)
+        coords = torch.stack([xs, ys])[None].expand(b, 2, h, w)
+        fused = torch.cat([maps.flatten(1, 2), maps[:, n + 1] - maps[:, n], coords], dim=1)
+        code = self.fusion(fused).flatten(1)
+        actions = (context_actions.float() / self.action_scale).to(code.dtype).flatten(1)
+        return self.head(torch.cat([code, actions], dim=1)).float()
+
+    @torch.no_grad()
+    def act(self, context_frames: Tensor, context_actions: Tensor, current: Tensor, goal: Tensor) -> Tensor:
+        """The predicted action in the data's units (B, A)."""
+        return self(context_frames, context_actions, current, goal) * self.target_scale

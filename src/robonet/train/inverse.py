@@ -1,0 +1,123 @@
+"""Training the inverse model: from clips of exploration to (context, current, goal) -> action.
+
+A training sample is drawn from a clip at step ``t`` (after the context steps) with the goal
+``k`` steps later, ``k`` uniform in 1..T-1-t. The target is the displacement of the
+commanded pose from ``t`` to the goal, the sum of the actions in between. The next action
+alone would be a poor target: under random exploration it is nearly independent of a goal
+several steps away, so its regression shrinks towards zero and the controller crawls; the
+displacement is a function of the two images, and the controller caps it to a step size
+(a proportional controller that keeps moving straight at the goal).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from robonet.data.dataset import RoboNetDataset
+from robonet.format.exceptions import RoboNetError
+from robonet.models.inverse import InverseModel, get_inverse_config
+from robonet.models.precision import autocast
+from robonet.train import checkpoint
+from robonet.train.tasks import Task
+
+_STAT_SAMPLES = 4096  # (t, k) draws for the target spread: enough for two significant digits
+_VAL_SEED = 1234  # one fixed set of (t, k) for every validation
+
+
+def draw_steps(batch_size: int, length: int, context: int, generator: torch.Generator | None = None
+               ) -> tuple[Tensor, Tensor]:
+    """``t`` (after ``context`` steps) and goal offsets ``k`` in 1..length-1-t, per sample."""
+    t = torch.randint(context, length - 1, (batch_size,), generator=generator)
+    k = 1 + (torch.rand(batch_size, generator=generator) * (length - 1 - t)).long()
+    return t, k
+
+
+def inverse_samples(batch: dict, device: torch.device, context: int, generator: torch.Generator | None = None
+                    ) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor]:
+    """(context frames, context actions, current frame, goal frame, target displacement) of a
+    batch of clips (first camera of each item, frames in [0, 1])."""
+    images, actions = batch["images"][:, :, 0], batch["actions"].to(device).float()
+    b, length = images.shape[:2]
+    if length < context + 2:
+        raise RoboNetError(f"clips of {length} frames are too short for {context} context steps and a goal")
+    t, k = draw_steps(b, length, context, generator)
+    rows = torch.arange(b)
+    steps = t[:, None] - torch.arange(context, 0, -1)[None]  # the context steps before t
+    frames = images[rows[:, None], steps].to(device).float().div_(255)
+    current = images[rows, t].to(device).float().div_(255)
+    goal = images[rows, t + k].to(device).float().div_(255)
+    travelled = torch.cat([torch.zeros_like(actions[:, :1]), actions.cumsum(dim=1)], dim=1)
+    target = travelled[rows, t + k] - travelled[rows, t]
+    return frames, actions[rows[:, None], steps], current, goal, target
+
+
+def statistics(dataset: RoboNetDataset, length: int, context: int) -> tuple[Tensor, Tensor]:
+    """Per-dimension spreads (std) of the actions and of the displacement targets in ``dataset``."""
+    runs = [torch.from_numpy(dataset.arrays(i)[0]).float() for i in range(len(dataset))]
+    actions = torch.cat(runs)
+    rng = np.random.default_rng(0)
+    targets = []
+    for _ in range(_STAT_SAMPLES):
+        run = runs[int(rng.integers(len(runs)))]
+        start = int(rng.integers(0, max(len(run) + 2 - length, 1)))
+        clip = run[start : start + length - 1]
+        t = int(rng.integers(context, len(clip)))
+        k = int(rng.integers(1, len(clip) - t + 1))
+        targets.append(clip[t : t + k].sum(dim=0))
+    return actions.std(dim=0), torch.stack(targets).std(dim=0)
+
+
+class InverseTask(Task):
+    """The one-step inverse model (DESIGN.md section 4), L1 on normalised displacements."""
+
+    def build(self, init_from: str | None, train_set: RoboNetDataset) -> InverseModel:
+        cfg = self.cfg
+        if init_from:
+            model, _ = checkpoint.load_model(init_from)
+            if model.config.action_dim != cfg.target_adim:
+                raise RoboNetError(f"{init_from}: model takes {model.config.action_dim}-D actions; "
+                                   f"the run asks for {cfg.target_adim}")
+            return model.train()
+        model = InverseModel(get_inverse_config(cfg.model).replace(action_dim=cfg.target_adim,
+                                                                   image_size=cfg.img_size))
+        model.set_statistics(*statistics(train_set, cfg.load_T, model.config.context_frames))
+        return model
+
+    def _errors(self, net: nn.Module, model: InverseModel, batch: dict, device: torch.device,
+                generator: torch.Generator | None = None) -> tuple[Tensor, Tensor]:
+        """Normalised (prediction, target) of one draw of samples from the batch."""
+        frames, actions, current, goal, target = inverse_samples(batch, device, model.config.context_frames,
+                                                                 generator)
+        with autocast(self.cfg.precision):
+            predicted = net(frames, actions, current, goal)
+        return predicted.float(), target / model.target_scale
+
+    def loss(self, net: nn.Module, batch: dict, device: torch.device, schedule_step: float) -> tuple[Tensor, dict]:
+        model = net.module if isinstance(net, nn.parallel.DistributedDataParallel) else net
+        predicted, target = self._errors(net, model, batch, device)
+        return (predicted - target).abs().mean(), {}
+
+    @torch.no_grad()
+    def validate(self, model: InverseModel, dataset: RoboNetDataset, device: torch.device,
+                 batches: int) -> dict[str, float]:
+        """Normalised L1 of the predicted displacement, beside predicting the mean (zero-motion
+        is no baseline: the mean of the validation targets is the best constant)."""
+        model.eval()
+        loader = torch.utils.data.DataLoader(dataset, batch_size=self.cfg.batch_size, shuffle=False)
+        generator = torch.Generator().manual_seed(_VAL_SEED)
+        predictions, targets = [], []
+        for i, batch in enumerate(loader):
+            if i >= batches:
+                break
+            predicted, target = self._errors(model, model, batch, device, generator)
+            predictions.append(predicted)
+            targets.append(target)
+        model.train()
+        predicted, target = torch.cat(predictions), torch.cat(targets)
+        return {"l1": float((predicted - target).abs().mean()),
+                "mean_l1": float((target.mean(dim=0) - target).abs().mean())}
+
+    def describe(self, metrics: dict[str, float]) -> str:
+        return f"val action l1 {metrics['l1']:.4f} (mean action {metrics['mean_l1']:.4f}; units of the data's spread)"

@@ -1,0 +1,61 @@
+"""What the training loop needs to know about one kind of model, behind one small contract.
+
+The loop (optimiser, schedules, precision, sampling, distributed set-up, checkpoints,
+logging) is shared; a :class:`Task` builds its model, turns a batch into a loss, and
+validates. ``cfg.model`` picks the task: an inverse model config name gives
+:class:`~robonet.train.inverse.InverseTask`, any other name the video predictor's
+:class:`~robonet.train.video.VideoTask`; a fine-tuning run takes its checkpoint's kind.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from robonet.data.dataset import RoboNetDataset
+from robonet.models.inverse import INVERSE_CONFIGS
+from robonet.train import checkpoint
+from robonet.train.config import TrainConfig
+
+
+class Task(ABC):
+    """One kind of model trained by :func:`robonet.train.loop.train`."""
+
+    def __init__(self, cfg: TrainConfig):
+        self.cfg = cfg
+
+    @abstractmethod
+    def build(self, init_from: str | None, train_set: RoboNetDataset) -> nn.Module:
+        """A fresh model for the run (or the one in ``init_from``), in train mode."""
+
+    @abstractmethod
+    def loss(self, net: nn.Module, batch: dict, device: torch.device, schedule_step: float) -> tuple[Tensor, dict]:
+        """The batch's loss and the scalars to log beside it (shown on the progress bar).
+        ``schedule_step`` is where a step-dependent schedule stands (a budgeted run's is
+        stretched over the budget)."""
+
+    @abstractmethod
+    def validate(self, model: nn.Module, dataset: RoboNetDataset, device: torch.device,
+                 batches: int) -> dict[str, float]:
+        """Metrics on fixed validation samples, each beside its trivial baseline's."""
+
+    @abstractmethod
+    def describe(self, metrics: dict[str, float]) -> str:
+        """One line of :meth:`validate`'s metrics for the console."""
+
+    def visualise(self, model: nn.Module, dataset: RoboNetDataset, device: torch.device) -> np.ndarray | None:
+        """A (T, H, W, 3) uint8 video of the model at work, or None where there is none."""
+        return None
+
+
+def task_for(cfg: TrainConfig, init_from: str | None = None) -> Task:
+    """The task of ``cfg.model``, or of the checkpoint being fine-tuned."""
+    from robonet.train.inverse import InverseTask
+    from robonet.train.video import VideoTask
+
+    kind = checkpoint.kind(checkpoint.load(init_from)) if init_from else (
+        "inverse" if cfg.model in INVERSE_CONFIGS else "video")
+    return InverseTask(cfg) if kind == "inverse" else VideoTask(cfg)
