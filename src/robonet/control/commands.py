@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import importlib
 
-_BENCH_MODULES = ["robonet.control.push_cli"]
+_BENCH_MODULES = ["robonet.control.push_cli", "robonet.control.reach_cli"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:

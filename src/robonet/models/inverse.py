@@ -1,15 +1,16 @@
 """The one-step inverse model: which action takes the robot from the current image to the goal's.
 
-Each frame goes through one shared convolutional stem (trained from scratch, no pretrained
-weights); the stems' feature maps of the context frames, the current frame, the goal and
-the goal-minus-current difference are stacked and fused by strided convolutions that also
-see pixel coordinates. Fusing maps rather than pooled vectors matters: where the gripper is
-in one image and where it is in the other is what the action depends on, and a comparison
-of positioned features finds it within a few hundred steps where pooled codes took
-thousands. The context actions join the fused code in the head: how the scene moved under
-known actions tells it how image motion maps to actions from this viewpoint. The head
-regresses the action in units of the training data's spread (``target_scale``), so x, y, z
-and yaw weigh alike in the L1 loss.
+The context frames, the current frame, the goal and the goal-minus-current difference are
+stacked as channels, with two channels of pixel coordinates, and encoded together by strided
+convolutions trained from scratch (no pretrained weights). Encoding them together rather
+than each frame apart matters: the action depends on where the gripper is in one image
+relative to the other, and the pixel difference shows exactly that. On 32 clips a
+per-frame encoder whose feature maps were fused afterwards was still at the mean-action
+error after 300 steps, at six times the cost per step; this one overfits them within
+1000. The context actions join the code in the head: how the scene moved under known
+actions tells it how image motion maps to actions from this viewpoint. The head regresses
+the action in units of the training data's spread (``target_scale``), so x, y, z and yaw
+weigh alike in the L1 loss.
 """
 
 from __future__ import annotations
@@ -27,15 +28,13 @@ from robonet.models.exceptions import ModelError
 class InverseConfig:
     """Architecture of :class:`InverseModel`.
 
-    ``stem`` is the per-frame width (its second convolution halves the resolution);
-    ``channels`` the fusion widths, each after the first halving the resolution again;
+    ``channels`` are the encoder widths, each convolution halving the resolution;
     ``hidden`` the width of the head's two layers. ``image_size`` (H, W) fixes the head's
     input size: H and W divisible by ``2 ** len(channels)``.
     """
 
     name: str = "inverse"
-    stem: int = 16
-    channels: tuple[int, ...] = (64, 64, 64)
+    channels: tuple[int, ...] = (32, 64, 64, 64)
     hidden: int = 256
     image_size: tuple[int, int] = (48, 64)
     image_channels: int = 3
@@ -56,7 +55,7 @@ class InverseConfig:
 
 
 INVERSE_CONFIGS: dict[str, InverseConfig] = {
-    # About 60M multiply-adds per 48x64 sample: a batch of 32 in about 0.1 s on one core (bf16).
+    # About 10M multiply-adds per 48x64 sample: a training step of 32 in about 70 ms on one core (bf16).
     "inverse": InverseConfig(),
 }
 
@@ -78,14 +77,12 @@ class InverseModel(nn.Module):
     def __init__(self, config: InverseConfig):
         super().__init__()
         self.config = config
-        s = config.stem
-        self.stem = nn.Sequential(nn.Conv2d(config.image_channels, s, 3, padding=1), nn.ReLU(),
-                                  nn.Conv2d(s, s, 3, stride=2, padding=1), nn.ReLU())
         n = config.context_frames
         layers: list[nn.Module] = []
-        width = s * (n + 3) + 2  # context, current, goal, goal - current; x and y coordinates
-        for i, channels in enumerate(config.channels):
-            layers += _block(width, channels, 1 if i == 0 else 2)
+        # context frames, current, goal, goal - current; x and y coordinates
+        width = config.image_channels * (n + 3) + 2
+        for channels in config.channels:
+            layers += _block(width, channels, 2)
             width = channels
         self.fusion = nn.Sequential(*layers)
         h, w = (size // 2 ** len(config.channels) for size in config.image_size)
@@ -107,14 +104,12 @@ class InverseModel(nn.Module):
         b, n = context_frames.shape[:2]
         if n != self.config.context_frames:
             raise ModelError(f"the model takes {self.config.context_frames} context frames, got {n}")
-        frames = torch.cat([context_frames, current[:, None], goal[:, None]], dim=1).flatten(0, 1)
-        maps = self.stem(frames - 0.5)
-        maps = maps.reshape(b, n + 2, *maps.shape[1:])
-        h, w = maps.shape[-2:]
-        ys = torch.linspace(-1, 1, h, device=maps.device, dtype=maps.dtype)[:, None].expand(h, w)
-        xs = torch.linspace(-1, 1, w, device=maps.device, dtype=maps.dtype)[None, :].expand(h, w)
+        h, w = current.shape[-2:]
+        ys = torch.linspace(-1, 1, h, device=current.device)[:, None].expand(h, w)
+        xs = torch.linspace(-1, 1, w, device=current.device)[None, :].expand(h, w)
         coords = torch.stack([xs, ys])[None].expand(b, 2, h, w)
-        fused = torch.cat([maps.flatten(1, 2), maps[:, n + 1] - maps[:, n], coords], dim=1)
+        frames = torch.cat([context_frames.flatten(1, 2), current, goal], dim=1) - 0.5
+        fused = torch.cat([frames, goal - current, coords], dim=1)
         code = self.fusion(fused).flatten(1)
         actions = (context_actions.float() / self.action_scale).to(code.dtype).flatten(1)
         return self.head(torch.cat([code, actions], dim=1)).float()
