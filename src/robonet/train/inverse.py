@@ -94,9 +94,11 @@ class InverseTask(Task):
             predicted = net(frames, actions, current, goal)
         return predicted.float(), target / model.target_scale
 
-    def loss(self, net: nn.Module, batch: dict, device: torch.device, schedule_step: float) -> tuple[Tensor, dict]:
+    def loss(self, net: nn.Module, batch: dict, device: torch.device, draw: int,
+             schedule_step: float) -> tuple[Tensor, dict]:
         model = net.module if isinstance(net, nn.parallel.DistributedDataParallel) else net
-        predicted, target = self._errors(net, model, batch, device)
+        generator = torch.Generator().manual_seed(self.cfg.seed * 1_000_003 + draw)
+        predicted, target = self._errors(net, model, batch, device, generator)
         return (predicted - target).abs().mean(), {}
 
     @torch.no_grad()

@@ -90,7 +90,7 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
     step, began = start, time.time() - spent
     for batch in loader:
         schedule_step = step if budget is None else _budget_step(time.time() - began, budget, cfg.schedule_k)
-        loss, scalars = task.loss(net, batch, world.device, schedule_step)
+        loss, scalars = task.loss(net, batch, world.device, step * world.size + world.rank, schedule_step)
         loss_item = loss.item()
         if not math.isfinite(loss_item):
             raise RoboNetError(f"training diverged at step {step}: loss {loss_item}")

@@ -32,8 +32,13 @@ class Task(ABC):
         """A fresh model for the run (or the one in ``init_from``), in train mode."""
 
     @abstractmethod
-    def loss(self, net: nn.Module, batch: dict, device: torch.device, schedule_step: float) -> tuple[Tensor, dict]:
+    def loss(self, net: nn.Module, batch: dict, device: torch.device, draw: int,
+             schedule_step: float) -> tuple[Tensor, dict]:
         """The batch's loss and the scalars to log beside it (shown on the progress bar).
+
+        ``draw`` numbers the batch in the run (step and rank): random choices of the task are
+        seeded by it, not drawn from the global stream, which the data loader also draws from
+        whenever it starts, so a resumed run makes the uninterrupted run's choices.
         ``schedule_step`` is where a step-dependent schedule stands (a budgeted run's is
         stretched over the budget)."""
 

@@ -64,7 +64,8 @@ class VideoTask(Task):
                                            use_state=cfg.use_state, image_size=cfg.img_size)
         return VideoPredictor(mc)
 
-    def loss(self, net: nn.Module, batch: dict, device: torch.device, schedule_step: float) -> tuple[Tensor, dict]:
+    def loss(self, net: nn.Module, batch: dict, device: torch.device, draw: int,
+             schedule_step: float) -> tuple[Tensor, dict]:
         cfg = self.cfg
         frames, actions, states = clip_tensors(batch, device)
         prob = inverse_sigmoid(schedule_step, cfg.schedule_k)
