@@ -15,8 +15,8 @@ from robonet.planning import (
     SamplingPlanner,
     correlated_noise,
     expected_pixels,
-    one_hot_maps,
     pixel_distance_cost,
+    point_maps,
 )
 
 
@@ -68,7 +68,7 @@ def test_transport_through_a_planning_rollout_keeps_mass():
     torch.manual_seed(0)
     model = build("tiny").eval()
     frames = torch.rand(1, 2, 3, 48, 64)
-    maps = one_hot_maps(torch.tensor([[20.0, 30.0], [10.0, 50.0]]), (48, 64))[None]
+    maps = point_maps(torch.tensor([[20.0, 30.0], [10.0, 50.0]]), (48, 64))[None]
     future = torch.randn(32, 6, 4) * 0.1
     rollout = model.predict(frames, torch.zeros(1, 1, 4), future, pixel_maps=maps)
     mass = rollout.maps.sum(dim=(-2, -1))
@@ -106,7 +106,7 @@ def test_pixel_mpc_drives_the_designated_pixel_to_its_goal():
     config = PlannerConfig(samples=200, horizon=4, iterations=3, std=(0.5, 0.5), low=(-1, -1), high=(1, 1), seed=0)
     controller = PixelMPC(model, goal, config)
     true_pixel = start[0].clone()
-    maps = one_hot_maps(start, size)
+    maps = point_maps(start, size)
     frames = torch.zeros(2, 3, *size)
     for _ in range(6):
         decision = controller.act(frames, torch.zeros(1, 2), maps)

@@ -56,3 +56,14 @@ def save_frames(frames: np.ndarray, path: str | os.PathLike, fps: int = DEFAULT_
     if suffix == ".png":
         return save_png(png_strip(frames), path)
     raise ValueError(f"{path}: unknown output type {suffix!r} (use .gif, .mp4 or .png)")
+
+
+def draw_points(frame: np.ndarray, points: np.ndarray, colour: tuple[int, int, int], radius: int = 1) -> np.ndarray:
+    """A copy of ``frame`` with a filled square of side ``2 * radius + 1`` at each (row, col)
+    of ``points`` (N, 2); points off the frame are skipped."""
+    out = frame.copy()
+    h, w = out.shape[:2]
+    for r, c in np.round(np.asarray(points, dtype=np.float64).reshape(-1, 2)).astype(int):
+        if 0 <= r < h and 0 <= c < w:
+            out[max(r - radius, 0) : r + radius + 1, max(c - radius, 0) : c + radius + 1] = colour
+    return out

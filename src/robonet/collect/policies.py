@@ -125,14 +125,19 @@ class Autograsp(Policy):
 
     def act(self, obs: Observation) -> np.ndarray:
         action = self.base.act(obs)
+        action[4] = self.gripper(obs)
+        return action
+
+    def gripper(self, obs: Observation) -> float:
+        """The primitive's gripper command alone, for callers that choose the Cartesian part
+        themselves (a planner executing its actions the way the data was collected)."""
         z = obs.state[2]
         closed = obs.gripper_command == GRIPPER_CLOSE
         if z < self.close_z:
             closed = True
         elif closed and z > self.reopen_z and obs.finger_sensor <= 0:
             closed = False
-        action[4] = GRIPPER_CLOSE if closed else GRIPPER_OPEN
-        return action
+        return GRIPPER_CLOSE if closed else GRIPPER_OPEN
 
     @property
     def policy_desc(self) -> str:

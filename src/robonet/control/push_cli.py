@@ -4,11 +4,43 @@ from __future__ import annotations
 
 import argparse
 
+from robonet.format.exceptions import RoboNetError
+
 
 def _run(args: argparse.Namespace) -> int:
-    raise NotImplementedError
+    from robonet.control.benchmark import ControlBenchConfig, format_report, push_planner, run_control_benchmark
+
+    policies = tuple(p.strip() for p in args.policies.split(",") if p.strip())
+    if "learned" in policies and not args.ckpt:
+        raise RoboNetError("the learned policy needs --ckpt (a video-model checkpoint from robonet train)")
+    cfg = ControlBenchConfig(
+        robots=tuple(args.robots.split(",")), per_robot=args.tasks, seed=args.seed, steps=args.steps,
+        policies=policies, ckpt=args.ckpt,
+        oracle=push_planner(args.oracle_samples, args.horizon, args.iterations, args.seed),
+        learned=push_planner(args.learned_samples, args.horizon, args.iterations, args.seed),
+        precision=args.precision, goal_distance=args.goal_cm / 100, radius=args.radius_cm / 100,
+        workers=args.workers, out=args.out)
+    report = run_control_benchmark(cfg)
+    print(format_report(report))
+    print(f"wrote {cfg.out}/control.json and one GIF per episode in {cfg.out}/gifs")
+    return 0
 
 
 def register(benches: argparse._SubParsersAction) -> None:
     p = benches.add_parser("control", help="object pushing by visual MPC: random / oracle / learned")
+    p.add_argument("--robots", default="sawyer,panda,widowx", help="comma-separated simulated robots")
+    p.add_argument("--tasks", type=int, default=10, help="seeded tasks per robot")
+    p.add_argument("--policies", default="random,oracle,learned")
+    p.add_argument("--ckpt", default=None, help="video-model checkpoint for the learned planner")
+    p.add_argument("--steps", type=int, default=15, help="actions per episode")
+    p.add_argument("--horizon", type=int, default=8)
+    p.add_argument("--iterations", type=int, default=3)
+    p.add_argument("--oracle-samples", type=int, default=60)
+    p.add_argument("--learned-samples", type=int, default=60)
+    p.add_argument("--precision", choices=["bf16", "fp32"], default="bf16")
+    p.add_argument("--goal-cm", type=float, default=12.0, help="distance from the object to its goal")
+    p.add_argument("--radius-cm", type=float, default=5.0, help="success radius around the goal")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="bench_control")
     p.set_defaults(func=_run)

@@ -39,12 +39,26 @@ def goal_image_cost(frames: Tensor, goal: Tensor, last_weight: float = 10.0) -> 
     return (per_step * weights).sum(dim=1)
 
 
-def one_hot_maps(pixels: Tensor, size: tuple[int, int]) -> Tensor:
-    """(M, H, W) maps with all mass on each (row, col) of ``pixels`` (M, 2)."""
-    maps = torch.zeros(pixels.shape[0], *size)
-    for i, (r, c) in enumerate(pixels.round().long().tolist()):
-        maps[i, min(max(r, 0), size[0] - 1), min(max(c, 0), size[1] - 1)] = 1.0
-    return maps
+def point_maps(pixels: Tensor, size: tuple[int, int]) -> Tensor:
+    """Maps with all mass on each (row, col) of ``pixels`` (..., M, 2), shaped (..., M, H, W).
+
+    The mass is split bilinearly among the four nearest pixels, so the map's expected
+    position is the sub-pixel point itself (clamped into the frame).
+    """
+    h, w = size
+    lead = pixels.shape[:-1]
+    flat = pixels.reshape(-1, 2).float()
+    rows = flat[:, 0].clamp(0, h - 1)
+    cols = flat[:, 1].clamp(0, w - 1)
+    # The lower corner stays one short of the edge so that its +1 neighbour exists.
+    r0, c0 = rows.floor().long().clamp(0, max(h - 2, 0)), cols.floor().long().clamp(0, max(w - 2, 0))
+    fr, fc = rows - r0, cols - c0
+    maps = torch.zeros(flat.shape[0], h * w)
+    for dr, wr in ((0, 1 - fr), (1, fr)):
+        for dc, wc in ((0, 1 - fc), (1, fc)):
+            index = ((r0 + dr).clamp(max=h - 1) * w + (c0 + dc).clamp(max=w - 1)).view(-1, 1)
+            maps.scatter_add_(1, index, (wr * wc).view(-1, 1))
+    return maps.view(*lead, h, w)
 
 
 def expected_pixels(maps: Tensor) -> Tensor:

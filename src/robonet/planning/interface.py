@@ -8,7 +8,7 @@ from torch import Tensor
 
 
 class Prediction(Protocol):
-    frames: Tensor  # (N, T, C, H, W)
+    frames: Tensor | None  # (N, T, C, H, W); None from a model that renders nothing (the sim oracle)
     maps: Tensor | None  # (N, T, M, H, W)
 
 

@@ -1,0 +1,97 @@
+"""What chooses the pushing actions: random exploration, or visual MPC behind a predictor.
+
+Every agent sees what a real robot would give it (the camera frames at the planner's size
+and the actions executed so far) plus the task's designated and goal pixels; only the
+oracle's predictor looks inside the simulator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+import torch
+
+from robonet.collect import GaussianPolicy, Observation
+from robonet.control.learned import LearnedPredictor, load_predictor
+from robonet.control.oracle import SimOracle
+from robonet.control.pushing import PushScene
+from robonet.planning import PixelMPC, PlannerConfig, expected_pixels, point_maps
+
+POLICIES = ("random", "oracle", "learned")
+
+
+@dataclass
+class Choice:
+    action: np.ndarray  # (4,) Cartesian delta
+    belief: np.ndarray | None = None  # (M, 2) where the agent thinks the designated pixels are
+    track: np.ndarray | None = None  # (T, M, 2) their planned future positions
+    seconds: float = 0.0
+
+
+class RandomAgent:
+    """RoboNet's exploration noise (truncated Gaussian deltas), as the floor of the benchmark."""
+
+    def __init__(self, scene: PushScene):
+        self.policy = GaussianPolicy()
+        self.policy.reset(np.random.default_rng([scene.task.seed, scene.task.index, 7]))
+
+    def act(self, scene: PushScene, frames: list[torch.Tensor], actions: list[np.ndarray], t: int) -> Choice:
+        robot = scene.robot
+        obs = Observation(robot.state(), robot.finger_sensor(), robot.gripper_command, t)
+        return Choice(self.policy.act(obs)[:4])
+
+
+class PlanningAgent:
+    """Designated-pixel visual MPC: replan every step, carry the pixel by predicted transport."""
+
+    def __init__(self, scene: PushScene, predictor, config: PlannerConfig, context: int):
+        goals = torch.from_numpy(scene.goal_pixel()).float()
+        self.mpc = PixelMPC(predictor, goals, config)
+        self.maps = point_maps(torch.from_numpy(scene.object_pixel()), scene.plan_size)
+        self.context = context
+
+    def act(self, scene: PushScene, frames: list[torch.Tensor], actions: list[np.ndarray], t: int) -> Choice:
+        n = self.context
+        context_frames = torch.stack(frames[-n:])
+        context_actions = torch.from_numpy(np.stack(actions[-(n - 1):])[:, :4]).float() if n > 1 \
+            else torch.zeros(0, 4)
+        belief = expected_pixels(self.maps).numpy()
+        decision = self.mpc.act(context_frames, context_actions, self.maps)
+        self.maps = decision.maps
+        return Choice(decision.action, belief, decision.predicted_track)
+
+
+@lru_cache(maxsize=2)
+def _learned(ckpt: str, precision: str) -> LearnedPredictor:
+    # One model load per worker process, however many tasks it runs.
+    return load_predictor(ckpt, precision)
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """A recipe for an agent: plain data, so worker processes can receive it."""
+
+    policy: str
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    ckpt: str | None = None
+    precision: str = "bf16"
+
+    def __post_init__(self) -> None:
+        if self.policy not in POLICIES:
+            raise ValueError(f"policy must be one of {POLICIES}, got {self.policy!r}")
+        if self.policy == "learned" and not self.ckpt:
+            raise ValueError("the learned policy needs a video-model checkpoint (ckpt)")
+
+    def build(self, scene: PushScene) -> RandomAgent | PlanningAgent:
+        if self.policy == "random":
+            return RandomAgent(scene)
+        if self.policy == "oracle":
+            oracle = SimOracle(scene.robot, [scene.body], scene.matrix, scene.plan_size)
+            return PlanningAgent(scene, oracle, self.planner, context=1)
+        predictor = _learned(self.ckpt, self.precision)
+        if predictor.image_size != scene.plan_size:
+            raise ValueError(f"{self.ckpt}: the model predicts {predictor.image_size} frames, "
+                             f"the task plans at {scene.plan_size}")
+        return PlanningAgent(scene, predictor, self.planner, context=predictor.model.config.context_frames)

@@ -1,0 +1,129 @@
+"""The control benchmark: random, oracle-planner and learned-planner pushing on seeded tasks.
+
+Scored from simulator ground truth: the object's final distance to its goal (cm, mean and
+standard error) and success (within the task's radius at the end).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from robonet.atomic import atomic_path
+from robonet.control.agents import AgentSpec
+from robonet.control.episode import EpisodeResult, run_push_episode
+from robonet.control.pushing import PushTask, push_tasks
+from robonet.parallel import map_progress
+from robonet.planning import PlannerConfig
+
+
+def push_planner(samples: int = 60, horizon: int = 8, iterations: int = 3, seed: int = 0) -> PlannerConfig:
+    """CEM over (dx, dy, dz) for pushing; yaw is held (its std at the floor), the gripper is autograsp's.
+
+    The spread matches RoboNet's exploration deltas (a few cm per step), which is what the
+    video model saw in training.
+    """
+    return PlannerConfig(samples=samples, horizon=horizon, iterations=iterations, method="cem",
+                         std=(0.03, 0.03, 0.05, 0.0), low=(-0.06, -0.06, -0.08, 0.0),
+                         high=(0.06, 0.06, 0.08, 0.0), beta=0.5, seed=seed)
+
+
+@dataclass
+class ControlBenchConfig:
+    """Which tasks, which agents, how hard each may think. Sample counts are per policy,
+    since the oracle pays physics and the learned model pays network time."""
+
+    robots: tuple[str, ...] = ("sawyer", "panda", "widowx")
+    per_robot: int = 10
+    seed: int = 0
+    steps: int = 15
+    policies: tuple[str, ...] = ("random", "oracle", "learned")
+    ckpt: str | None = None
+    oracle: PlannerConfig = field(default_factory=push_planner)
+    learned: PlannerConfig = field(default_factory=push_planner)
+    precision: str = "bf16"
+    goal_distance: float = 0.12
+    radius: float = 0.05
+    workers: int = 2
+    out: str = "bench_control"
+
+    def specs(self) -> list[AgentSpec]:
+        planners = {"random": PlannerConfig(), "oracle": self.oracle, "learned": self.learned}
+        return [AgentSpec(p, planners[p], self.ckpt if p == "learned" else None, self.precision)
+                for p in self.policies]
+
+    def tasks(self) -> list[PushTask]:
+        return push_tasks(self.robots, self.per_robot, self.seed, goal_distance=self.goal_distance,
+                          radius=self.radius)
+
+
+@dataclass(frozen=True)
+class _Job:
+    task: PushTask
+    spec: AgentSpec
+    steps: int
+    gif: str
+    threads: int
+
+
+def _run_job(job: _Job) -> EpisodeResult:
+    import torch
+
+    torch.set_num_threads(job.threads)
+    return run_push_episode(job.task, job.spec, job.steps, gif=job.gif)
+
+
+def summarize(results: list[EpisodeResult]) -> dict[str, float]:
+    final = np.array([r.final_distance for r in results]) * 100
+    return {
+        "tasks": len(results),
+        "success": float(np.mean([r.success for r in results])),
+        "final_distance_cm": float(final.mean()),
+        "final_distance_se_cm": float(final.std(ddof=1) / np.sqrt(len(final))) if len(final) > 1 else 0.0,
+        "initial_distance_cm": float(np.mean([r.initial_distance for r in results]) * 100),
+        "replan_seconds": float(np.median([r.replan_seconds for r in results])),
+    }
+
+
+def run_control_benchmark(cfg: ControlBenchConfig, progress: bool = True) -> dict:
+    """Run every policy on every task; write per-task GIFs and ``control.json`` into ``cfg.out``."""
+    out = Path(cfg.out)
+    (out / "gifs").mkdir(parents=True, exist_ok=True)
+    threads = max(1, (os.cpu_count() or 1) // max(cfg.workers, 1))
+    results: dict[str, list[EpisodeResult]] = {}
+    for spec in cfg.specs():
+        jobs = [_Job(task, spec, cfg.steps, str(out / "gifs" / f"{spec.policy}_{task.name}.gif"), threads)
+                for task in cfg.tasks()]
+        results[spec.policy] = list(map_progress(_run_job, jobs, workers=cfg.workers, desc=spec.policy,
+                                                 unit="task", progress=progress, min_items=2))
+    report = {
+        "config": dataclasses.asdict(cfg),
+        "policies": {p: summarize(r) for p, r in results.items()},
+        "per_robot": {p: {robot: summarize([x for x in r if x.robot == robot]) for robot in cfg.robots}
+                      for p, r in results.items()},
+        "episodes": {p: [x.to_dict() for x in r] for p, r in results.items()},
+    }
+    with atomic_path(out / "control.json", ".json") as tmp:
+        Path(tmp).write_text(json.dumps(report, indent=2))
+    return report
+
+
+def format_report(report: dict) -> str:
+    """The benchmark's table: one row per policy, then per policy and robot."""
+    lines = [f"{'policy':<10} {'robot':<8} {'tasks':>5} {'success':>8} {'final cm':>14} {'replan s':>9}"]
+
+    def row(policy: str, robot: str, s: dict) -> str:
+        return (f"{policy:<10} {robot:<8} {s['tasks']:>5} {s['success']:>8.0%} "
+                f"{s['final_distance_cm']:>7.1f} ± {s['final_distance_se_cm']:<4.1f} {s['replan_seconds']:>9.2f}")
+
+    for policy, s in report["policies"].items():
+        lines.append(row(policy, "all", s))
+    for policy, robots in report["per_robot"].items():
+        for robot, s in robots.items():
+            lines.append(row(policy, robot, s))
+    return "\n".join(lines)

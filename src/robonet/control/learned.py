@@ -1,0 +1,42 @@
+"""A trained video model as the planner's :class:`~robonet.planning.interface.Predictor`."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from torch import Tensor
+
+from robonet.models.precision import autocast
+from robonet.models.predictor import VideoPredictor
+
+
+@dataclass
+class LearnedRollout:
+    frames: Tensor
+    maps: Tensor | None
+
+
+class LearnedPredictor:
+    """Runs the model's batched ``predict`` under ``precision`` (bf16 autocast by default) and
+    hands float32 results to the planner's costs."""
+
+    def __init__(self, model: VideoPredictor, precision: str = "bf16"):
+        self.model, self.precision = model.eval(), precision
+
+    @property
+    def image_size(self) -> tuple[int, int]:
+        return tuple(self.model.config.image_size)  # type: ignore[return-value]
+
+    def predict(self, context_frames: Tensor, context_actions: Tensor, future_actions: Tensor,
+                pixel_maps: Tensor | None = None) -> LearnedRollout:
+        with autocast(self.precision):
+            out = self.model.predict(context_frames, context_actions, future_actions, pixel_maps=pixel_maps)
+        return LearnedRollout(out.frames.float(), None if out.maps is None else out.maps.float())
+
+
+def load_predictor(ckpt: str | os.PathLike, precision: str = "bf16") -> LearnedPredictor:
+    from robonet.train.checkpoint import load_model
+
+    model, _ = load_model(ckpt)
+    return LearnedPredictor(model, precision)

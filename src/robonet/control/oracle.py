@@ -1,0 +1,63 @@
+"""The simulator as a :class:`~robonet.planning.interface.Predictor`: the planner's upper bound.
+
+Every sampled action sequence is rolled out in the physics from the current state, and the
+designated pixels are the camera projections of the tracked bodies' true positions. Nothing
+is rendered, so a rollout costs physics only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from robonet.control.execute import step_autograsp
+from robonet.planning.costs import point_maps
+from robonet.sim.annotate import project
+from robonet.sim.env import SimRobot
+
+
+@dataclass
+class OracleRollout:
+    frames: None
+    maps: Tensor  # (N, T, M, H, W)
+    pixels: np.ndarray  # (N, T, M, 2) true (row, col) of each tracked body
+
+
+def pixel_rc(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(M, 2) array (row, col) of world ``points`` (M, 3) through a 3x4 camera matrix.
+
+    The matrix puts pixel centres at +0.5; array index i covers [i, i+1), hence the shift.
+    """
+    return project(matrix, points)[:, ::-1] - 0.5
+
+
+class SimOracle:
+    """Predicts by simulating: ``bodies`` are the MuJoCo bodies behind the designated pixels,
+    ``matrix`` the camera's 3x4 projection at the planner's image ``size`` (H, W)."""
+
+    def __init__(self, robot: SimRobot, bodies: Sequence[int], matrix: np.ndarray, size: tuple[int, int]):
+        self.robot, self.bodies, self.matrix, self.size = robot, list(bodies), matrix, size
+
+    def pixels(self) -> np.ndarray:
+        return pixel_rc(self.matrix, self.robot.data.xpos[self.bodies])
+
+    def predict(self, context_frames: Tensor, context_actions: Tensor, future_actions: Tensor,
+                pixel_maps: Tensor | None = None) -> OracleRollout:
+        """Context frames and maps are ignored: the simulator's state is the context."""
+        actions = future_actions.detach().cpu().double().numpy()
+        n, t, _ = actions.shape
+        start = self.robot.get_state()
+        pixels = np.empty((n, t, len(self.bodies), 2))
+        try:
+            for i in range(n):
+                self.robot.set_state(start)
+                for k in range(t):
+                    step_autograsp(self.robot, actions[i, k], k)
+                    pixels[i, k] = self.pixels()
+        finally:
+            self.robot.set_state(start)
+        return OracleRollout(None, point_maps(torch.from_numpy(pixels), self.size), pixels)

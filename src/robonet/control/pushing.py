@@ -1,0 +1,130 @@
+"""Object-relocation tasks in the simulated lab: seeded scenes, goals, and ground-truth scoring.
+
+A task is one robot, one scene seed and one named camera. The scene holds a single object;
+its goal lies ``goal_distance`` away on the table, inside the workspace. The designated
+pixel is the object's centre in the image and the goal pixel the projected goal, so the
+task can be posed to a planner that sees only images, and scored from the simulator.
+"""
+
+from __future__ import annotations
+
+import zlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from robonet.collect import GRIPPER_OPEN
+from robonet.control.oracle import pixel_rc
+from robonet.sim.annotate import camera_matrix
+from robonet.sim.cameras import NAMED_CAMERAS
+from robonet.sim.env import SimConfig, SimRobot
+from robonet.sim.randomize import SceneRandomization
+
+# Top-down-ish viewpoints: at low elevations a push along the view axis barely moves a pixel.
+MIN_ELEVATION = 40.0
+_MARGIN = 0.04  # metres kept between a goal and the workspace edge
+_START_OFFSET = 0.08  # metres from the object to the tool's start
+_START_HEIGHT = 0.3  # of the workspace's z range: below the object tops, above autograsp's closing
+_APPROACH_STEPS, _APPROACH_SPEED = 6, 0.05
+
+
+@dataclass(frozen=True)
+class PushTask:
+    """Push the scene's object ``goal_distance`` metres to a goal; success within ``radius``."""
+
+    robot: str
+    index: int
+    seed: int = 0
+    goal_distance: float = 0.12
+    radius: float = 0.05
+
+    @property
+    def name(self) -> str:
+        return f"{self.robot}-{self.index:02d}"
+
+    def rng(self) -> np.random.Generator:
+        return np.random.default_rng([self.seed, zlib.crc32(self.robot.encode()), self.index])
+
+
+def push_tasks(robots: Sequence[str], per_robot: int, seed: int = 0, **kwargs: float) -> list[PushTask]:
+    return [PushTask(robot, i, seed, **kwargs) for robot in robots for i in range(per_robot)]
+
+
+def task_camera(rng: np.random.Generator) -> str:
+    names = sorted(n for n, c in NAMED_CAMERAS.items() if c.elevation >= MIN_ELEVATION)
+    return str(rng.choice(names))
+
+
+class PushScene:
+    """A task's live simulation: the arm, its one object, the goal, and views of them.
+
+    ``image_size`` is what the camera renders (the data's size); ``plan_size`` the size the
+    planner works at (the video model's), where the designated and goal pixels live.
+    """
+
+    def __init__(self, task: PushTask, image_size: tuple[int, int] = (96, 128),
+                 plan_size: tuple[int, int] = (48, 64)):
+        self.task, self.image_size, self.plan_size = task, tuple(image_size), tuple(plan_size)
+        rng = task.rng()
+        camera = task_camera(rng)
+        self.robot = SimRobot(SimConfig(robot=task.robot, image_size=self.image_size,
+                                        randomization=SceneRandomization(n_objects=(1, 1), cameras=(camera,))))
+        self.robot.reset(rng)
+        self.camera_name = camera
+        self.body = int(self.robot.scene.object_bodies[0])
+        self.goal = self._goal(rng)
+        self._approach(rng)
+        cam = int(self.robot.scene.cameras[0])
+        self.matrix = camera_matrix(self.robot.model, self.robot.data, cam, *self.plan_size)
+
+    def _goal(self, rng: np.random.Generator) -> np.ndarray:
+        low, high = self.robot.bounds.low[:2] + _MARGIN, self.robot.bounds.high[:2] - _MARGIN
+        start = self.object_position()
+        for _ in range(1000):
+            angle = rng.uniform(-np.pi, np.pi)
+            xy = start[:2] + self.task.goal_distance * np.array([np.cos(angle), np.sin(angle)])
+            if np.all(xy >= low) and np.all(xy <= high):
+                return np.array([xy[0], xy[1], start[2]])
+        raise ValueError(f"{self.task.name}: no goal {self.task.goal_distance} m away fits the workspace")
+
+    def _approach(self, rng: np.random.Generator) -> None:
+        """Bring the tool to a seeded start beside the object, low over the table: the task
+        measures pushing, not searching the table for the object."""
+        robot, low, high = self.robot, self.robot.bounds.low, self.robot.bounds.high
+        angle = rng.uniform(-np.pi, np.pi)
+        xy = np.clip(self.object_position()[:2] + _START_OFFSET * np.array([np.cos(angle), np.sin(angle)]),
+                     low[:2], high[:2])
+        height = low[2] + _START_HEIGHT * (high[2] - low[2])
+        for target in ([*xy, robot.commanded_pose[2]], [*xy, height]):
+            for _ in range(_APPROACH_STEPS):
+                delta = np.clip(np.asarray(target) - robot.commanded_pose[:3], -_APPROACH_SPEED, _APPROACH_SPEED)
+                robot.step(np.array([*delta, 0.0, GRIPPER_OPEN]))
+
+    def object_position(self) -> np.ndarray:
+        return self.robot.data.xpos[self.body].copy()
+
+    def distance(self) -> float:
+        """Object-to-goal distance on the table, metres."""
+        return float(np.linalg.norm(self.object_position()[:2] - self.goal[:2]))
+
+    def object_pixel(self) -> np.ndarray:
+        """(1, 2) (row, col) of the object's centre at ``plan_size``."""
+        return pixel_rc(self.matrix, self.object_position()[None])
+
+    def goal_pixel(self) -> np.ndarray:
+        return pixel_rc(self.matrix, self.goal[None])
+
+    def frame(self) -> np.ndarray:
+        """The camera's (H, W, 3) uint8 view at ``image_size``."""
+        return self.robot.images()[0]
+
+    def planner_frame(self, frame: np.ndarray) -> torch.Tensor:
+        """(3, h, w) float in [0, 1] at ``plan_size``: the area filter the data loader shrinks with."""
+        image = torch.from_numpy(frame).permute(2, 0, 1).float().div_(255)[None]
+        return F.interpolate(image, size=self.plan_size, mode="area")[0]
+
+    def close(self) -> None:
+        self.robot.close()

@@ -1,0 +1,96 @@
+"""Visual MPC in the simulated lab: the simulator oracle, pushing episodes and ``robonet bench control``."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+
+import numpy as np
+import pytest
+import torch
+
+pytest.importorskip("robonet.sim.env")  # through robonet.sim, so that MUJOCO_GL is set first
+if importlib.util.find_spec("robosuite") is None:  # its model files, not its code
+    pytest.skip("needs: pip install --no-deps robosuite==1.5.2", allow_module_level=True)
+
+from robonet.cli import main  # noqa: E402
+from robonet.control.agents import AgentSpec, PlanningAgent  # noqa: E402
+from robonet.control.benchmark import push_planner  # noqa: E402
+from robonet.control.episode import run_push_episode  # noqa: E402
+from robonet.control.execute import step_autograsp  # noqa: E402
+from robonet.control.learned import LearnedPredictor  # noqa: E402
+from robonet.control.oracle import SimOracle  # noqa: E402
+from robonet.control.pushing import PushScene, PushTask  # noqa: E402
+from robonet.models import build  # noqa: E402
+from robonet.planning import expected_pixels  # noqa: E402
+
+EASY = PushTask("panda", 0)  # the object lies in reach; the oracle planner moves it in a few pushes
+
+
+def test_task_geometry_is_seeded_and_in_the_workspace():
+    a, b = PushScene(EASY), PushScene(EASY)
+    np.testing.assert_array_equal(a.goal, b.goal)
+    assert a.camera_name == b.camera_name
+    assert a.distance() == pytest.approx(EASY.goal_distance, abs=1e-6)
+    low, high = a.robot.bounds.low[:2], a.robot.bounds.high[:2]
+    assert np.all(a.goal[:2] > low) and np.all(a.goal[:2] < high)
+    h, w = a.plan_size
+    for rc in (a.object_pixel()[0], a.goal_pixel()[0]):
+        assert 0 <= rc[0] < h and 0 <= rc[1] < w
+
+
+def test_oracle_predicts_what_then_happens_and_restores_the_state():
+    scene = PushScene(EASY)
+    oracle = SimOracle(scene.robot, [scene.body], scene.matrix, scene.plan_size)
+    before = scene.robot.get_state()
+    rng = np.random.default_rng(0)
+    actions = torch.from_numpy(rng.normal(0, 0.03, (5, 4, 4)) * [1, 1, 1, 0])
+    actions[:, :, 2] = -0.06  # down to the table, where contacts make the physics hard to repeat
+    rollout = oracle.predict(None, None, actions)
+    np.testing.assert_array_equal(scene.robot.get_state().physics, before.physics)
+    mass = rollout.maps.sum(dim=(-2, -1))
+    torch.testing.assert_close(mass, torch.ones_like(mass))
+    torch.testing.assert_close(expected_pixels(rollout.maps[2, 3]), torch.from_numpy(rollout.pixels[2, 3]).float(),
+                               atol=1e-4, rtol=0)
+    for k in range(4):  # executing sequence 2 for real gives exactly its predicted track
+        step_autograsp(scene.robot, actions[2, k].numpy(), k)
+        np.testing.assert_allclose(scene.object_pixel(), rollout.pixels[2, k], atol=1e-9)
+
+
+@pytest.mark.slow
+def test_oracle_mpc_pushes_the_object_closer_than_random(tmp_path):
+    planner = push_planner(samples=30, horizon=6, iterations=2)
+    oracle = run_push_episode(EASY, AgentSpec("oracle", planner), steps=10, gif=tmp_path / "oracle.gif")
+    random = run_push_episode(EASY, AgentSpec("random"), steps=10)
+    assert oracle.initial_distance == pytest.approx(random.initial_distance)
+    assert oracle.final_distance < oracle.initial_distance - 0.04
+    assert oracle.final_distance < random.final_distance - 0.03
+    assert (tmp_path / "oracle.gif").stat().st_size > 0
+
+
+def test_learned_planner_carries_the_pixel_by_predicted_transport():
+    torch.manual_seed(0)
+    scene = PushScene(EASY)
+    agent = PlanningAgent(scene, LearnedPredictor(build("tiny")), push_planner(samples=8, horizon=3, iterations=1),
+                          context=2)
+    frame = scene.planner_frame(scene.frame())
+    assert frame.shape == (3, *scene.plan_size) and 0 <= float(frame.min()) <= float(frame.max()) <= 1
+    choice = agent.act(scene, [frame, frame], [np.zeros(5)], 1)
+    assert choice.action.shape == (4,)
+    assert np.all(np.abs(choice.action) <= [0.06, 0.06, 0.08, 1e-12])
+    assert choice.track.shape == (3, 1, 2)
+    np.testing.assert_allclose(choice.belief, scene.object_pixel(), atol=1e-4)
+    assert float(agent.maps.sum()) == pytest.approx(1.0, abs=1e-3)
+
+
+def test_bench_control_cli_writes_table_json_and_gifs(tmp_path, capsys):
+    out = tmp_path / "bench"
+    assert main(["bench", "control", "--policies", "random,oracle", "--robots", "widowx", "--tasks", "2",
+                 "--steps", "2", "--oracle-samples", "4", "--horizon", "2", "--iterations", "1",
+                 "--workers", "1", "--out", str(out)]) == 0
+    report = json.loads((out / "control.json").read_text())
+    assert set(report["policies"]) == {"random", "oracle"}
+    assert report["policies"]["oracle"]["tasks"] == 2
+    assert len(list((out / "gifs").glob("*.gif"))) == 4
+    assert "oracle" in capsys.readouterr().out
+    assert main(["bench", "control", "--policies", "learned", "--out", str(out)]) == 2
