@@ -36,7 +36,8 @@ from robonet.train import TrainConfig, checkpoint, train
 
 
 def throughput(data: Path, out: Path, model: str, batch_size: int, steps: int) -> float:
-    """Training samples per second of ``model`` on ``data`` (after a warm-up run of 3 steps)."""
+    """Training samples per second of ``model`` on ``data``: a run of ``steps`` less a run of one
+    (which pays the set-up: catalog, datasets, model, first-step allocation)."""
     def run(n: int, name: str) -> float:
         cfg = TrainConfig(data=str(data), out=str(out / name), model=model, steps=n, batch_size=batch_size,
                           val_every=10**9, checkpoint_every=10**9, gif_every=10**9, cache=True)
@@ -44,8 +45,8 @@ def throughput(data: Path, out: Path, model: str, batch_size: int, steps: int) -
         train(cfg, resume=False)
         return time.perf_counter() - start
 
-    warm = run(3, f"{model}-warm")
-    return (steps - 3) * batch_size / max(run(steps, f"{model}-timed") - warm, 1e-9)
+    warm = run(1, f"{model}-warm")
+    return (steps - 1) * batch_size / max(run(steps, f"{model}-timed") - warm, 1e-9)
 
 
 def main() -> None:
@@ -65,7 +66,9 @@ def main() -> None:
     collect_training_data(root / "data", robots, args.n_per_robot, TRAIN_CAMERAS, seed=0, workers=args.workers)
     collect_s = time.time() - t0
     FrameCache.build(Catalog.build(root / "data"), (48, 64))
-    speed = {name: throughput(root / "data", root / "speed", name, args.batch_size, 23) for name in ("inverse", "base")}
+    # The video model's steps cost about a hundred times the inverse model's: fewer of them.
+    speed = {name: throughput(root / "data", root / "speed", name, args.batch_size, steps)
+             for name, steps in (("inverse", 41), ("base", 4))}
     cfg = TrainConfig(data=str(root / "data"), out=str(root / "inverse"), model="inverse", steps=10**7,
                       batch_size=args.batch_size, budget_minutes=args.minutes, val_every=1000,
                       checkpoint_every=1000, gif_every=10**9, cache=True)
