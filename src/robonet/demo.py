@@ -1,7 +1,8 @@
 """``robonet demo``: the main job end to end on an embedded default, nothing to download.
 
 Collects trajectories in the simulated lab (six robots), catalogs them, saves a GIF of one,
-trains the ``tiny`` video model briefly and evaluates it against copy-last-frame.
+trains the ``tiny`` video model briefly, evaluates it against copy-last-frame, and ends
+with one pushing task planned with it (designated-pixel visual MPC).
 """
 
 from __future__ import annotations
@@ -19,6 +20,10 @@ ROBOTS = ("sawyer", "panda", "kuka", "baxter", "ur5e", "widowx")
 
 
 def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> None:
+    from robonet.control.agents import AgentSpec
+    from robonet.control.benchmark import push_planner
+    from robonet.control.episode import run_push_episode
+    from robonet.control.pushing import PushTask
     from robonet.sim import collect_dataset
     from robonet.train import TrainConfig, train
     from robonet.train.evaluate import evaluate, format_table
@@ -26,16 +31,16 @@ def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> No
     data = out / "data"
     if data.exists():
         shutil.rmtree(data)
-    print(f"[1/4] collecting {n_per_robot} trajectories per robot ({', '.join(ROBOTS)}) into {data}")
+    print(f"[1/5] collecting {n_per_robot} trajectories per robot ({', '.join(ROBOTS)}) into {data}")
     paths = collect_dataset(data, robots=ROBOTS, n_per_robot=n_per_robot, seed=seed, workers=2, cams=1,
                             image_size=(96, 128), steps=30, progress=True)
-    print("[2/4] building the catalog")
+    print("[2/5] building the catalog")
     cat = Catalog.build(data)
     print_summary(cat)
     with TrajectoryFile(paths[0]) as f:
         gif = save_frames(f.frames(0), out / "trajectory.gif")
     print(f"wrote {gif}")
-    print(f"[3/4] training the tiny video model for {train_steps} steps")
+    print(f"[3/5] training the tiny video model for {train_steps} steps")
     run = out / "run"
     if run.exists():
         shutil.rmtree(run)
@@ -43,10 +48,18 @@ def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> No
                          val_every=max(train_steps // 4, 1), checkpoint_every=train_steps, gif_every=train_steps,
                          cache=True, schedule_k=30.0, seed=seed)
     ckpt = train(config)
-    print("[4/4] evaluating on the held-out split")
+    print("[4/5] evaluating on the held-out split")
     result = evaluate(ckpt, split="test", out=out)
     print(format_table(result))
     print(f"wrote {out / 'eval_test.gif'} (ground truth | prediction) and {out / 'eval_test.json'}")
+    print("[5/5] pushing an object to a goal by planning with the trained model")
+    task = PushTask("panda", 0, seed)
+    result = run_push_episode(task, AgentSpec("learned", push_planner(samples=100, horizon=8, iterations=2, seed=seed),
+                                              ckpt=str(ckpt)), steps=12, gif=out / "push.gif")
+    print(f"{task.name}: object {result.initial_distance * 100:.1f} cm from its goal at the start, "
+          f"{result.final_distance * 100:.1f} cm at the end (success within {task.radius * 100:.0f} cm: "
+          f"{'yes' if result.success else 'no'}); {result.replan_seconds:.2f} s per replanning step")
+    print(f"wrote {result.gif} (goal green, object blue, the model's belief red, its plan yellow)")
 
 
 def _demo(args: argparse.Namespace) -> int:

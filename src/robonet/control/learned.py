@@ -18,8 +18,11 @@ class LearnedRollout:
 
 
 class LearnedPredictor:
-    """Runs the model's batched ``predict`` under ``precision`` (bf16 autocast by default) and
-    hands float32 results to the planner's costs."""
+    """Runs the model's batched ``predict`` under ``precision`` (bf16 autocast by default).
+
+    The pixel maps come back as float32 for the planner's costs; the frames stay in the
+    model's precision, since converting 600 predicted videos costs time the designated-pixel
+    cost does not need (the goal-image cost converts what it uses)."""
 
     def __init__(self, model: VideoPredictor, precision: str = "bf16"):
         self.model, self.precision = model.eval(), precision
@@ -32,7 +35,7 @@ class LearnedPredictor:
                 pixel_maps: Tensor | None = None) -> LearnedRollout:
         with autocast(self.precision):
             out = self.model.predict(context_frames, context_actions, future_actions, pixel_maps=pixel_maps)
-        return LearnedRollout(out.frames.float(), None if out.maps is None else out.maps.float())
+        return LearnedRollout(out.frames, None if out.maps is None else out.maps.float())
 
 
 def load_predictor(ckpt: str | os.PathLike, precision: str = "bf16") -> LearnedPredictor:

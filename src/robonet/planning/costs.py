@@ -33,8 +33,8 @@ def pixel_distance_cost(maps: Tensor, goals: Tensor, last_weight: float = 10.0) 
 def goal_image_cost(frames: Tensor, goal: Tensor, last_weight: float = 10.0) -> Tensor:
     """Mean squared distance of predicted frames (N, T, C, H, W) to a goal image (C, H, W), per sequence."""
     t = frames.shape[1]
-    per_step = (frames - goal.unsqueeze(0).unsqueeze(0)).pow(2).mean(dim=(2, 3, 4))
-    weights = torch.ones(t, dtype=frames.dtype, device=frames.device)
+    per_step = (frames.float() - goal.float().unsqueeze(0).unsqueeze(0)).pow(2).mean(dim=(2, 3, 4))
+    weights = torch.ones(t, device=frames.device)
     weights[-1] = last_weight
     return (per_step * weights).sum(dim=1)
 

@@ -1,0 +1,161 @@
+"""Visual-foresight planning: replanning cost against pure model time, and the control table.
+
+Run: python benchmarks/bench_planning.py [--ckpt CKPT] [--repeat 3] [--tasks 10]
+
+Part 1 times one replanning step of designated-pixel MPC (600 samples x 15 steps x 3 CEM
+iterations, the original budget) for each model config in bf16 and fp32, interleaved with
+the model's batched inference alone for the same predicted frames (3 x 600 x 15); the
+planner's overhead is the ratio minus one. Weights do not change the compute, so these
+models are freshly initialised.
+
+Part 2 is ``robonet bench control``: pushing on seeded tasks (3 robots x 10 by default)
+with random actions, the simulator-oracle planner and the learned planner. The learned
+model is the checkpoint of ``benchmarks/bench_train.py`` (``base`` trained on the simulated
+lab), by default where that script leaves it.
+
+Writes benchmarks/results/planning.json, docs/benchmarks/planning.md (+ .png) and a GIF per
+robot and policy into docs/benchmarks/control/.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+from common import DOCS, RESULTS, bar_chart, interleaved_medians, markdown_table, write_results
+
+from robonet.control.benchmark import ControlBenchConfig, format_report, push_planner, run_control_benchmark
+from robonet.control.learned import LearnedPredictor
+from robonet.models import build
+from robonet.models.precision import autocast, to_channels_last
+from robonet.planning import PixelMPC, PlannerConfig, point_maps
+
+DEFAULT_CKPT = Path(tempfile.gettempdir()) / "robonet-bench-train" / "base" / "last.pt"
+
+
+def replan_timing(config: str, precision: str, repeat: int, planner: PlannerConfig) -> dict[str, float]:
+    torch.manual_seed(0)
+    model = build(config).eval()
+    to_channels_last(model)
+    h, w = model.config.image_size
+    frames = torch.rand(2, 3, h, w)
+    actions = torch.zeros(1, 4)
+    maps = point_maps(torch.tensor([[h / 2, w / 3]]), (h, w))
+    mpc = PixelMPC(LearnedPredictor(model, precision), torch.tensor([[h / 3, w / 2]]), planner)
+    future = torch.randn(planner.samples, planner.horizon, 4) * 0.03
+
+    def pure() -> None:
+        with autocast(precision):
+            for _ in range(planner.iterations):
+                model.predict(frames[None], actions[None], future, pixel_maps=maps[None])
+
+    def replan() -> None:
+        mpc.reset()
+        mpc.act(frames, actions, maps)
+
+    with autocast(precision):  # warm-up at a fraction of the cost of a full round
+        model.predict(frames[None], actions[None], future[:32], pixel_maps=maps[None])
+    medians = interleaved_medians({"pure": pure, "replan": replan}, repeat=repeat, warmup=0)
+    return {"replan_seconds": medians["replan"], "pure_model_seconds": medians["pure"],
+            "planner_overhead": medians["replan"] / medians["pure"] - 1,
+            "frames_per_s": planner.iterations * planner.samples * planner.horizon / medians["pure"]}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ckpt", default=str(DEFAULT_CKPT), help="video model for the learned planner")
+    parser.add_argument("--configs", default="tiny,base,large")
+    parser.add_argument("--repeat", type=int, default=2)
+    parser.add_argument("--samples", default="large=60",
+                        help="CONFIG=N,...: fewer than 600 samples for configs too slow to time at full size")
+    parser.add_argument("--robots", default="sawyer,panda,widowx")
+    parser.add_argument("--tasks", type=int, default=10, help="per robot")
+    parser.add_argument("--steps", type=int, default=15)
+    parser.add_argument("--oracle-samples", type=int, default=60)
+    parser.add_argument("--learned-samples", type=int, default=60)
+    parser.add_argument("--horizon", type=int, default=8)
+    parser.add_argument("--skip-timing", action="store_true")
+    parser.add_argument("--timing-only", action="store_true", help="print the timing table and stop")
+    args = parser.parse_args()
+    torch.set_num_threads(os.cpu_count() or 1)
+    if not Path(args.ckpt).exists():
+        raise SystemExit(f"{args.ckpt}: no video model; run benchmarks/bench_train.py first or pass --ckpt")
+
+    samples = {name: int(n) for name, n in (item.split("=") for item in args.samples.split(",") if item)}
+    timing: dict[str, dict[str, float]] = {}
+    for config in [] if args.skip_timing else args.configs.split(","):
+        planner = PlannerConfig(samples=samples.get(config, 600), horizon=15, iterations=3)
+        for precision in ("bf16", "fp32"):
+            began = time.time()
+            key = f"{config}/{precision}" + ("" if planner.samples == 600 else f" ({planner.samples} samples)")
+            timing[key] = replan_timing(config, precision, args.repeat, planner)
+            print(f"{key}: {timing[key]} ({time.time() - began:.0f} s)", flush=True)
+    if args.skip_timing:  # the timing of an earlier --timing-only run, measured on a quieter machine
+        previous = json.loads((RESULTS / "planning.json").read_text())
+        timing, timing_command = previous["detail"]["timing"], previous["detail"]["timing_command"]
+    else:
+        timing_command = "python " + " ".join(["benchmarks/bench_planning.py", *sys.argv[1:]])
+    timing_table = markdown_table(
+        ["model/precision", "replan s (Nx15x3)", "pure model s", "planner overhead", "frames/s"],
+        [[k, v["replan_seconds"], v["pure_model_seconds"], f"{v['planner_overhead']:+.1%}", v["frames_per_s"]]
+         for k, v in timing.items()])
+    timing_summary = {"replan_seconds": timing["base/bf16"]["replan_seconds"],
+                      "planner_overhead": timing["base/bf16"]["planner_overhead"]}
+    if args.timing_only:
+        print(timing_table)
+        write_results("planning", timing_summary, {"timing": timing, "timing_command": timing_command},
+                      "## Replanning time\n\n" + timing_table)
+        return
+    out = Path(tempfile.gettempdir()) / "robonet-bench-control"
+    cfg = ControlBenchConfig(robots=tuple(args.robots.split(",")), per_robot=args.tasks, steps=args.steps,
+                             ckpt=args.ckpt, oracle=push_planner(args.oracle_samples, args.horizon),
+                             learned=push_planner(args.learned_samples, args.horizon), out=str(out))
+    began = time.time()
+    report = run_control_benchmark(cfg)
+    control_minutes = (time.time() - began) / 60
+    print(format_report(report))
+
+    gifs = DOCS / "control"
+    gifs.mkdir(parents=True, exist_ok=True)
+    for robot in cfg.robots:
+        for policy in cfg.policies:
+            shutil.copyfile(out / "gifs" / f"{policy}_{robot}-00.gif", gifs / f"{policy}_{robot}-00.gif")
+
+    policies = report["policies"]
+    summary = {**timing_summary, **{f"{p}_success": policies[p]["success"] for p in ("random", "oracle", "learned")},
+               "learned_over_oracle": policies["learned"]["success"] / max(policies["oracle"]["success"], 1e-9),
+               "control_minutes": control_minutes}
+    def row(policy: str, robot: str, s: dict) -> list:
+        distance = f"{s['final_distance_cm']:.1f} ± {s['final_distance_se_cm']:.1f}"
+        return [policy, robot, s["tasks"], f"{s['success']:.0%}", distance, s["replan_seconds"]]
+
+    rows = [row(p, "all", s) for p, s in policies.items()]
+    rows += [row(p, robot, s) for p, robots in report["per_robot"].items() for robot, s in robots.items()]
+    control_table = markdown_table(["policy", "robot", "tasks", "success", "final distance cm (± s.e.)",
+                                    "median replan s"], rows)
+    table = "## Replanning time\n\n" + timing_table + "\n\n## Control\n\n" + control_table
+    print(table)
+    bar_chart("planning", list(cfg.robots) + ["all"],
+              {p: [report["per_robot"][p][r]["success"] for r in cfg.robots] + [policies[p]["success"]]
+               for p in cfg.policies}, "success rate")
+    gif_list = " ".join(f"[{p} {r}](control/{p}_{r}-00.gif)" for r in cfg.robots for p in cfg.policies)
+    notes = (f"Tasks: one object per scene, a goal {cfg.goal_distance * 100:.0f} cm away, success within "
+             f"{cfg.radius * 100:.0f} cm after {cfg.steps} actions; the tool starts 8 cm beside the object, low "
+             f"over the table. Planners: CEM over (dx, dy, dz), horizon {args.horizon}, 3 iterations, "
+             f"{args.oracle_samples} samples for the oracle (physics rollouts, nothing rendered) and "
+             f"{args.learned_samples} for the learned model ({args.ckpt}), replanning every step, the designated "
+             f"pixel carried by predictor propagation. The control part took {control_minutes:.1f} minutes on "
+             f"{cfg.workers} workers. GIFs (goal green, object blue, the agent's belief red, plan yellow): {gif_list}")
+    write_results("planning", summary, {"timing": timing, "timing_command": timing_command, "control": report},
+                  table, notes)
+
+
+if __name__ == "__main__":
+    main()
