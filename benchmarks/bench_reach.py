@@ -1,9 +1,11 @@
 """Goal-image reaching with the inverse model in the simulated lab, beside random and oracle.
 
-Run: python benchmarks/bench_reach.py [--n-per-robot 150] [--minutes 8] [--tasks 10]
+Run: python benchmarks/bench_reach.py [--n-per-robot 300] [--minutes 12] [--tasks 10] [--threads 1]
 
 Collects seeded exploration data of the robots filmed by five named cameras (never the
-held-out one), trains the inverse model for a fixed CPU budget with `robonet train`'s loop,
+held-out one) in the plain reaching lab (one fixed dressing of the table, no distractor
+objects; ``--scene random`` for the full randomisation), trains the inverse model for a
+fixed CPU budget with `robonet train`'s loop,
 times training steps of the inverse and the `base` video model on the same data, then runs
 the reaching tasks: random actions, the oracle (a straight line to the goal from the true
 pose) and the model on seen views and on the held-out view. Writes
@@ -14,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
 import tempfile
 import time
 from pathlib import Path
@@ -25,6 +26,7 @@ from common import DOCS, bar_chart, markdown_table, write_results
 from robonet.catalog import Catalog
 from robonet.control.reach import (
     HELDOUT_CAMERA,
+    SCENES,
     TRAIN_CAMERAS,
     ReachConfig,
     collect_training_data,
@@ -52,31 +54,34 @@ def throughput(data: Path, out: Path, model: str, batch_size: int, steps: int) -
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", default="sawyer,widowx")
-    parser.add_argument("--n-per-robot", type=int, default=150)
-    parser.add_argument("--minutes", type=float, default=8.0, help="training budget of the inverse model")
+    parser.add_argument("--n-per-robot", type=int, default=300)
+    parser.add_argument("--minutes", type=float, default=12.0, help="training budget of the inverse model")
     parser.add_argument("--batch-size", type=int, default=32)
+    parser.add_argument("--lr", type=float, default=1e-3)
     parser.add_argument("--tasks", type=int, default=10, help="reaching tasks per robot (and per view)")
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--threads", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--scene", choices=SCENES, default="plain", help="the lab's scenes, for data and tasks alike")
+    parser.add_argument("--workers", type=int, default=1, help="processes for collection and the frame cache")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     robots = [r.strip() for r in args.robots.split(",")]
-    root = Path(tempfile.gettempdir()) / f"robonet-bench-reach-{'-'.join(robots)}-{args.n_per_robot}"
+    root = Path(tempfile.gettempdir()) / f"robonet-bench-reach-{'-'.join(robots)}-{args.n_per_robot}-{args.scene}"
     t0 = time.time()
-    collect_training_data(root / "data", robots, args.n_per_robot, TRAIN_CAMERAS, seed=0, workers=args.workers)
+    collect_training_data(root / "data", robots, args.n_per_robot, TRAIN_CAMERAS, seed=0, workers=args.workers,
+                          scene=args.scene)
     collect_s = time.time() - t0
-    FrameCache.build(Catalog.build(root / "data"), (48, 64))
+    FrameCache.build(Catalog.build(root / "data", workers=args.workers), (48, 64), workers=args.workers)
     # The video model's steps cost about a hundred times the inverse model's: fewer of them.
     speed = {name: throughput(root / "data", root / "speed", name, args.batch_size, steps)
              for name, steps in (("inverse", 41), ("base", 4))}
     cfg = TrainConfig(data=str(root / "data"), out=str(root / "inverse"), model="inverse", steps=10**7,
-                      batch_size=args.batch_size, budget_minutes=args.minutes, val_every=1000,
+                      batch_size=args.batch_size, lr=args.lr, budget_minutes=args.minutes, val_every=1000,
                       checkpoint_every=1000, gif_every=10**9, cache=True)
     t1 = time.time()
     ckpt = train(cfg, resume=False)
     train_s = time.time() - t1
     model, state = checkpoint.load_model(ckpt)
-    config = ReachConfig()
+    config = ReachConfig(scene=args.scene)
     t2 = time.time()
     rows = evaluate_reaching(model, robots, args.tasks, config=config, gif_dir=DOCS / "reach_gifs", gifs_per_row=1)
     episodes_s = time.time() - t2
@@ -99,8 +104,11 @@ def main() -> None:
                              r["distance_se"]] for r in rows])
     table += "\n\n" + markdown_table(["model", f"training samples/s (batch {args.batch_size})"],
                                      [["inverse", speed["inverse"]], ["video base", speed["base"]]])
+    scene = ("the plain reaching lab: one fixed dressing of table, walls and lights, no distractor objects, "
+             "in the data and the tasks alike" if args.scene == "plain" else "fully randomised scenes")
     notes = (f"{len(robots) * args.n_per_robot} exploration trajectories ({', '.join(robots)}; 30 steps; 48x64; "
-             f"cameras {', '.join(TRAIN_CAMERAS)}), collected in {collect_s:.0f} s; the inverse model trained "
+             f"cameras {', '.join(TRAIN_CAMERAS)}; {scene}), collected in {collect_s:.0f} s; the inverse model "
+             f"(float32, {args.threads} torch thread(s), lr {args.lr:g}) trained "
              f"{state['step']} steps of batch {args.batch_size} in {train_s / 60:.1f} min. "
              f"Each task: a seeded scene, start and goal pose (at least {config.min_distance} m apart); "
              f"{config.steps} actions (the model's first {config.context_steps} small random ones); "

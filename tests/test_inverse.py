@@ -51,7 +51,7 @@ def test_overfits_a_few_clips_far_below_the_mean_action(clips, tmp_path):
     model, _ = checkpoint.load_model(train(cfg))
     # Every clip of the few, each with many fixed (t, goal) draws.
     metrics = InverseTask(cfg).validate(model, datasets(cfg, names=("train",))["train"], torch.device("cpu"), 8)
-    assert metrics["l1"] < 0.4 * metrics["mean_l1"], metrics
+    assert metrics["l1"] < 0.4 * metrics["const_l1"], metrics
 
 
 def test_resume_is_bit_exact_and_checkpoints_rebuild_the_model(clips, tmp_path):

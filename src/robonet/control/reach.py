@@ -5,6 +5,13 @@ A task is a seeded scene, a start pose and a goal pose of the end effector. The 
 is rendered by driving the arm to the goal pose and back (the start state is restored
 exactly, objects included), so it shows the gripper at a pose the arm really reaches. An
 episode succeeds when the end effector ends within ``radius`` of the goal position.
+
+The reaching lab's scenes are ``"plain"`` by default (:class:`PlainScene`): one fixed
+dressing of the table (surfaces, tints, lights) and no distractor objects, in the training
+data and the tasks alike; ``"random"`` is the collection's full per-episode randomisation.
+An inverse model trained from scratch on a few hundred trajectories does not learn to find
+the gripper across randomised scenes (each trajectory is a new scene, so a few hundred
+trajectories are a few hundred scenes); in the plain lab it does.
 """
 
 from __future__ import annotations
@@ -24,6 +31,35 @@ from robonet.models.inverse import InverseModel
 from robonet.models.precision import autocast
 from robonet.sim import CollectConfig, SceneRandomization, SimConfig, SimRobot
 from robonet.sim.dataset import pending, run_jobs
+from robonet.sim.randomize import SceneSample, _objects
+
+SCENES = ("plain", "random")
+
+
+@dataclass
+class PlainScene(SceneRandomization):
+    """Every episode dressed alike: the surfaces, tints and lights of the one draw seeded by
+    ``look_seed``; ``n_objects`` distractors (none by default) and the cameras drawn as usual."""
+
+    n_objects: tuple[int, int] = (0, 0)
+    look_seed: int = 3  # a light grey table under soft light: the black WidowX and the red Sawyer stand out
+
+    def sample(self, rng: np.random.Generator, workspace_low: np.ndarray,
+               workspace_high: np.ndarray) -> SceneSample:
+        look = SceneRandomization(n_objects=(0, 0)).sample(np.random.default_rng(self.look_seed),
+                                                           workspace_low, workspace_high)
+        n = int(rng.integers(self.n_objects[0], self.n_objects[1] + 1))
+        return replace(look, objects=_objects(rng, n, workspace_low, workspace_high),
+                       cameras=self._cameras(rng))
+
+
+def scene_randomization(scene: str, cameras: Sequence[str]) -> SceneRandomization:
+    """The randomisation of a reaching lab (``"plain"`` or ``"random"``) filmed by ``cameras``."""
+    if scene == "plain":
+        return PlainScene(cameras=tuple(cameras))
+    if scene == "random":
+        return SceneRandomization(cameras=tuple(cameras))
+    raise ValueError(f"scene must be one of {SCENES}, got {scene!r}")
 
 
 @dataclass(frozen=True)
@@ -42,6 +78,7 @@ class ReachConfig:
     random_std: tuple[float, float, float] = (0.035, 0.035, 0.08)
     image_size: tuple[int, int] = (48, 64)
     precision: str = "bf16"
+    scene: str = "plain"
 
 
 @dataclass(frozen=True)
@@ -161,7 +198,7 @@ class Lab:
     def robot(self, task: ReachTask) -> SimRobot:
         key = (task.robot, task.camera)
         if key not in self._robots:
-            randomization = replace(SceneRandomization(), cameras=(task.camera,))
+            randomization = scene_randomization(self.config.scene, (task.camera,))
             self._robots[key] = SimRobot(SimConfig(robot=task.robot, image_size=self.config.image_size,
                                                    randomization=randomization))
         return self._robots[key]
@@ -242,12 +279,14 @@ def episode_video(episode: Episode) -> np.ndarray:
 
 def collect_training_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_robot: int,
                           cameras: Sequence[str], seed: int = 0, workers: int = 1, steps: int = 30,
-                          image_size: tuple[int, int] = (48, 64), progress: bool = True) -> list[str]:
+                          image_size: tuple[int, int] = (48, 64), scene: str = "plain",
+                          progress: bool = True) -> list[str]:
     """Exploration trajectories filmed by every one of ``cameras`` (named viewpoints), so that
-    a viewpoint left out of them is one the model never saw. Files already there are kept."""
+    a viewpoint left out of them is one the model never saw, in ``scene`` (see
+    :func:`scene_randomization`). Files already there are kept."""
     config = CollectConfig(robots=tuple(robots), n_per_robot=n_per_robot, seed=seed, steps=steps,
                            image_size=image_size, policy=PolicyConfig(),
-                           randomization=replace(SceneRandomization(), cameras=tuple(cameras)))
+                           randomization=scene_randomization(scene, cameras))
     jobs = config.jobs(out_dir)
     todo = pending(jobs)
     with tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit="traj", desc="collect",

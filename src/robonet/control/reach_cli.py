@@ -44,6 +44,9 @@ def register(benches: argparse._SubParsersAction) -> None:
                    help="xyz metres per step, at most (default 0.05)")
     p.add_argument("--seen-cams", default=None, help="named cameras of the training data (comma-separated)")
     p.add_argument("--heldout-cam", default=None, help="a named camera the model never saw")
+    p.add_argument("--scene", choices=("plain", "random"), default=None,
+                   help="plain: one fixed dressing, no distractors (default; what bench_reach trains on); "
+                        "random: the collection's full scene randomisation")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--gifs", default=None, help="folder for a few episodes' GIFs (current | goal)")
     p.add_argument("--threads", type=int, default=1)

@@ -40,6 +40,7 @@ class InverseConfig:
     image_channels: int = 3
     action_dim: int = 4
     context_frames: int = 2
+    difference_gain: float = 1.0
 
     def __post_init__(self) -> None:
         if self.context_frames < 1:
@@ -55,7 +56,7 @@ class InverseConfig:
 
 
 INVERSE_CONFIGS: dict[str, InverseConfig] = {
-    # About 10M multiply-adds per 48x64 sample: a training step of 32 in about 70 ms on one core (bf16).
+    # About 10M multiply-adds per 48x64 sample: a training step of 32 in about 55 ms on one core (float32).
     "inverse": InverseConfig(),
 }
 
@@ -100,7 +101,16 @@ class InverseModel(nn.Module):
 
     def forward(self, context_frames: Tensor, context_actions: Tensor, current: Tensor, goal: Tensor) -> Tensor:
         """The action in units of ``target_scale``: ``context_frames`` (B, n, C, H, W) in [0, 1]
-        and ``context_actions`` (B, n, A) precede ``current`` (B, C, H, W); ``goal`` likewise."""
+        and ``context_actions`` (B, n, A) precede ``current`` (B, C, H, W); ``goal`` likewise.
+
+        Always computed in float32, whatever autocast is in force: under bf16 autocast this
+        model did not learn at all (1500 steps on 160 one-camera clips stayed at the
+        zero-motion error, where float32 fell to two thirds of it), so a run's bf16 setting
+        speeds the video model only."""
+        with torch.autocast(current.device.type, enabled=False):
+            return self._forward(context_frames.float(), context_actions.float(), current.float(), goal.float())
+
+    def _forward(self, context_frames: Tensor, context_actions: Tensor, current: Tensor, goal: Tensor) -> Tensor:
         b, n = context_frames.shape[:2]
         if n != self.config.context_frames:
             raise ModelError(f"the model takes {self.config.context_frames} context frames, got {n}")
@@ -109,10 +119,10 @@ class InverseModel(nn.Module):
         xs = torch.linspace(-1, 1, w, device=current.device)[None, :].expand(h, w)
         coords = torch.stack([xs, ys])[None].expand(b, 2, h, w)
         frames = torch.cat([context_frames.flatten(1, 2), current, goal], dim=1) - 0.5
-        fused = torch.cat([frames, goal - current, coords], dim=1)
+        fused = torch.cat([frames, self.config.difference_gain * (goal - current), coords], dim=1)
         code = self.fusion(fused).flatten(1)
-        actions = (context_actions.float() / self.action_scale).to(code.dtype).flatten(1)
-        return self.head(torch.cat([code, actions], dim=1)).float()
+        actions = (context_actions / self.action_scale).flatten(1)
+        return self.head(torch.cat([code, actions], dim=1))
 
     @torch.no_grad()
     def act(self, context_frames: Tensor, context_actions: Tensor, current: Tensor, goal: Tensor) -> Tensor:

@@ -24,6 +24,7 @@ from robonet.train.tasks import Task
 
 _STAT_SAMPLES = 4096  # (t, k) draws for the target spread: enough for two significant digits
 _VAL_SEED = 1234  # one fixed set of (t, k) for every validation
+_VAL_DRAWS = 8  # (t, k) draws per validation clip: a small validation split still gives many targets
 
 
 def draw_steps(batch_size: int, length: int, context: int, generator: torch.Generator | None = None
@@ -104,8 +105,10 @@ class InverseTask(Task):
     @torch.no_grad()
     def validate(self, model: InverseModel, dataset: RoboNetDataset, device: torch.device,
                  batches: int) -> dict[str, float]:
-        """Normalised L1 of the predicted displacement, beside predicting the mean (zero-motion
-        is no baseline: the mean of the validation targets is the best constant)."""
+        """Normalised L1 of the predicted displacement on ``_VAL_DRAWS`` fixed (t, goal) draws
+        per validation clip, beside two trivial predictors on the same draws: the best
+        constant (the per-dimension median of these targets, the L1-optimal constant, which
+        no model can know in advance) and zero motion."""
         model.eval()
         loader = torch.utils.data.DataLoader(dataset, batch_size=self.cfg.batch_size, shuffle=False)
         generator = torch.Generator().manual_seed(_VAL_SEED)
@@ -113,13 +116,17 @@ class InverseTask(Task):
         for i, batch in enumerate(loader):
             if i >= batches:
                 break
-            predicted, target = self._errors(model, model, batch, device, generator)
-            predictions.append(predicted)
-            targets.append(target)
+            for _ in range(_VAL_DRAWS):
+                predicted, target = self._errors(model, model, batch, device, generator)
+                predictions.append(predicted)
+                targets.append(target)
         model.train()
         predicted, target = torch.cat(predictions), torch.cat(targets)
         return {"l1": float((predicted - target).abs().mean()),
-                "mean_l1": float((target.mean(dim=0) - target).abs().mean())}
+                "const_l1": float((target.median(dim=0).values - target).abs().mean()),
+                "zero_l1": float(target.abs().mean()),
+                "samples": float(len(target))}
 
     def describe(self, metrics: dict[str, float]) -> str:
-        return f"val action l1 {metrics['l1']:.4f} (mean action {metrics['mean_l1']:.4f}; units of the data's spread)"
+        return (f"val action l1 {metrics['l1']:.4f} (best constant {metrics['const_l1']:.4f}, zero motion "
+                f"{metrics['zero_l1']:.4f}; {int(metrics['samples'])} draws; units of the data's spread)")
