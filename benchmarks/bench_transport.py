@@ -1,0 +1,87 @@
+"""Does the learned video model move the designated pixel the way the world moves it?
+
+Run: python benchmarks/bench_transport.py [--ckpt CKPT] [--tasks 3]
+
+On each pushing task the oracle planner pushes the object for a few steps; the executed
+actions are then replayed open-loop through the learned model with designated pixels on
+the object and on the gripper, and the model's transported positions are compared with the
+true (projected) ones. A model whose pixel maps stay put while the arm and object move
+gives the planner no signal, whatever its image metrics. Writes
+benchmarks/results/transport.json and docs/benchmarks/transport.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+import numpy as np
+import torch
+from bench_planning import DEFAULT_CKPT
+from common import markdown_table, write_results
+
+from robonet.control.agents import AgentSpec
+from robonet.control.benchmark import push_planner
+from robonet.control.execute import step_autograsp
+from robonet.control.learned import load_predictor
+from robonet.control.oracle import pixel_rc
+from robonet.control.pushing import PushScene, push_tasks
+from robonet.planning import expected_pixels, point_maps
+
+
+def replay(task, predictor, steps: int) -> dict[str, float]:
+    scene = PushScene(task)
+    try:
+        agent = AgentSpec("oracle", push_planner()).build(scene)
+        tracked = [scene.body, int(scene.robot.scene.tool_body)]
+
+        def pixels() -> np.ndarray:
+            return pixel_rc(scene.matrix, scene.robot.data.xpos[tracked])
+
+        first = scene.planner_frame(scene.frame())
+        still = step_autograsp(scene.robot, np.zeros(4), 0)
+        second = scene.planner_frame(scene.frame())
+        start = pixels()
+        actions = []
+        for t in range(1, steps + 1):
+            choice = agent.act(scene, [first, second], [still], t)
+            actions.append(step_autograsp(scene.robot, choice.action, t)[:4])
+        true = pixels()
+        out = predictor.predict(torch.stack([first, second])[None], torch.tensor(still[:4])[None, None].float(),
+                                torch.tensor(np.stack(actions))[None].float(),
+                                pixel_maps=point_maps(torch.from_numpy(start), scene.plan_size)[None])
+        predicted = expected_pixels(out.maps[0, -1]).numpy()
+        return {"task": task.name,
+                "object_true_px": float(np.linalg.norm(true[0] - start[0])),
+                "object_model_px": float(np.linalg.norm(predicted[0] - start[0])),
+                "object_error_px": float(np.linalg.norm(predicted[0] - true[0])),
+                "tool_true_px": float(np.linalg.norm(true[1] - start[1])),
+                "tool_model_px": float(np.linalg.norm(predicted[1] - start[1])),
+                "tool_error_px": float(np.linalg.norm(predicted[1] - true[1]))}
+    finally:
+        scene.close()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ckpt", default=str(DEFAULT_CKPT))
+    parser.add_argument("--robots", default="sawyer,panda,widowx")
+    parser.add_argument("--tasks", type=int, default=3, help="per robot")
+    parser.add_argument("--steps", type=int, default=8)
+    args = parser.parse_args()
+    torch.set_num_threads(os.cpu_count() or 1)
+    predictor = load_predictor(args.ckpt)
+    rows = [replay(task, predictor, args.steps) for task in push_tasks(args.robots.split(","), args.tasks)]
+    keys = [k for k in rows[0] if k != "task"]
+    summary = {f"mean_{k}": float(np.mean([r[k] for r in rows])) for k in keys}
+    table = markdown_table(["task", *keys], [[r["task"], *(r[k] for k in keys)] for r in rows]
+                           + [["mean", *(summary[f"mean_{k}"] for k in keys)]])
+    print(table)
+    notes = (f"Model: {args.ckpt}. Pixels at the model's 48x64 frames, after {args.steps} oracle-planned pushing "
+             "actions replayed open-loop; *_true_px is how far the point really moved, *_model_px how far the "
+             "model's transported map moved it, *_error_px the distance between the two.")
+    write_results("transport", summary, {"tasks": rows}, table, notes)
+
+
+if __name__ == "__main__":
+    main()
