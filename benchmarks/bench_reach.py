@@ -39,7 +39,9 @@ from robonet.train import TrainConfig, checkpoint, train
 
 def throughput(data: Path, out: Path, model: str, batch_size: int, steps: int) -> float:
     """Training samples per second of ``model`` on ``data``: a run of ``steps`` less a run of one
-    (which pays the set-up: catalog, datasets, model, first-step allocation)."""
+    (which pays the set-up: catalog, datasets, model, first-step allocation), both after a
+    discarded run of one that pays the process's one-time costs (imports, lazy initialisation);
+    without it the one-step run was the slower and the figure came out several times too high."""
     def run(n: int, name: str) -> float:
         cfg = TrainConfig(data=str(data), out=str(out / name), model=model, steps=n, batch_size=batch_size,
                           val_every=10**9, checkpoint_every=10**9, gif_every=10**9, cache=True)
@@ -47,6 +49,7 @@ def throughput(data: Path, out: Path, model: str, batch_size: int, steps: int) -
         train(cfg, resume=False)
         return time.perf_counter() - start
 
+    run(1, f"{model}-first")
     warm = run(1, f"{model}-warm")
     return (steps - 1) * batch_size / max(run(steps, f"{model}-timed") - warm, 1e-9)
 
@@ -73,7 +76,7 @@ def main() -> None:
     FrameCache.build(Catalog.build(root / "data", workers=args.workers), (48, 64), workers=args.workers)
     # The video model's steps cost about a hundred times the inverse model's: fewer of them.
     speed = {name: throughput(root / "data", root / "speed", name, args.batch_size, steps)
-             for name, steps in (("inverse", 41), ("base", 4))}
+             for name, steps in (("inverse", 101), ("base", 4))}
     cfg = TrainConfig(data=str(root / "data"), out=str(root / "inverse"), model="inverse", steps=10**7,
                       batch_size=args.batch_size, lr=args.lr, budget_minutes=args.minutes, val_every=1000,
                       checkpoint_every=1000, gif_every=10**9, cache=True)
@@ -106,8 +109,11 @@ def main() -> None:
                                      [["inverse", speed["inverse"]], ["video base", speed["base"]]])
     scene = ("the plain reaching lab: one fixed dressing of table, walls and lights, no distractor objects, "
              "in the data and the tasks alike" if args.scene == "plain" else "fully randomised scenes")
+    collected = "reused from an earlier run of the same command" if collect_s < 5 else f"collected in {collect_s:.0f} s"
     notes = (f"{len(robots) * args.n_per_robot} exploration trajectories ({', '.join(robots)}; 30 steps; 48x64; "
-             f"cameras {', '.join(TRAIN_CAMERAS)}; {scene}), collected in {collect_s:.0f} s; the inverse model "
+             f"cameras {', '.join(TRAIN_CAMERAS)}; {scene}), "
+             f"{collected}"
+             "; the inverse model "
              f"(float32, {args.threads} torch thread(s), lr {args.lr:g}) trained "
              f"{state['step']} steps of batch {args.batch_size} in {train_s / 60:.1f} min. "
              f"Each task: a seeded scene, start and goal pose (at least {config.min_distance} m apart); "
