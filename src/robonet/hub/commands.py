@@ -31,7 +31,10 @@ def _add_check_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--min-size", type=_size, metavar="HxW", help="smallest frame size (default 48x64)")
 
 
-def print_report(report: Report, out: object = sys.stdout) -> None:
+def print_report(report: Report, out: object = None) -> None:
+    # sys.stdout is looked up per call: a default bound at import time goes stale when the
+    # stream is replaced afterwards (output capture, redirection).
+    out = out or sys.stdout
     verdict = "PASS" if report.passed else "FAIL (" + ", ".join(report.failed) + ")"
     print(f"{report.name}: {verdict}", file=out)
     for c in report.checks:
