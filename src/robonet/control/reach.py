@@ -9,9 +9,8 @@ episode succeeds when the end effector ends within ``radius`` of the goal positi
 The reaching lab's scenes are ``"plain"`` by default (:class:`PlainScene`): one fixed
 dressing of the table (surfaces, tints, lights) and no distractor objects, in the training
 data and the tasks alike; ``"random"`` is the collection's full per-episode randomisation.
-An inverse model trained from scratch on a few hundred trajectories does not learn to find
-the gripper across randomised scenes (each trajectory is a new scene, so a few hundred
-trajectories are a few hundred scenes); in the plain lab it does.
+With randomised scenes each trajectory is a new scene, so a few hundred trajectories are a
+few hundred scenes to find the gripper in; the benchmark's results are for the plain lab.
 """
 
 from __future__ import annotations
