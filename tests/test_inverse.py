@@ -46,7 +46,7 @@ def test_samples_pair_each_goal_with_the_displacement_to_it():
 
 @pytest.mark.slow
 def test_overfits_a_few_clips_far_below_the_mean_action(clips, tmp_path):
-    cfg = _cfg(clips, tmp_path / "overfit", steps=400, batch_size=16, lr=2e-3, val_every=10**6,
+    cfg = _cfg(clips, tmp_path / "overfit", steps=600, batch_size=16, lr=1e-3, val_every=10**6, cache=True,
                checkpoint_every=10**6, gif_every=10**6)
     model, _ = checkpoint.load_model(train(cfg))
     # Every clip of the few, each with many fixed (t, goal) draws.

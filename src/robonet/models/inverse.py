@@ -10,7 +10,10 @@ error after 300 steps, at six times the cost per step; this one overfits them wi
 1000. The context actions join the code in the head: how the scene moved under known
 actions tells it how image motion maps to actions from this viewpoint. The head regresses
 the action in units of the training data's spread (``target_scale``), so x, y, z and yaw
-weigh alike in the L1 loss.
+weigh alike in the L1 loss. The forward pass is float32 whatever autocast is in force (see
+:meth:`InverseModel.forward`). Learning starts after a plateau of a few hundred steps at
+the zero-motion error (the network has to find the small gripper first), and from one
+camera the axis along its line of sight is learned last and worst.
 """
 
 from __future__ import annotations
@@ -30,7 +33,9 @@ class InverseConfig:
 
     ``channels`` are the encoder widths, each convolution halving the resolution;
     ``hidden`` the width of the head's two layers. ``image_size`` (H, W) fixes the head's
-    input size: H and W divisible by ``2 ** len(channels)``.
+    input size: H and W divisible by ``2 ** len(channels)``. ``difference_gain`` scales the
+    goal-minus-current channel (5 instead of 1 did not shorten the initial plateau in a
+    one-camera trial, so it stays 1).
     """
 
     name: str = "inverse"
