@@ -22,6 +22,7 @@ from common import markdown_table, write_results
 
 from robonet.control.agents import AgentSpec
 from robonet.control.benchmark import push_planner
+from robonet.control.episode import start_still
 from robonet.control.execute import step_autograsp
 from robonet.control.learned import load_predictor
 from robonet.control.oracle import pixel_rc
@@ -38,9 +39,8 @@ def replay(task, predictor, steps: int) -> dict[str, float]:
         def pixels() -> np.ndarray:
             return pixel_rc(scene.matrix, scene.robot.data.xpos[tracked])
 
-        first = scene.planner_frame(scene.frame())
-        still = step_autograsp(scene.robot, np.zeros(4), 0)
-        second = scene.planner_frame(scene.frame())
+        raw_first, raw_second, still = start_still(scene)
+        first, second = scene.planner_frame(raw_first), scene.planner_frame(raw_second)
         start = pixels()
         actions = []
         for t in range(1, steps + 1):

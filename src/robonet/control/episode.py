@@ -51,6 +51,14 @@ def _overlay(frame: np.ndarray, scene: PushScene, choice: Choice | None) -> np.n
     return big
 
 
+def start_still(scene: PushScene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The camera's frame, one still step (so that every agent has two context frames), the
+    frame after it and the still action as executed."""
+    first = scene.frame()
+    still = step_autograsp(scene.robot, np.zeros(4), 0)
+    return first, scene.frame(), still
+
+
 def run_push_episode(task: PushTask, spec: AgentSpec, steps: int = 15, image_size: tuple[int, int] = (96, 128),
                      plan_size: tuple[int, int] = (48, 64), gif: str | os.PathLike | None = None) -> EpisodeResult:
     """``steps`` agent actions after one still step (which gives every agent two context
@@ -60,24 +68,24 @@ def run_push_episode(task: PushTask, spec: AgentSpec, steps: int = 15, image_siz
     try:
         agent = spec.build(scene)
         initial = scene.distance()
-        first = scene.frame()
-        actions = [step_autograsp(scene.robot, np.zeros(4), 0)]
-        frame = scene.frame()
-        shown = [_overlay(first, scene, None)]
-        frames = [scene.planner_frame(first), scene.planner_frame(frame)]
+        first, frame, still = start_still(scene)
+        # Overlays only for a GIF: drawing on every frame is work no one looks at otherwise.
+        shown = [] if gif is None else [_overlay(first, scene, None)]
+        frames, actions = [scene.planner_frame(first), scene.planner_frame(frame)], [still]
         seconds = []
         for t in range(1, steps + 1):
             began = time.perf_counter()
             choice = agent.act(scene, frames, actions, t)
             seconds.append(time.perf_counter() - began)
-            shown.append(_overlay(frame, scene, choice))
+            if gif is not None:
+                shown.append(_overlay(frame, scene, choice))
             actions.append(step_autograsp(scene.robot, choice.action, t))
             frame = scene.frame()
             frames.append(scene.planner_frame(frame))
-        shown.append(_overlay(frame, scene, None))
         final = scene.distance()
         path = None
         if gif is not None:
+            shown.append(_overlay(frame, scene, None))
             path = str(save_gif(np.stack(shown), Path(gif), fps=4))
         return EpisodeResult(task.name, task.robot, scene.camera_name, spec.policy, initial, final,
                              final <= task.radius, float(np.median(seconds)), steps, path)

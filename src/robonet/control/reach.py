@@ -24,12 +24,9 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from robonet.collect import PolicyConfig
 from robonet.collect.robot import GRIPPER_OPEN
 from robonet.models.inverse import InverseModel
-from robonet.models.precision import autocast
-from robonet.sim import CollectConfig, SceneRandomization, SimConfig, SimRobot
-from robonet.sim.dataset import pending, run_jobs
+from robonet.sim import SceneRandomization, SimConfig, SimRobot, collect_dataset
 from robonet.sim.randomize import SceneSample, _objects
 
 SCENES = ("plain", "random")
@@ -76,7 +73,6 @@ class ReachConfig:
     context_std: float = 0.01
     random_std: tuple[float, float, float] = (0.035, 0.035, 0.08)
     image_size: tuple[int, int] = (48, 64)
-    precision: str = "bf16"
     scene: str = "plain"
 
 
@@ -180,8 +176,7 @@ class InverseController(Policy):
 
         frames = tensor(obs.frames[-n - 1 : -1])[None]
         actions = torch.from_numpy(np.stack(obs.actions[-n:])[:, : self.model.config.action_dim]).float()[None]
-        with autocast(cfg.precision):
-            delta = self.model.act(frames, actions, tensor(obs.frames[-1:]), tensor([obs.goal_image]))[0].numpy()
+        delta = self.model.act(frames, actions, tensor(obs.frames[-1:]), tensor([obs.goal_image]))[0].numpy()
         yaw = float(np.clip(delta[3], -self.model.action_scale[3], self.model.action_scale[3])) \
             if delta.shape[0] > 3 else 0.0
         return _action(_cap(delta[:3], cfg.max_step), yaw)
@@ -283,16 +278,8 @@ def collect_training_data(out_dir: str | os.PathLike, robots: Sequence[str], n_p
     """Exploration trajectories filmed by every one of ``cameras`` (named viewpoints), so that
     a viewpoint left out of them is one the model never saw, in ``scene`` (see
     :func:`scene_randomization`). Files already there are kept."""
-    config = CollectConfig(robots=tuple(robots), n_per_robot=n_per_robot, seed=seed, steps=steps,
-                           image_size=image_size, policy=PolicyConfig(),
-                           randomization=scene_randomization(scene, cameras))
-    jobs = config.jobs(out_dir)
-    todo = pending(jobs)
-    with tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit="traj", desc="collect",
-              disable=not progress) as bar:
-        for _ in run_jobs(config, todo, workers):
-            bar.update()
-    return [job.path for job in jobs]
+    return collect_dataset(out_dir, robots, n_per_robot, seed=seed, workers=workers, image_size=image_size,
+                           steps=steps, progress=progress, randomization=scene_randomization(scene, cameras))
 
 
 # The views of the benchmark: five named cameras spread over the front of the table to

@@ -10,7 +10,7 @@ error after 300 steps, at six times the cost per step; this one overfits them wi
 1000. The context actions join the code in the head: how the scene moved under known
 actions tells it how image motion maps to actions from this viewpoint. The head regresses
 the action in units of the training data's spread (``target_scale``), so x, y, z and yaw
-weigh alike in the L1 loss. The forward pass is float32 whatever autocast is in force (see
+weigh alike in the L1 loss. It is run in float32, not bf16 (see
 :meth:`InverseModel.forward`). Learning starts after a plateau of a few hundred steps at
 the zero-motion error (the network has to find the small gripper first), and from one
 camera the axis along its line of sight is learned last and worst.
@@ -108,14 +108,10 @@ class InverseModel(nn.Module):
         """The action in units of ``target_scale``: ``context_frames`` (B, n, C, H, W) in [0, 1]
         and ``context_actions`` (B, n, A) precede ``current`` (B, C, H, W); ``goal`` likewise.
 
-        Always computed in float32, whatever autocast is in force: under bf16 autocast this
-        model did not learn at all (1500 steps on 160 one-camera clips stayed at the
-        zero-motion error, where float32 fell to two thirds of it), so a run's bf16 setting
-        speeds the video model only."""
-        with torch.autocast(current.device.type, enabled=False):
-            return self._forward(context_frames.float(), context_actions.float(), current.float(), goal.float())
-
-    def _forward(self, context_frames: Tensor, context_actions: Tensor, current: Tensor, goal: Tensor) -> Tensor:
+        Callers run it in float32 (the inverse training task and the reaching controller
+        do): under bf16 autocast this model did not learn at all (1500 steps on 160
+        one-camera clips stayed at the zero-motion error, where float32 fell to two thirds
+        of it)."""
         b, n = context_frames.shape[:2]
         if n != self.config.context_frames:
             raise ModelError(f"the model takes {self.config.context_frames} context frames, got {n}")

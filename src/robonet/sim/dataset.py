@@ -127,19 +127,22 @@ def collect_dataset(out_dir: str | os.PathLike, robots: Sequence[str] = ("panda"
                     n_per_robot: int = 10, seed: int = 0, workers: int = 1,
                     cams: int | tuple[int, int] = 1, cameras: str = "named",
                     image_size: tuple[int, int] = (96, 128), steps: int = 30,
-                    policy: PolicyConfig | None = None, progress: bool = False) -> list[str]:
+                    policy: PolicyConfig | None = None, progress: bool = False,
+                    randomization: SceneRandomization | None = None) -> list[str]:
     """Write ``n_per_robot`` trajectories per robot into ``out_dir``; return all paths.
 
     ``cams`` is a count or a (min, max) range per trajectory; ``cameras`` is "named" (the
-    120 fixed viewpoints) or "random"; ``policy`` defaults to Gaussian exploration with
+    120 fixed viewpoints) or "random" (a whole ``randomization``, when given, replaces both);
+    ``policy`` defaults to Gaussian exploration with
     autograsp. Files already there are kept (a rerun resumes); the same arguments always
     give the same trajectories, whatever ``workers`` is.
     """
     n_cams = (cams, cams) if isinstance(cams, int) else tuple(cams)
+    if randomization is None:
+        randomization = replace(SceneRandomization(), n_cams=n_cams, cameras=cameras)
     config = CollectConfig(robots=tuple(robots), n_per_robot=n_per_robot, seed=seed,
                            steps=steps, image_size=image_size, policy=policy or PolicyConfig(),
-                           randomization=replace(SceneRandomization(), n_cams=n_cams,
-                                                 cameras=cameras))
+                           randomization=randomization)
     jobs = config.jobs(out_dir)
     todo = pending(jobs)
     with tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit="traj", desc="collect",

@@ -18,7 +18,6 @@ from torch import Tensor, nn
 from robonet.data.dataset import RoboNetDataset
 from robonet.format.exceptions import RoboNetError
 from robonet.models.inverse import InverseModel, get_inverse_config
-from robonet.models.precision import autocast
 from robonet.train import checkpoint
 from robonet.train.tasks import Task
 
@@ -91,9 +90,10 @@ class InverseTask(Task):
         """Normalised (prediction, target) of one draw of samples from the batch."""
         frames, actions, current, goal, target = inverse_samples(batch, device, model.config.context_frames,
                                                                  generator)
-        with autocast(self.cfg.precision):
-            predicted = net(frames, actions, current, goal)
-        return predicted.float(), target / model.target_scale
+        # float32 whatever the run's --precision: under bf16 this model does not learn
+        # (see InverseModel.forward); the setting speeds the video task only.
+        predicted = net(frames, actions, current, goal)
+        return predicted, target / model.target_scale
 
     def loss(self, net: nn.Module, batch: dict, device: torch.device, draw: int,
              schedule_step: float) -> tuple[Tensor, dict]:
