@@ -1,87 +1,106 @@
-"""Held-out prediction quality after a fixed CPU budget of `base` training on the simulated lab.
+"""Train the pushing video model (the recipe behind ``pretrained("push-base")``) and score it.
 
-Run: python benchmarks/bench_train.py [--minutes 60] [--n-traj 2000]
+Run: python benchmarks/bench_train.py [--minutes 60] [--per-robot 400] [--out DIR]
 
-Collects (or reuses) the simulated collection, builds its 48x64 frame cache, measures the
-step time, sets the step count (and the scheduled-sampling k) to fit the budget, trains
-`base` until the budget ends, then evaluates on the held-out test split: PSNR/SSIM at
-predicted steps 1, 5 and 10 against copy-last-frame. Writes benchmarks/results/train.json
-and merges `psnr_gain_step10_db` into the summary of benchmarks/results/model.json.
+1. Collects pushing-rich exploration in the pushing tasks' own scenes (six robots, the task
+   cameras, data seeds never used by a benchmark task; ``robonet.control.push_data``).
+2. Trains ``base`` (coarse-to-fine flow) with the recipe in ``PUSH_RECIPE`` for a wall-clock
+   budget. The run resumes: stop it at any point and run the same command again.
+3. Evaluates closed loop on the held-out test split (PSNR/SSIM per predicted step against
+   copy-last-frame) and, with ``--mixed-lab N``, on N trajectories of the plain mixed lab
+   (random exploration over the whole table, any named camera) as well.
+
+Writes benchmarks/results/train.json. ``--ship`` copies the weights (no optimiser state)
+to src/robonet/models/pretrained/push-base.pt.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import torch
-from common import RESULTS, markdown_table, write_results
+from common import markdown_table, write_results
 
 from robonet.catalog import Catalog
+from robonet.control.push_data import collect_push_data
 from robonet.data import FrameCache
+from robonet.models import pretrained_path
 from robonet.sim import collect_dataset
-from robonet.train import TrainConfig, train
+from robonet.train import train
+from robonet.train.checkpoint import export_weights
 from robonet.train.evaluate import evaluate
+from robonet.train.recipes import PUSH_RECIPE
 
 ROBOTS = ("sawyer", "panda", "kuka", "baxter", "ur5e", "widowx")
+
+
+def scores(result: dict) -> dict[str, float]:
+    per = result["per_step"]
+    return {"psnr_gain_step1_db": per["psnr"][0] - per["copy_last_psnr"][0],
+            "psnr_gain_step10_db": per["psnr"][9] - per["copy_last_psnr"][9],
+            "ssim_gain_step10": per["ssim"][9] - per["copy_last_ssim"][9]}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=60.0)
-    parser.add_argument("--n-traj", type=int, default=2000)
-    parser.add_argument("--batch-size", type=int, default=16)
+    parser.add_argument("--per-robot", type=int, default=400)
+    parser.add_argument("--mixed-lab", type=int, default=0, help="also score on this many mixed-lab trajectories")
+    parser.add_argument("--out", default=str(Path(tempfile.gettempdir()) / "robonet-bench-train"))
+    parser.add_argument("--ship", action="store_true", help="copy the trained weights into the package")
     args = parser.parse_args()
     torch.set_num_threads(os.cpu_count() or 1)
-    data = Path(tempfile.gettempdir()) / f"robonet-bench-sim-{args.n_traj}"
+    out = Path(args.out)
+    data = out / f"push-data-{args.per_robot}"
     t0 = time.time()
-    collect_dataset(data, robots=ROBOTS, n_per_robot=-(-args.n_traj // len(ROBOTS)), seed=0, workers=2,
-                    cams=1, image_size=(96, 128), steps=30, progress=True)
+    collect_push_data(data, ROBOTS, args.per_robot, progress=True)
     collect_s = time.time() - t0
     cat = Catalog.build(data)
-    FrameCache.build(cat, (48, 64))
-    out = Path(tempfile.gettempdir()) / "robonet-bench-train"
-    probe = TrainConfig(data=str(data), out=str(out / "probe"), model="base", steps=20, batch_size=args.batch_size,
-                        val_every=10**9, checkpoint_every=10**9, gif_every=10**9, cache=True)
+    FrameCache.build(cat, PUSH_RECIPE.img_size)
+    cfg = dataclasses.replace(PUSH_RECIPE, data=str(data), out=str(out / "push-base"), budget_minutes=args.minutes)
     t1 = time.time()
-    train(probe, resume=False)
-    step_s = (time.time() - t1) / 20
-    # The budget, not a step count, ends the run and drives both schedules; the probe only
-    # sizes the logging intervals.
-    expected = max(int(args.minutes * 60 / step_s), 50)
-    cfg = TrainConfig(data=str(data), out=str(out / "base"), model="base", steps=10**7,
-                      batch_size=args.batch_size, val_every=max(expected // 10, 1),
-                      checkpoint_every=max(expected // 10, 1), gif_every=max(expected // 4, 1),
-                      schedule_k=100.0, cache=True, budget_minutes=args.minutes)
-    t2 = time.time()
-    ckpt = train(cfg, resume=False)
-    train_s = time.time() - t2
-    done = int(torch.load(ckpt, weights_only=False)["step"])
+    ckpt = train(cfg)  # resumes from out/push-base/last.pt when it is there
+    session_s = time.time() - t1
+    state = torch.load(ckpt, weights_only=False, map_location="cpu")
+    done, spent = int(state["step"]), float(state["extra"].get("seconds", 0.0))
     result = evaluate(ckpt, split="test")
     per = result["per_step"]
-    rows = [[t, per["psnr"][t - 1], per["copy_last_psnr"][t - 1], per["ssim"][t - 1], per["copy_last_ssim"][t - 1]]
-            for t in (1, 5, 10)]
-    table = markdown_table(["predicted step", "PSNR model", "PSNR copy-last", "SSIM model", "SSIM copy-last"], rows)
+    rows = [["push (held-out test)", t, per["psnr"][t - 1], per["copy_last_psnr"][t - 1], per["ssim"][t - 1],
+             per["copy_last_ssim"][t - 1]] for t in (1, 5, 10)]
+    summary = {**scores(result), "train_steps": done, "train_minutes": spent / 60, "trajectories": len(cat),
+               "test_clips": result["clips"]}
+    detail = {"collect_s": collect_s, "this_session_train_s": session_s, "train_config": cfg.to_dict(),
+              "evaluation": result}
+    if args.mixed_lab:
+        mixed = out / f"mixed-lab-{args.mixed_lab}"
+        collect_dataset(mixed, robots=ROBOTS, n_per_robot=-(-args.mixed_lab // len(ROBOTS)), seed=77, workers=2,
+                        cams=1, image_size=(96, 128), steps=30, progress=True)
+        mixed_result = evaluate(ckpt, data=str(mixed), split="train", out=mixed)  # unseen: all of it is held out
+        m = mixed_result["per_step"]
+        rows += [["mixed lab", t, m["psnr"][t - 1], m["copy_last_psnr"][t - 1], m["ssim"][t - 1],
+                  m["copy_last_ssim"][t - 1]] for t in (1, 5, 10)]
+        summary.update({f"mixed_lab_{k}": v for k, v in scores(mixed_result).items()})
+        detail["mixed_lab_evaluation"] = mixed_result
+    table = markdown_table(["data", "predicted step", "PSNR model", "PSNR copy-last", "SSIM model",
+                            "SSIM copy-last"], rows)
     print(table)
-    gain = per["psnr"][9] - per["copy_last_psnr"][9]
-    summary = {"psnr_gain_step10_db": gain, "psnr_gain_step1_db": per["psnr"][0] - per["copy_last_psnr"][0],
-               "ssim_gain_step10": per["ssim"][9] - per["copy_last_ssim"][9], "train_steps": done,
-               "train_minutes": train_s / 60, "trajectories": len(cat), "test_clips": result["clips"]}
-    detail = {"collect_s": collect_s, "probe_step_s": step_s, "expected_steps": expected, "schedule_k": cfg.schedule_k,
-              "batch_size": args.batch_size, "evaluation": result}
-    notes = (f"`base` trained for {train_s / 60:.1f} minutes ({done} steps of batch {args.batch_size}) on "
-             f"{len(cat)} simulated trajectories (six robots, one 96x128 camera, cached at 48x64); "
-             f"evaluated closed-loop on the {result['clips']} clips of the held-out test split.")
+    notes = (f"`base` with coarse-to-fine flow trained for {spent / 60:.1f} minutes ({done} steps of batch "
+             f"{cfg.batch_size}, {cfg.loss}, precision {cfg.precision}) on {len(cat)} pushing trajectories (six "
+             f"robots, task cameras, 96x128 cached at 48x64); evaluated closed loop on the {result['clips']} clips "
+             "of the held-out test split" + (f" and on {args.mixed_lab} mixed-lab trajectories" if args.mixed_lab
+                                             else "") + ".")
+    detail["command"] = "python " + " ".join(["benchmarks/bench_train.py", *sys.argv[1:]])
     write_results("train", summary, detail, table, notes)
-    model_json = RESULTS / "model.json"
-    if model_json.exists():
-        payload = json.loads(model_json.read_text())
-        payload["summary"]["psnr_gain_step10_db"] = gain
-        model_json.write_text(json.dumps(payload, indent=2) + "\n")
+    if args.ship:
+        print(f"wrote {export_weights(ckpt, pretrained_path('push-base'))}")
+    print(json.dumps(summary, indent=2))
 
 
 if __name__ == "__main__":

@@ -141,3 +141,19 @@ def test_losses():
     a, b = torch.zeros(2, 3), torch.full((2, 3), 0.5)
     assert l1_loss(a, b).item() == pytest.approx(0.5)
     assert l2_loss(a, b).item() == pytest.approx(0.25)
+
+
+def test_pyramid_l1_grows_with_the_misalignment_where_l1_is_flat():
+    """A thin line predicted 1, 2 or 3 px off: plain L1 is the same for every miss, the
+    pyramid still tells a near miss from a far one (what gives a warp its gradient)."""
+    from robonet.models.losses import l1_loss, pyramid_l1
+
+    target = torch.zeros(1, 1, 3, 32, 32)
+    target[..., 16] = 1.0
+    misses = []
+    for shift in (1, 2, 3):
+        predicted = torch.roll(target, shift, dims=-1)
+        misses.append((l1_loss(predicted, target).item(), pyramid_l1(predicted, target).item()))
+    assert misses[0][0] == pytest.approx(misses[2][0])
+    assert misses[0][1] < misses[1][1] < misses[2][1]
+    assert pyramid_l1(target, target).item() == 0.0

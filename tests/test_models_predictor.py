@@ -176,7 +176,7 @@ def test_cost_figures_are_counted():
 def test_model_info_cli(capsys):
     assert main(["model", "info", "tiny"]) == 0
     out = capsys.readouterr().out
-    assert "parameters:       77,458" in out
+    assert "parameters:       79,198" in out  # 77,458 + two coarse flow heads of 870
     assert "MACs/frame:" in out
     assert main(["model", "info", "huge"]) == 2
     assert "unknown model config" in capsys.readouterr().err
@@ -216,7 +216,8 @@ def test_tiny_model_overfits_far_below_copy_last_frame():
     frames, actions, centres = moving_square_clips(n=6, t=8)
     future = frames[:, 2:]
     copy_last = l1_loss(frames[:, 1:2].expand_as(future), future).item()
-    model = build("tiny")
+    # These actions are unit steps, not metres: their scale is 1.
+    model = build(get_config("tiny").replace(name="tiny-unit-actions", action_scale=(1.0,) * 4))
     opt = torch.optim.Adam(model.parameters(), lr=1e-2)
     for _ in range(150):
         loss = l1_loss(model(frames, actions).frames, future)
@@ -240,3 +241,83 @@ def test_tiny_model_overfits_far_below_copy_last_frame():
     still = (centres[:, 2:] - centres[:, 1:2]).norm(dim=-1).mean()
     error = (tracked - offset - centres[:, 2:]).norm(dim=-1).mean()
     assert error < 0.3 * still, (error, still)
+
+
+def test_flow_scales_must_be_levels_of_the_encoder():
+    with pytest.raises(ModelError, match="flow_scales"):
+        get_config("tiny").replace(name="bad", flow_scales=(16,))
+    with pytest.raises(ModelError, match="flow_scales"):
+        get_config("tiny").replace(name="bad", flow_scales=())
+    coarse_only = build(get_config("tiny").replace(name="coarse", flow_scales=(8,)))
+    assert len(coarse_only.flow_heads) == 1 and coarse_only.flow_heads[0].in_channels == 16
+
+
+def test_coarse_flow_moves_content_coherently():
+    """A flow emitted at 1/8 resolution alone, upsampled, translates the whole frame."""
+    torch.manual_seed(0)
+    model = build(get_config("tiny").replace(name="coarse8", flow_scales=(8,))).eval()
+    with torch.no_grad():
+        # -0.25 px at 1/8 resolution is 2 px to the right at full size
+        model.flow_heads[0].bias.copy_(torch.tensor([-0.25, 0.0] * model.num_flows))
+        model.pixel_head.bias[3:].copy_(torch.tensor([30.0] + [0.0] * (model.config.num_sources - 1)))
+    frames = torch.zeros(1, 2, 3, H, W)
+    frames[..., 6:10, 8:12] = 1.0
+    out = model.predict(frames, torch.zeros(1, 1, 4), torch.zeros(1, 1, 4)).frames[0, 0]
+    expected = torch.zeros(3, H, W)
+    expected[:, 6:10, 10:14] = 1.0
+    assert torch.allclose(out, expected, atol=1e-3)
+
+
+def test_actions_reach_the_network_in_units_of_exploration_std():
+    cfg = get_config("tiny")
+    model = build(cfg)
+    unit = model._condition(torch.tensor([[0.035, 0.035, 0.08, 0.1745]]), None)
+    assert torch.allclose(unit, torch.ones(1, 4), atol=1e-3)
+    legacy = build(cfg.replace(name="legacy-actions", action_scale=()))
+    assert torch.equal(legacy._condition(torch.ones(1, 4), None), torch.ones(1, 4))
+
+
+def test_maps_given_at_the_last_context_frame_only_claim_nothing_about_earlier_ones(model):
+    """4-D maps are known at the last context frame: earlier frames carry none of their mass."""
+    frames, ctx_actions, future = _inputs(1, 2, horizon=3)
+    maps = torch.zeros(1, 1, H, W)
+    maps[0, 0, 5, 7] = 1.0
+    explicit = torch.stack([torch.zeros_like(maps), maps], dim=1)
+    a = model.predict(frames, ctx_actions, future, pixel_maps=maps).maps
+    b = model.predict(frames, ctx_actions, future, pixel_maps=explicit).maps
+    assert torch.equal(a, b)
+
+
+def test_precision_auto_follows_the_cpu():
+    from robonet.models.precision import cpu_bf16_flags, describe, resolve
+
+    assert resolve("fp32") == "fp32" and resolve("bf16") == "bf16"
+    assert resolve("auto") == ("bf16" if cpu_bf16_flags() else "fp32")
+    assert describe("auto").startswith(f"precision {resolve('auto')} (auto:")
+    with pytest.raises(ValueError, match="precision"):
+        resolve("fp16")
+
+
+def test_checkpoint_from_before_coarse_flow_loads_as_it_was(tmp_path):
+    from robonet.models.configs import LEGACY_DEFAULTS
+    from robonet.train import TrainConfig, checkpoint
+
+    old = build(get_config("tiny").replace(name="tiny", **LEGACY_DEFAULTS))
+    path = checkpoint.save(tmp_path / "old.pt", old, TrainConfig(), step=1)
+    state = torch.load(path, weights_only=False)
+    for field in LEGACY_DEFAULTS:
+        del state["model_config"][field]  # as written before the fields existed
+    torch.save(state, path)
+    loaded, _ = checkpoint.load_model(path)
+    assert loaded.config.flow_scales == (2,) and loaded.config.action_scale == ()
+    assert len(loaded.flow_heads) == 1
+
+
+def test_missing_or_corrupt_checkpoint_is_a_model_error(tmp_path):
+    from robonet.models import load_model
+
+    with pytest.raises(ModelError, match="no such checkpoint"):
+        load_model(tmp_path / "absent.pt")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ModelError, match="junk.pt: not a readable checkpoint"):
+        load_model(tmp_path / "junk.pt")

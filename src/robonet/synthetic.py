@@ -33,14 +33,34 @@ class SyntheticConfig:
     action_std: tuple[float, float, float, float] = (0.035, 0.035, 0.08, np.pi / 18)
 
 
+@dataclass
+class Episode:
+    """A trajectory with the ground truth a file does not hold: where the end effector is in
+    each camera's image, ``ee_pixels`` (ncam, T, 2) as (x, y), and its drawn radius (T,) px."""
+
+    trajectory: Trajectory
+    ee_pixels: np.ndarray
+    ee_radius: np.ndarray
+
+
+def _pixel(p: np.ndarray, cam_shift: np.ndarray, h: int, w: int) -> tuple[float, float]:
+    """(row, column) of workspace point ``p``: x (forward) runs down the image, y across;
+    each camera is shifted a little."""
+    u = (p[1] - LOW[1]) / (HIGH[1] - LOW[1]) * (w - 1) + cam_shift[1]
+    v = (p[0] - LOW[0]) / (HIGH[0] - LOW[0]) * (h - 1) + cam_shift[0]
+    return v, u
+
+
+def _radius(ee: np.ndarray) -> float:
+    return 4 + 6 * ee[2] / HIGH[2]  # higher looks bigger: a cue for z
+
+
 def _render(ee: np.ndarray, objects: np.ndarray, colours: np.ndarray, table: np.ndarray,
             cam_shift: np.ndarray, h: int, w: int) -> np.ndarray:
     ys, xs = np.mgrid[0:h, 0:w]
-    # Workspace x (forward) runs down the image, y across; each camera is shifted a little.
+
     def to_px(p: np.ndarray) -> tuple[float, float]:
-        u = (p[1] - LOW[1]) / (HIGH[1] - LOW[1]) * (w - 1) + cam_shift[1]
-        v = (p[0] - LOW[0]) / (HIGH[0] - LOW[0]) * (h - 1) + cam_shift[0]
-        return v, u
+        return _pixel(p, cam_shift, h, w)
 
     image = np.broadcast_to(table, (h, w, 3)).astype(np.float32).copy()
     image += 12 * np.sin(xs / 7.0)[..., None]  # table texture, so motion is visible everywhere
@@ -49,13 +69,17 @@ def _render(ee: np.ndarray, objects: np.ndarray, colours: np.ndarray, table: np.
         half = 0.035 / (HIGH[0] - LOW[0]) * h
         image[(np.abs(ys - v) < half) & (np.abs(xs - u) < half)] = colour
     v, u = to_px(ee)
-    radius = 4 + 6 * ee[2] / HIGH[2]  # higher looks bigger: a cue for z
-    image[(ys - v) ** 2 + (xs - u) ** 2 < radius**2] = (40, 40, 40)
+    image[(ys - v) ** 2 + (xs - u) ** 2 < _radius(ee) ** 2] = (40, 40, 40)
     return np.clip(image, 0, 255).astype(np.uint8)
 
 
 def make_trajectory(seed: int, robot: str | None = None, config: SyntheticConfig | None = None) -> Trajectory:
     """One random-exploration trajectory in the pushing world, fully determined by ``seed``."""
+    return simulate(seed, robot, config).trajectory
+
+
+def simulate(seed: int, robot: str | None = None, config: SyntheticConfig | None = None) -> Episode:
+    """:func:`make_trajectory` with the end effector's true image track beside it."""
     cfg = config or SyntheticConfig()
     rng = np.random.default_rng(seed)
     robot = robot or ROBOTS[seed % len(ROBOTS)]
@@ -66,9 +90,11 @@ def make_trajectory(seed: int, robot: str | None = None, config: SyntheticConfig
     ee = np.array([0.0, 0.0, 0.1, 0.0, -1.0])
     actions = np.clip(rng.normal(0, cfg.action_std, (cfg.T - 1, 4)), -0.1, 0.1)
     states, images = [], [[] for _ in range(cfg.ncam)]
+    pixels = np.zeros((cfg.ncam, cfg.T, 2))
     for t in range(cfg.T):
         states.append(ee.copy())
         for cam in range(cfg.ncam):
+            pixels[cam, t] = _pixel(ee, cam_shifts[cam], cfg.height, cfg.width)[::-1]
             images[cam].append(_render(ee, objects, colours, table, cam_shifts[cam], cfg.height, cfg.width))
         if t == cfg.T - 1:
             break
@@ -102,7 +128,7 @@ def make_trajectory(seed: int, robot: str | None = None, config: SyntheticConfig
         "high_bound": HIGH.copy(),
         "term_t": cfg.T - 2,
     }
-    return Trajectory(
+    trajectory = Trajectory(
         images=[np.stack(frames) for frames in images],
         states=norm,
         actions=actions,
@@ -114,6 +140,7 @@ def make_trajectory(seed: int, robot: str | None = None, config: SyntheticConfig
         high_bound=np.tile(HIGH, (cfg.T, 1)),
         misc={"traj_ok": True},
     )
+    return Episode(trajectory, pixels, np.array([_radius(x) for x in states]))
 
 
 def write_dataset(

@@ -20,14 +20,16 @@ class RecordConfig:
 
 
 def record(robot: Robot, policy: Policy, rng: np.random.Generator,
-           config: RecordConfig | None = None) -> Trajectory:
+           config: RecordConfig | None = None, reset_robot: bool = True) -> Trajectory:
     """Reset ``robot``, run ``policy`` for ``config.steps`` steps and return the trajectory.
 
+    ``reset_robot=False`` records from wherever the robot stands (a task's prepared start).
     Actions are stored as executed (after clipping into the bounds), in the policy's
     ``adim`` columns. ``misc/traj_ok`` is False if the robot reported itself unhealthy.
     """
     config = config or RecordConfig()
-    robot.reset(rng)
+    if reset_robot:
+        robot.reset(rng)
     policy.reset(rng)
     frames: list[list[np.ndarray]] = []
     states, qpos, qvel, fingers, actions = [], [], [], [], []

@@ -76,7 +76,7 @@ class AgentSpec:
     policy: str
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     ckpt: str | None = None
-    precision: str = "bf16"
+    precision: str = "auto"
 
     def __post_init__(self) -> None:
         if self.policy not in POLICIES:

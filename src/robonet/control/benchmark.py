@@ -46,7 +46,7 @@ class ControlBenchConfig:
     ckpt: str | None = None
     oracle: PlannerConfig = field(default_factory=push_planner)
     learned: PlannerConfig = field(default_factory=push_planner)
-    precision: str = "bf16"
+    precision: str = "auto"
     goal_distance: float = 0.12
     radius: float = 0.05
     workers: int = 2

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from torch import Tensor
 
+from robonet.models.exceptions import ModelError
 from robonet.models.precision import autocast
 from robonet.models.predictor import VideoPredictor
 
@@ -18,13 +19,14 @@ class LearnedRollout:
 
 
 class LearnedPredictor:
-    """Runs the model's batched ``predict`` under ``precision`` (bf16 autocast by default).
+    """Runs the model's batched ``predict`` under ``precision`` ("auto": bf16 autocast where
+    the CPU has native bf16, else float32).
 
     The pixel maps come back as float32 for the planner's costs; the frames stay in the
     model's precision, since converting 600 predicted videos costs time the designated-pixel
     cost does not need (the goal-image cost converts what it uses)."""
 
-    def __init__(self, model: VideoPredictor, precision: str = "bf16"):
+    def __init__(self, model: VideoPredictor, precision: str = "auto"):
         self.model, self.precision = model.eval(), precision
 
     @property
@@ -38,8 +40,16 @@ class LearnedPredictor:
         return LearnedRollout(out.frames, None if out.maps is None else out.maps.float())
 
 
-def load_predictor(ckpt: str | os.PathLike, precision: str = "bf16") -> LearnedPredictor:
-    from robonet.train.checkpoint import load_model
+def load_predictor(ckpt: str | os.PathLike, precision: str = "auto") -> LearnedPredictor:
+    """The planner's predictor from a checkpoint file, or from a shipped model's name
+    (``"push-base"``, see :func:`robonet.models.pretrained`) where no such file exists."""
+    from robonet.models.loading import load_model, pretrained, pretrained_names
+    from robonet.models.predictor import VideoPredictor
 
-    model, _ = load_model(ckpt)
+    if not os.path.exists(ckpt) and str(ckpt) in pretrained_names():
+        model = pretrained(str(ckpt))
+    else:
+        model, _ = load_model(ckpt)
+    if not isinstance(model, VideoPredictor):
+        raise ModelError(f"{ckpt}: an inverse model; the planner needs a video model")
     return LearnedPredictor(model, precision)

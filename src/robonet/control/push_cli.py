@@ -12,7 +12,8 @@ def _run(args: argparse.Namespace) -> int:
 
     policies = tuple(p.strip() for p in args.policies.split(",") if p.strip())
     if "learned" in policies and not args.ckpt:
-        raise RoboNetError("the learned policy needs --ckpt (a video-model checkpoint from robonet train)")
+        raise RoboNetError("the learned policy needs --ckpt (a video-model checkpoint from robonet train, "
+                           "or push-base, the shipped one)")
     cfg = ControlBenchConfig(
         robots=tuple(args.robots.split(",")), per_robot=args.tasks, seed=args.seed, steps=args.steps,
         policies=policies, ckpt=args.ckpt,
@@ -31,13 +32,14 @@ def register(benches: argparse._SubParsersAction) -> None:
     p.add_argument("--robots", default="sawyer,panda,widowx", help="comma-separated simulated robots")
     p.add_argument("--tasks", type=int, default=10, help="seeded tasks per robot")
     p.add_argument("--policies", default="random,oracle,learned")
-    p.add_argument("--ckpt", default=None, help="video-model checkpoint for the learned planner")
+    p.add_argument("--ckpt", default="push-base",
+                   help="video-model checkpoint for the learned planner, or a shipped model's name (push-base)")
     p.add_argument("--steps", type=int, default=15, help="actions per episode")
     p.add_argument("--horizon", type=int, default=8)
     p.add_argument("--iterations", type=int, default=3)
     p.add_argument("--oracle-samples", type=int, default=60)
     p.add_argument("--learned-samples", type=int, default=60)
-    p.add_argument("--precision", choices=["bf16", "fp32"], default="bf16")
+    p.add_argument("--precision", choices=["auto", "bf16", "fp32"], default="auto")
     p.add_argument("--goal-cm", type=float, default=12.0, help="distance from the object to its goal")
     p.add_argument("--radius-cm", type=float, default=5.0, help="success radius around the goal")
     p.add_argument("--workers", type=int, default=2)

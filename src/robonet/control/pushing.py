@@ -22,6 +22,7 @@ from robonet.sim.annotate import camera_matrix
 from robonet.sim.cameras import NAMED_CAMERAS
 from robonet.sim.env import SimConfig, SimRobot
 from robonet.sim.randomize import SceneRandomization
+from robonet.sim.scene import Scene
 
 # Top-down-ish viewpoints: at low elevations a push along the view axis barely moves a pixel.
 MIN_ELEVATION = 40.0
@@ -66,12 +67,14 @@ class PushScene:
     """
 
     def __init__(self, task: PushTask, image_size: tuple[int, int] = (96, 128),
-                 plan_size: tuple[int, int] = (48, 64)):
+                 plan_size: tuple[int, int] = (48, 64), scene: Scene | None = None):
+        """``scene``: the robot's compiled MuJoCo scene, to reuse one across many tasks."""
         self.task, self.image_size, self.plan_size = task, tuple(image_size), tuple(plan_size)
         rng = task.rng()
         camera = task_camera(rng)
         self.robot = SimRobot(SimConfig(robot=task.robot, image_size=self.image_size,
-                                        randomization=SceneRandomization(n_objects=(1, 1), cameras=(camera,))))
+                                        randomization=SceneRandomization(n_objects=(1, 1), cameras=(camera,))),
+                              scene=scene)
         self.robot.reset(rng)
         self.camera_name = camera
         self.body = int(self.robot.scene.object_bodies[0])

@@ -7,6 +7,9 @@ from dataclasses import dataclass
 
 from robonet.models.exceptions import ModelError
 
+# RoboNet's exploration std of dx, dy (m), dz (m) and dyaw (rad) per step: the unit of actions.
+ACTION_STD = (0.035, 0.035, 0.08, 0.1745)
+
 
 @dataclass(frozen=True)
 class PredictorConfig:
@@ -16,6 +19,16 @@ class PredictorConfig:
     bottleneck; each level halves the resolution (H and W divisible by ``2 ** len(channels)``
     keep the levels exactly aligned). The model is fully convolutional: ``image_size`` is the
     size its cost figures are quoted at, not a limit.
+
+    ``flow_scales`` are the levels (downsampling factors: 2 = half resolution, 8 = 1/8) that
+    each emit a flow field; coarse to fine, each is upsampled (vectors rescaled) and added to
+    the next. A flow from the half-resolution level alone learns to copy the last frame: a
+    bilinear warp only sees an error gradient within a pixel of an edge, while the arm moves
+    about 5 px a step at 48x64, and any stray flow on the textured table costs loss. Coarse
+    levels make the flow coherent over the moving part (docs/models.md, "Learning motion").
+    ``action_scale`` divides each action dimension before it is tiled into the features
+    (RoboNet's exploration std for x, y, z, yaw; later dimensions are left as they are), so
+    the network sees actions of unit size rather than metres.
     """
 
     name: str
@@ -31,12 +44,19 @@ class PredictorConfig:
     num_cdna: int = 0
     cdna_kernel_size: int = 5
     head_channels: int = 8
+    flow_scales: tuple[int, ...] = (2, 4, 8)
+    action_scale: tuple[float, ...] = ACTION_STD
 
     def __post_init__(self) -> None:
         if self.context_frames < 1:
             raise ModelError(f"context_frames must be at least 1, got {self.context_frames}")
         if not self.channels:
             raise ModelError("channels must name at least one level")
+        levels = {2 ** (i + 1) for i in range(len(self.channels))}
+        if not self.flow_scales or not set(self.flow_scales) <= levels:
+            raise ModelError(f"flow_scales must be among the levels {sorted(levels)}, got {self.flow_scales}")
+        if any(s <= 0 for s in self.action_scale):
+            raise ModelError(f"action_scale must be positive, got {self.action_scale}")
 
     def replace(self, **changes: object) -> PredictorConfig:
         """A copy with some fields changed (e.g. ``action_dim`` for a robot with a gripper)."""
@@ -47,6 +67,9 @@ class PredictorConfig:
         """Candidate images the masks mix: previous frame, context frames, CDNA, generated."""
         return 2 + (self.context_frames if self.warp_context else 0) + self.num_cdna
 
+
+# Fields added after the first checkpoints were written, with the values those had.
+LEGACY_DEFAULTS: dict[str, object] = {"flow_scales": (2,), "action_scale": ()}
 
 _REGISTRY: dict[str, PredictorConfig] = {}
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import torch.nn.functional as F
 from torch import Tensor
 
 
@@ -13,3 +14,32 @@ def l1_loss(predicted: Tensor, target: Tensor) -> Tensor:
 def l2_loss(predicted: Tensor, target: Tensor) -> Tensor:
     """Mean squared error, computed in float32 even under bf16 autocast."""
     return (predicted.float() - target.float()).square().mean()
+
+
+def pyramid_l1(predicted: Tensor, target: Tensor, levels: int = 4) -> Tensor:
+    """L1 summed over a Gaussian pyramid of the error (full, 1/2, 1/4, 1/8 by default).
+
+    The coarse levels give a warp that is a few pixels off a gradient towards the right
+    displacement, where plain L1 sees only the pixels within one of an edge. The pyramid is
+    linear, so it is built on the error, once. ``predicted``/``target`` are (..., C, H, W).
+    """
+    error = (predicted.float() - target.float()).flatten(0, -4)
+    total = error.abs().mean()
+    for _ in range(levels - 1):
+        if min(error.shape[-2:]) < 4:
+            break
+        error = _blur(error)[..., ::2, ::2]
+        total = total + error.abs().mean()
+    return total
+
+
+def _blur(x: Tensor) -> Tensor:
+    """Separable 5-tap binomial blur (sigma about 1 px) of (N, C, H, W), reflected at the edges."""
+    c = x.shape[1]
+    k = x.new_tensor([1.0, 4.0, 6.0, 4.0, 1.0]) / 16
+    x = F.pad(x, (2, 2, 2, 2), mode="reflect")
+    x = F.conv2d(x, k.view(1, 1, 1, 5).expand(c, 1, 1, 5), groups=c)
+    return F.conv2d(x, k.view(1, 1, 5, 1).expand(c, 1, 5, 1), groups=c)
+
+
+LOSSES = {"l1": l1_loss, "l2": l2_loss, "pyramid_l1": pyramid_l1}

@@ -2,8 +2,9 @@
 
 Per step the network reads one frame with the action (and optionally the state) tiled into
 every encoder level, runs an encoder-decoder of strided convolutions and ConvLSTMs with skip
-connections, and emits at half resolution one flow field per warped source; at full
-resolution it emits generated pixels and compositing masks. The next frame is the masked sum
+connections, and emits one flow field per warped source, summed coarse to fine over the
+levels of ``flow_scales`` (1/8, 1/4 and 1/2 by default); at full resolution it emits
+generated pixels and compositing masks. The next frame is the masked sum
 of the previous frame warped, each context frame warped, optional CDNA transforms of the
 previous frame, and the generated pixels. Designated-pixel maps go through the same warps,
 kernels and masks (with nothing in the generated slot) and are renormalised.
@@ -76,10 +77,15 @@ class VideoPredictor(nn.Module):
         self.dec_lstms = nn.ModuleList(ConvLSTMCell(c, c, k) for c in dec)
 
         self.num_flows = 1 + (config.context_frames if config.warp_context else 0)
-        self.flow_head = nn.Conv2d(chans[0], 2 * self.num_flows, 3, padding=1)
-        # Zero flow at initialisation: every warp starts as the identity.
-        nn.init.zeros_(self.flow_head.weight)
-        nn.init.zeros_(self.flow_head.bias)
+        # One head per level of flow_scales, coarsest first (level of scale 2**j has chans[j-1]).
+        self.flow_heads = nn.ModuleList(
+            nn.Conv2d(chans[s.bit_length() - 2], 2 * self.num_flows, 3, padding=1)
+            for s in sorted(config.flow_scales, reverse=True)
+        )
+        for head in self.flow_heads:  # zero flow at initialisation: every warp starts as the identity
+            nn.init.zeros_(head.weight)
+            nn.init.zeros_(head.bias)
+        self.register_buffer("action_unit", _action_unit(config), persistent=False)
         self.pixel_features = nn.Conv2d(chans[0], config.head_channels, 3, padding=1)
         self.pixel_head = nn.Conv2d(
             config.head_channels + config.image_channels,
@@ -172,7 +178,10 @@ class VideoPredictor(nn.Module):
         maps = None
         if pixel_maps is not None:
             if pixel_maps.dim() == 4:
-                pixel_maps = pixel_maps.unsqueeze(1).expand(-1, n, -1, -1, -1)
+                # Known at the last context frame only: the earlier ones carry none of the
+                # mass (copying it there would claim the pixel stood still in the context).
+                earlier = pixel_maps.new_zeros(pixel_maps.shape[0], n - 1, *pixel_maps.shape[1:])
+                pixel_maps = torch.cat([earlier, pixel_maps.unsqueeze(1)], dim=1)
             _check(
                 pixel_maps.dim() == 5 and pixel_maps.shape[1] == n
                 and pixel_maps.shape[-2:] == context_frames.shape[-2:],
@@ -226,7 +235,7 @@ class VideoPredictor(nn.Module):
         lstm: list[LSTMState | None] = [None] * (len(self.enc_lstms) + len(self.dec_lstms))
         for t in range(frames.shape[1] - 1):
             state = None if states is None else states[:, t]
-            _, _, lstm = self._trunk(frames[:, t], self._condition(actions[:, t], state), lstm)
+            _, lstm = self._trunk(frames[:, t], self._condition(actions[:, t], state), lstm)
         return lstm
 
     def _rollout(
@@ -276,8 +285,8 @@ class VideoPredictor(nn.Module):
         context_maps: Tensor | None,
     ) -> tuple[Tensor, Tensor | None, Tensor | None, list[LSTMState | None]]:
         """One predicted frame, the maps moved alike, the state change and the LSTM states."""
-        features, bottleneck, lstm = self._trunk(frame, cond, lstm)
-        tf = self._transforms(features, bottleneck, frame, cond)
+        levels, lstm = self._trunk(frame, cond, lstm)
+        tf = self._transforms(levels, frame, cond)
         predicted = self._render(tf, frame, context, tf.generated, "border")
         if maps is not None:
             maps = normalize_maps(
@@ -291,12 +300,14 @@ class VideoPredictor(nn.Module):
             action.shape[-1] == self.config.action_dim,
             f"actions have {action.shape[-1]} dims, the config expects {self.config.action_dim}",
         )
+        action = action / self.action_unit.to(action.dtype)
         return action if state is None else torch.cat([action, state], dim=-1)
 
     def _trunk(
         self, frame: Tensor, cond: Tensor, lstm: list[LSTMState | None]
-    ) -> tuple[Tensor, Tensor, list[LSTMState | None]]:
-        """Encoder-decoder pass: half-resolution features, bottleneck, new LSTM states."""
+    ) -> tuple[list[Tensor], list[LSTMState | None]]:
+        """Encoder-decoder pass: the features of every level, coarsest (the bottleneck) to
+        finest (half resolution), and the new LSTM states."""
         x = frame
         if self.enc_convs[0].weight.is_contiguous(memory_format=torch.channels_last):
             x = x.contiguous(memory_format=torch.channels_last)
@@ -308,7 +319,7 @@ class VideoPredictor(nn.Module):
             x, st = cell(x, st)
             new_lstm.append(st)
             skips.append(x)
-        bottleneck = x
+        levels = [x]
         dec_states = lstm[len(self.enc_lstms):]
         for conv, cell, st, skip in zip(
             self.dec_convs, self.dec_lstms, dec_states, reversed(skips[:-1]), strict=True
@@ -317,14 +328,14 @@ class VideoPredictor(nn.Module):
             x = F.leaky_relu(conv(torch.cat([x, skip], dim=1)), 0.2)
             x, st = cell(x, st)
             new_lstm.append(st)
-        return x, bottleneck, new_lstm
+            levels.append(x)
+        return levels, new_lstm
 
-    def _transforms(
-        self, features: Tensor, bottleneck: Tensor, frame: Tensor, cond: Tensor
-    ) -> _Transforms:
+    def _transforms(self, levels: list[Tensor], frame: Tensor, cond: Tensor) -> _Transforms:
         """Heads: flows (upsampled to full size), CDNA kernels, masks, generated pixels."""
         b, c, h, w = frame.shape
-        flows = upsample_flow(self.flow_head(features).float(), (h, w))
+        features, bottleneck = levels[-1], levels[0]
+        flows = self._flow(levels, (h, w))
         grids = flow_to_grid(flows.unflatten(1, (self.num_flows, 2)).flatten(0, 1))
         pixel = resize(F.leaky_relu(self.pixel_features(features), 0.2), (h, w))
         out = self.pixel_head(torch.cat([pixel, frame.to(pixel.dtype)], dim=1)).float()
@@ -344,6 +355,18 @@ class VideoPredictor(nn.Module):
             generated=torch.sigmoid(out[:, :c]),
             state_delta=delta,
         )
+
+    def _flow(self, levels: list[Tensor], size: tuple[int, int]) -> Tensor:
+        """(B, 2F, H, W) pixel flows: each level's head, coarse to fine, added to the flow so far
+        upsampled to its resolution (linear, so equal to summing full-size upsampled heads up to
+        interpolation), then upsampled to ``size``."""
+        flow = None
+        depth = len(self.config.channels)
+        for scale, head in zip(sorted(self.config.flow_scales, reverse=True), self.flow_heads, strict=True):
+            feature = levels[depth - scale.bit_length() + 1]
+            here = head(feature).float()
+            flow = here if flow is None else upsample_flow(flow, here.shape[-2:]) + here
+        return upsample_flow(flow, size)
 
     def _render(
         self, tf: _Transforms, previous: Tensor, context: Tensor, generated: Tensor,
@@ -372,6 +395,14 @@ class VideoPredictor(nn.Module):
             and states.shape[1] >= frames and states.shape[2] == self.config.state_dim,
             f"this config needs states (B, {frames}, {self.config.state_dim})",
         )
+
+
+def _action_unit(config: PredictorConfig) -> Tensor:
+    """Per-dimension divisor of the actions: ``action_scale``, then ones."""
+    unit = torch.ones(config.action_dim)
+    scale = config.action_scale[: config.action_dim]
+    unit[: len(scale)] = torch.tensor(scale)
+    return unit
 
 
 def _tile(vector: Tensor, like: Tensor) -> Tensor:

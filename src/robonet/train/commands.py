@@ -18,7 +18,8 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--batch-size", type=int, default=defaults.batch_size)
     p.add_argument("--lr", type=float, default=defaults.lr)
     p.add_argument("--loss", choices=["l1", "l2"], default=defaults.loss)
-    p.add_argument("--precision", choices=["bf16", "fp32"], default=defaults.precision)
+    p.add_argument("--precision", choices=["auto", "bf16", "fp32"], default=defaults.precision,
+                   help="auto: bf16 where the CPU has native bf16 (AMX, AVX-512 BF16), else fp32")
     p.add_argument("--load-t", type=int, default=defaults.load_T, dest="load_T")
     p.add_argument("--img-size", default="48x64")
     p.add_argument("--adim", type=int, default=defaults.target_adim, dest="target_adim")

@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
+from robonet.models.losses import LOSSES
+
 
 @dataclass
 class TrainConfig:
@@ -33,7 +35,7 @@ class TrainConfig:
     grad_clip: float = 1.0
     loss: str = "l1"
     schedule_k: float = 900.0
-    precision: str = "bf16"
+    precision: str = "auto"
     channels_last: bool = True
     balance_by: list[str] = field(default_factory=lambda: ["robot"])
     val_every: int = 200
@@ -46,8 +48,8 @@ class TrainConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.loss not in ("l1", "l2"):
-            raise ValueError(f"loss must be 'l1' or 'l2', got {self.loss!r}")
+        if self.loss not in LOSSES:
+            raise ValueError(f"loss must be one of {sorted(LOSSES)}, got {self.loss!r}")
         if self.steps < 1 or self.batch_size < 1:
             raise ValueError("steps and batch_size must be positive")
         self.img_size = tuple(self.img_size)  # type: ignore[assignment]

@@ -22,6 +22,7 @@ from tqdm.auto import tqdm
 from robonet.data.sampler import BalancedSampler
 from robonet.format.exceptions import RoboNetError
 from robonet.media import save_gif
+from robonet.models import precision
 from robonet.models.precision import to_channels_last
 from robonet.train import checkpoint, distributed
 from robonet.train.config import TrainConfig
@@ -56,6 +57,8 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
     model = task.build(init_from, train_set).to(world.device)
     if cfg.channels_last:
         to_channels_last(model)
+    if world.main:
+        print(f"{cfg.model}: {precision.describe(cfg.precision, world.device.type)}")
     optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: max(0.0, 1.0 - s / cfg.steps))
     start, spent = 0, 0.0

@@ -12,7 +12,7 @@ from robonet.data.dataset import RoboNetDataset
 from robonet.format.exceptions import RoboNetError
 from robonet.media import grid_video
 from robonet.models.configs import get_config
-from robonet.models.losses import l1_loss, l2_loss
+from robonet.models.losses import LOSSES, l1_loss
 from robonet.models.precision import autocast
 from robonet.models.predictor import VideoPredictor
 from robonet.models.schedule import inverse_sigmoid
@@ -72,8 +72,7 @@ class VideoTask(Task):
         with autocast(cfg.precision):
             rollout = net(frames, actions, states if cfg.use_state else None, ground_truth_prob=prob)
         n = frames.shape[1] - rollout.frames.shape[1]
-        loss_fn = l1_loss if cfg.loss == "l1" else l2_loss
-        return loss_fn(rollout.frames.float(), frames[:, n:]), {"ground_truth_prob": prob}
+        return LOSSES[cfg.loss](rollout.frames.float(), frames[:, n:]), {"ground_truth_prob": prob}
 
     @torch.no_grad()
     def validate(self, model: VideoPredictor, dataset: RoboNetDataset, device: torch.device,

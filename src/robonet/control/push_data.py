@@ -1,0 +1,125 @@
+"""Pushing-rich exploration in the pushing tasks' own scenes: video-model training data that
+looks like what the planner will face.
+
+RoboNet's data is random exploration over the whole table, where the arm touches an object
+now and then; the pushing tasks start with the tool low beside one object, seen from the
+task cameras (elevation >= 40 degrees). Each trajectory here is recorded from such a start
+(a :class:`~robonet.control.pushing.PushScene` of a data seed, never a benchmark seed): with
+probability ``push_p`` the tool heads at the object and on through it at a random speed,
+otherwise it wanders by correlated noise; either way at a pushing height, the gripper left
+to autograsp. The exploration knows where the object is (as a lab's scripted collection
+would); what is stored is the ordinary RoboNet trajectory.
+"""
+
+from __future__ import annotations
+
+import os
+import zlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from robonet.collect import Autograsp, Observation, Policy, RecordConfig, record
+from robonet.control.pushing import PushScene, PushTask
+from robonet.format import write
+from robonet.parallel import map_progress
+
+DATA_SEED = 1000  # task seeds of training data; the benchmarks use 0
+
+
+@dataclass
+class PushExploration(Policy):
+    """Head through the object (``push_p``) or wander, at the start height; autograsp gripper."""
+
+    scene: PushScene | None = None
+    push_p: float = 0.8
+    speed: tuple[float, float] = (0.015, 0.045)  # metres per step of a heading push
+    heading_jitter: float = 0.2  # radians
+    std: tuple[float, float, float] = (0.025, 0.025, 0.01)  # of a wander; a push has half
+    height: tuple[float, float] = (-0.01, 0.015)  # a push's tool height over the object's centre, metres
+    beta: float = 0.6
+    adim = 4
+    primitives = "autograsp"
+
+    def reset(self, rng: np.random.Generator) -> None:
+        super().reset(rng)
+        robot = self.scene.robot
+        self._height = float(robot.commanded_pose[2])
+        self._velocity = np.zeros(2)
+        self._std = np.asarray(self.std)
+        if rng.random() < self.push_p:
+            gap = self.scene.object_position()[:2] - robot.commanded_pose[:2]
+            angle = np.arctan2(gap[1], gap[0]) + rng.normal(0, self.heading_jitter)
+            self._velocity = rng.uniform(*self.speed) * np.array([np.cos(angle), np.sin(angle)])
+            self._height = self.scene.object_position()[2] + rng.uniform(*self.height)
+            self._std = self._std / 2
+        self._noise = rng.standard_normal(3)
+        self._grasp = Autograsp()
+
+    def act(self, obs: Observation) -> np.ndarray:
+        self._noise = self.beta * self._noise + np.sqrt(1 - self.beta**2) * self.rng.standard_normal(3)
+        delta = self._noise * self._std
+        delta[:2] += self._velocity
+        delta[2] += 0.5 * (self._height - self.scene.robot.commanded_pose[2])  # stay at pushing height
+        return np.array([*delta, 0.0, self._grasp.gripper(obs)])
+
+    @property
+    def policy_desc(self) -> str:
+        return (f"push_exploration(push_p={self.push_p:g},speed={list(self.speed)},"
+                f"heading_jitter={self.heading_jitter:g},std={list(self.std)},height={list(self.height)},"
+                f"beta={self.beta:g})+autograsp")
+
+
+@dataclass(frozen=True)
+class _Job:
+    task: PushTask
+    path: str
+    steps: int
+    push_p: float
+
+
+_scenes: dict = {}  # robot -> compiled scene, per worker process
+
+
+def _record(job: _Job) -> float:
+    """Write the job's file; returns how far the object moved (metres), to report touch rates."""
+    from robonet.sim.robots import robot_spec
+    from robonet.sim.scene import build_scene
+
+    if job.task.robot not in _scenes:
+        _scenes[job.task.robot] = build_scene(robot_spec(job.task.robot))
+    scene = PushScene(job.task, scene=_scenes[job.task.robot])
+    start = scene.object_position()
+    try:
+        policy = PushExploration(scene, push_p=job.push_p)
+        # Its own stream: the scene's (task.rng()) chose the camera and the start.
+        rng = np.random.default_rng([job.task.seed, zlib.crc32(job.task.robot.encode()), job.task.index, 1])
+        traj = record(scene.robot, policy, rng, RecordConfig(job.steps), reset_robot=False)
+        write(traj, job.path)
+        return float(np.linalg.norm(scene.object_position()[:2] - start[:2]))
+    finally:
+        scene.close()
+
+
+def collect_push_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_robot: int, seed: int = DATA_SEED,
+                      steps: int = 30, push_p: float = 0.8, workers: int | None = None,
+                      progress: bool = True) -> list[str]:
+    """Write ``n_per_robot`` pushing trajectories per robot as ``<out_dir>/push_<robot>_traj<i>.hdf5``
+    and say how often the object was moved.
+
+    Files already there are kept (a rerun resumes); the same arguments give the same files
+    whatever the worker count.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [_Job(PushTask(robot, i, seed), str(out / f"push_{robot}_traj{i:05d}.hdf5"), steps, push_p)
+            for robot in robots for i in range(n_per_robot)]
+    todo = [job for job in jobs if not os.path.exists(job.path)]
+    moved = np.array(list(map_progress(_record, todo, workers=workers or 2, desc="push data", unit="traj",
+                                       progress=progress, min_items=2)))
+    if len(moved) and progress:
+        print(f"objects moved in {np.mean(moved > 0.01):.0%} of {len(moved)} new trajectories "
+              f"(> 1 cm; median {np.median(moved) * 100:.1f} cm)")
+    return [job.path for job in jobs]

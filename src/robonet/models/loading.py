@@ -1,0 +1,88 @@
+"""Models from saved weights: a training checkpoint, or a checkpoint shipped in the package.
+
+A checkpoint holds ``model_kind`` ("video" or "inverse"; absent in the first ones, which
+are all video predictors), ``model_config`` (the config's fields) and ``model`` (the state
+dict); training adds its own state beside them, which loading ignores.
+"""
+
+from __future__ import annotations
+
+import os
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+
+from robonet.models.configs import LEGACY_DEFAULTS, PredictorConfig
+from robonet.models.exceptions import ModelError
+from robonet.models.inverse import InverseConfig, InverseModel
+from robonet.models.predictor import VideoPredictor
+
+# Kind -> (model class, its config class).
+MODELS: dict[str, tuple[type[nn.Module], type]] = {
+    "video": (VideoPredictor, PredictorConfig),
+    "inverse": (InverseModel, InverseConfig),
+}
+_SHIPPED = "robonet.models.pretrained"
+
+
+def kind_of(model: nn.Module) -> str:
+    for kind, (cls, _) in MODELS.items():
+        if isinstance(model, cls):
+            return kind
+    raise TypeError(f"no checkpoint kind for {type(model).__name__}")
+
+
+def kind(state: dict[str, Any]) -> str:
+    """"video" or "inverse": which model the checkpoint holds."""
+    return state.get("model_kind", "video")
+
+
+def model_config(state: dict[str, Any]) -> PredictorConfig | InverseConfig:
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in dict(state["model_config"]).items()}
+    if kind(state) == "video":
+        values = {**LEGACY_DEFAULTS, **values}
+    return MODELS[kind(state)][1](**values)
+
+
+def read_state(path: str | os.PathLike) -> dict[str, Any]:
+    """A checkpoint's contents, on the CPU; :class:`ModelError` names a missing or unreadable file."""
+    try:
+        return torch.load(path, map_location="cpu", weights_only=False)
+    except FileNotFoundError:
+        raise ModelError(f"{path}: no such checkpoint") from None
+    except Exception as exc:  # torch raises several unrelated types for a corrupt file
+        raise ModelError(f"{path}: not a readable checkpoint ({exc})") from None
+
+
+def from_state(state: dict[str, Any]) -> VideoPredictor | InverseModel:
+    """The checkpoint's model with its weights, in eval mode."""
+    model = MODELS[kind(state)][0](model_config(state))
+    model.load_state_dict(state["model"])
+    return model.eval()
+
+
+def load_model(path: str | os.PathLike) -> tuple[VideoPredictor | InverseModel, dict[str, Any]]:
+    """The model of a checkpoint with its weights, in eval mode, and the checkpoint itself."""
+    state = read_state(path)
+    return from_state(state), state
+
+
+def pretrained_names() -> list[str]:
+    """Names of the checkpoints shipped in the package."""
+    return sorted(p.name.removesuffix(".pt") for p in resources.files(_SHIPPED).iterdir() if p.name.endswith(".pt"))
+
+
+def pretrained_path(name: str) -> Path:
+    """Where the shipped checkpoint ``name`` lives (it may not exist yet)."""
+    return Path(str(resources.files(_SHIPPED).joinpath(f"{name}.pt")))
+
+
+def pretrained(name: str) -> VideoPredictor | InverseModel:
+    """A model shipped with the package, by name (e.g. ``"push-base"``); nothing is downloaded."""
+    path = pretrained_path(name)
+    if not path.exists():
+        raise ModelError(f"no pretrained model {name!r} (shipped: {', '.join(pretrained_names()) or 'none'})")
+    return from_state(read_state(path))
