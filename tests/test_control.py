@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import os
 
 import numpy as np
 import pytest
@@ -94,3 +95,29 @@ def test_bench_control_cli_writes_table_json_and_gifs(tmp_path, capsys):
     assert len(list((out / "gifs").glob("*.gif"))) == 4
     assert "oracle" in capsys.readouterr().out
     assert main(["bench", "control", "--policies", "learned", "--out", str(out)]) == 2
+
+
+def test_push_data_is_recorded_from_task_starts_and_resumes(tmp_path):
+    import h5py
+
+    from robonet.control.push_data import collect_push_data
+    from robonet.control.pushing import MIN_ELEVATION
+    from robonet.format import read
+    from robonet.sim.cameras import NAMED_CAMERAS
+
+    paths = collect_push_data(tmp_path, ["panda"], 3, steps=6, workers=1, progress=False)
+    moved = []
+    for path in paths:
+        traj = read(path)
+        assert traj.actions.shape == (6, 4) and traj.images[0].shape == (7, 96, 128, 3)
+        assert traj.metadata["policy_desc"].startswith("push_exploration(")
+        assert NAMED_CAMERAS[traj.metadata["camera_configuration"]].elevation >= MIN_ELEVATION
+        with h5py.File(path) as f:  # the recorder's own simulator annotations
+            poses = f["env/object_poses"][:, 0, :2]
+            gap = np.linalg.norm(f["env/eef_pose"][0, :2] - poses[0])
+        moved.append(float(np.linalg.norm(poses[-1] - poses[0])))
+        assert gap < 0.12  # the task's start: the tool about 8 cm from the object
+    stamps = [os.stat(p).st_mtime_ns for p in paths]
+    assert collect_push_data(tmp_path, ["panda"], 3, steps=6, workers=1, progress=False) == paths
+    assert [os.stat(p).st_mtime_ns for p in paths] == stamps  # kept, not rewritten
+    assert max(moved) > 0.005, moved  # pushes reach the object

@@ -1,8 +1,9 @@
 """The training loop, shared by every model kind: the whole method, top to bottom.
 
-Adam with the learning rate annealed linearly to zero, gradient clipping, bf16 autocast
-with channels_last on the CPU, robots balanced by the sampler, periodic validation,
-checkpoints that resume, TensorBoard scalars (and the task's GIFs), data-parallel training
+Adam with the learning rate annealed linearly to zero, gradient clipping, bf16 autocast (where
+the machine has native bf16) with channels_last, robots balanced by the sampler, validation,
+checkpoints that resume, TensorBoard scalars (loss, learning rate, the gradient norm of each
+part of the model every few steps, the task's GIFs), data-parallel training
 under torchrun. What differs between the video predictor and the inverse model (building
 the model, the loss of a batch, validation) is the :class:`~robonet.train.tasks.Task`
 that ``cfg.model`` selects.
@@ -30,6 +31,18 @@ from robonet.train.data import datasets
 from robonet.train.tasks import task_for
 
 LAST = "last.pt"
+GRAD_EVERY = 10  # steps between logged gradient norms
+
+
+def gradient_norms(model: torch.nn.Module) -> dict[str, float]:
+    """L2 norm of the gradient of each top-level part of ``model`` (its heads, encoder,
+    decoder): the first thing to look at when one part stops learning."""
+    norms = {}
+    for name, child in model.named_children():
+        grads = [p.grad.detach().float().norm() for p in child.parameters() if p.grad is not None]
+        if grads:
+            norms[name] = float(torch.stack(grads).norm())
+    return norms
 
 
 def _budget_step(seconds: float, budget: float, k: float) -> float:
@@ -99,6 +112,9 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
             raise RoboNetError(f"training diverged at step {step}: loss {loss_item}")
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
+        if writer is not None and step % GRAD_EVERY == 0:
+            for name, norm in gradient_norms(model).items():
+                writer.add_scalar(f"grad/{name}", norm, step)
         torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
         optimizer.step()
         step += 1

@@ -65,7 +65,8 @@ def measure_motion(model: VideoPredictor, probe: MotionProbe, precision: str = "
     - ``psnr`` / ``copy_psnr``: of the predicted frames and of copy-last-frame;
     - ``flow_px`` / ``flow_px_on_ee``: mean magnitude of the previous frame's flow, everywhere
       and on the end effector's disk; ``prev_mask`` / ``prev_mask_on_ee``: the compositing
-      weight of the warped previous frame, likewise.
+      weight of the warped previous frame, likewise; ``mask_entropy``: of the compositing
+      weights over the sources (nats per pixel; 0 when one source takes all).
     """
     model.eval()
     n = model.config.context_frames
@@ -80,7 +81,7 @@ def measure_motion(model: VideoPredictor, probe: MotionProbe, precision: str = "
 
     def recording(*args: object) -> object:
         out = transforms(*args)
-        seen.append((out.grids[:, 0].detach().float(), out.masks[:, 0].detach().float()))
+        seen.append((out.grids[:, 0].detach().float(), out.masks.detach().float()))
         return out
 
     model._transforms = recording  # shadows the method on this instance only
@@ -106,8 +107,10 @@ def measure_motion(model: VideoPredictor, probe: MotionProbe, precision: str = "
         "psnr": psnr(out.frames.clamp(0, 1), target).mean(0).tolist(),
         "copy_psnr": psnr(probe.frames[:, n - 1:n].expand_as(target), target).mean(0).tolist(),
     }
-    flow, flow_ee, prev, prev_ee = [], [], [], []
-    for k, (grid, mask) in enumerate(seen[-steps:]):
+    flow, flow_ee, prev, prev_ee, entropy = [], [], [], [], []
+    for k, (grid, masks) in enumerate(seen[-steps:]):
+        mask = masks[:, 0]
+        entropy.append(float(-(masks * masks.clamp_min(1e-12).log()).sum(1).mean()))
         fx = (grid[..., 0] + 1) * (w - 1) / 2 - xs
         fy = (grid[..., 1] + 1) * (h - 1) / 2 - ys
         magnitude = (fx**2 + fy**2).sqrt()
@@ -118,5 +121,5 @@ def measure_motion(model: VideoPredictor, probe: MotionProbe, precision: str = "
         flow_ee.append(((magnitude * disk).sum() / area).item())
         prev.append(mask.mean().item())
         prev_ee.append(((mask * disk).sum() / area).item())
-    result.update(flow_px=flow, flow_px_on_ee=flow_ee, prev_mask=prev, prev_mask_on_ee=prev_ee)
+    result.update(flow_px=flow, flow_px_on_ee=flow_ee, prev_mask=prev, prev_mask_on_ee=prev_ee, mask_entropy=entropy)
     return result
