@@ -8,6 +8,7 @@ so the first test measures the fix, not an easy world.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import pytest
@@ -21,6 +22,8 @@ from robonet.train import TrainConfig, checkpoint, train  # noqa: E402
 from robonet.train.motion import MotionProbe, measure_motion, probe_world  # noqa: E402
 
 SIZE = (24, 32)  # about 2.4 px of end-effector motion per step
+# Motion in the table's plane only: the end effector is a disk translated by the action.
+WORLD = dataclasses.replace(probe_world(*SIZE), action_std=(0.035, 0.035, 0.0, 0.0))
 CLIP = 6  # 2 context + 4 predicted frames
 STEPS = 500
 
@@ -28,26 +31,21 @@ STEPS = 500
 @pytest.fixture(scope="module")
 def world(tmp_path_factory):
     root = tmp_path_factory.mktemp("synthetic-motion")
-    write_dataset(root, 300, seed=0, config=probe_world(*SIZE), progress=False)
+    write_dataset(root, 300, seed=0, config=WORLD, progress=False)
     return root
 
 
 @pytest.fixture(scope="module")
 def probe():
-    return MotionProbe.synthetic(clips=48, length=CLIP, world=probe_world(*SIZE))
+    return MotionProbe.synthetic(clips=48, length=CLIP, world=WORLD)
 
 
 def _train(world, probe, tmp_path, model: str) -> tuple[dict, float]:
     cfg = TrainConfig(data=str(world), out=str(tmp_path / model), model=model, load_T=CLIP, img_size=SIZE,
                       batch_size=16, steps=STEPS, lr=2e-3, loss="pyramid_l1", precision="fp32", cache=True,
                       val_every=10**9, checkpoint_every=10**9, gif_every=10**9, seed=0)
-    threads = torch.get_num_threads()
-    torch.set_num_threads(2)
     began = time.time()
-    try:
-        model_, _ = checkpoint.load_model(train(cfg))
-    finally:
-        torch.set_num_threads(threads)
+    model_, _ = checkpoint.load_model(train(cfg))
     return measure_motion(model_, probe, "fp32"), time.time() - began
 
 
@@ -68,3 +66,4 @@ def test_legacy_half_resolution_flow_does_not(world, probe, tmp_path):
     register_config(get_config("tiny").replace(name="tiny-legacy", **LEGACY_DEFAULTS))
     motion, _ = _train(world, probe, tmp_path, "tiny-legacy")
     assert motion["ee_error_ratio"][0] > 0.5, motion
+    print(f"legacy error ratio per step {motion['ee_error_ratio']}")
