@@ -20,6 +20,7 @@ robot and policy into docs/benchmarks/control/.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import shutil
@@ -31,13 +32,20 @@ from pathlib import Path
 import torch
 from common import DOCS, RESULTS, bar_chart, interleaved_medians, markdown_table, write_results
 
-from robonet.control.benchmark import ControlBenchConfig, format_report, push_planner, run_control_benchmark
+from robonet.control.benchmark import (
+    ControlBenchConfig,
+    build_report,
+    episodes_of,
+    format_report,
+    push_planner,
+    run_control_benchmark,
+)
 from robonet.control.learned import LearnedPredictor
-from robonet.models import build
+from robonet.models import build, pretrained_names
 from robonet.models.precision import autocast, to_channels_last
 from robonet.planning import PixelMPC, PlannerConfig, point_maps
 
-DEFAULT_CKPT = Path(tempfile.gettempdir()) / "robonet-bench-train" / "base" / "last.pt"
+DEFAULT_CKPT = "push-base"  # the shipped model (benchmarks/bench_train.py --ship)
 
 
 def replan_timing(config: str, precision: str, repeat: int, planner: PlannerConfig) -> dict[str, float]:
@@ -82,10 +90,13 @@ def main() -> None:
     parser.add_argument("--learned-samples", type=int, default=60)
     parser.add_argument("--horizon", type=int, default=8)
     parser.add_argument("--skip-timing", action="store_true")
+    parser.add_argument("--reuse-baselines", action="store_true",
+                        help="run the learned planner only; take random and oracle from the last planning.json, "
+                             "whose tasks and planners must be the same")
     parser.add_argument("--timing-only", action="store_true", help="print the timing table and stop")
     args = parser.parse_args()
     torch.set_num_threads(os.cpu_count() or 1)
-    if not Path(args.ckpt).exists():
+    if not Path(args.ckpt).exists() and args.ckpt not in pretrained_names():
         raise SystemExit(f"{args.ckpt}: no video model; run benchmarks/bench_train.py first or pass --ckpt")
 
     samples = {name: int(n) for name, n in (item.split("=") for item in args.samples.split(",") if item)}
@@ -117,16 +128,31 @@ def main() -> None:
     cfg = ControlBenchConfig(robots=tuple(args.robots.split(",")), per_robot=args.tasks, steps=args.steps,
                              ckpt=args.ckpt, oracle=push_planner(args.oracle_samples, args.horizon),
                              learned=push_planner(args.learned_samples, args.horizon), out=str(out))
+    previous = json.loads((RESULTS / "planning.json").read_text())["detail"]["control"] if args.reuse_baselines \
+        else None
+    if previous is not None:
+        same = ("robots", "per_robot", "seed", "steps", "oracle", "goal_distance", "radius")
+        mismatch = [k for k in same if json.loads(json.dumps(dataclasses.asdict(cfg)[k])) != previous["config"][k]]
+        if mismatch:
+            raise SystemExit(f"--reuse-baselines: the last run differs in {', '.join(mismatch)}; run them all")
+        cfg = dataclasses.replace(cfg, policies=("learned",))
     began = time.time()
     report = run_control_benchmark(cfg)
     control_minutes = (time.time() - began) / 60
+    if previous is not None:
+        results = {p: episodes_of(previous, p) for p in ("random", "oracle")}
+        results["learned"] = episodes_of(report, "learned")
+        cfg = dataclasses.replace(cfg, policies=("random", "oracle", "learned"))
+        report = build_report(cfg, results)
     print(format_report(report))
 
     gifs = DOCS / "control"
     gifs.mkdir(parents=True, exist_ok=True)
     for robot in cfg.robots:
         for policy in cfg.policies:
-            shutil.copyfile(out / "gifs" / f"{policy}_{robot}-00.gif", gifs / f"{policy}_{robot}-00.gif")
+            gif = out / "gifs" / f"{policy}_{robot}-00.gif"
+            if gif.exists():  # a reused baseline keeps the GIF of the run it came from
+                shutil.copyfile(gif, gifs / gif.name)
 
     policies = report["policies"]
     summary = {**timing_summary, **{f"{p}_success": policies[p]["success"] for p in ("random", "oracle", "learned")},
@@ -152,7 +178,10 @@ def main() -> None:
              f"{args.oracle_samples} samples for the oracle (physics rollouts, nothing rendered) and "
              f"{args.learned_samples} for the learned model ({args.ckpt}), replanning every step, the designated "
              f"pixel carried by predictor propagation. The control part took {control_minutes:.1f} minutes on "
-             f"{cfg.workers} workers. GIFs (goal green, object blue, the agent's belief red, plan yellow): {gif_list}")
+             f"{cfg.workers} workers" + (" for the learned planner alone: random and oracle episodes are those of "
+                                        "the previous run on the same seeded tasks and planner (--reuse-baselines)"
+                                        if previous is not None else "")
+             + f". GIFs (goal green, object blue, the agent's belief red, plan yellow): {gif_list}")
     write_results("planning", summary, {"timing": timing, "timing_command": timing_command, "control": report},
                   table, notes)
 

@@ -66,20 +66,25 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ckpt", default=str(DEFAULT_CKPT))
     parser.add_argument("--robots", default="sawyer,panda,widowx")
-    parser.add_argument("--tasks", type=int, default=3, help="per robot")
+    parser.add_argument("--tasks", type=int, default=5, help="per robot")
     parser.add_argument("--steps", type=int, default=8)
     args = parser.parse_args()
     torch.set_num_threads(os.cpu_count() or 1)
     predictor = load_predictor(args.ckpt)
     rows = [replay(task, predictor, args.steps) for task in push_tasks(args.robots.split(","), args.tasks)]
     keys = [k for k in rows[0] if k != "task"]
-    summary = {f"mean_{k}": float(np.mean([r[k] for r in rows])) for k in keys}
+    mean = {k: float(np.mean([r[k] for r in rows])) for k in keys}
+    # 1.0 is what a model that moves nothing scores; 0 is perfect transport.
+    summary = {"object_error_ratio": mean["object_error_px"] / mean["object_true_px"],
+               "tool_error_ratio": mean["tool_error_px"] / mean["tool_true_px"],
+               **{f"mean_{k}": v for k, v in mean.items()}}
     table = markdown_table(["task", *keys], [[r["task"], *(r[k] for k in keys)] for r in rows]
                            + [["mean", *(summary[f"mean_{k}"] for k in keys)]])
     print(table)
     notes = (f"Model: {args.ckpt}. Pixels at the model's 48x64 frames, after {args.steps} oracle-planned pushing "
              "actions replayed open-loop; *_true_px is how far the point really moved, *_model_px how far the "
-             "model's transported map moved it, *_error_px the distance between the two.")
+             "model's transported map moved it, *_error_px the distance between the two; the error ratios are "
+             "mean error over mean true displacement (1.0 for a model that moves nothing).")
     write_results("transport", summary, {"tasks": rows}, table, notes)
 
 

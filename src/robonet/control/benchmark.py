@@ -101,16 +101,26 @@ def run_control_benchmark(cfg: ControlBenchConfig, progress: bool = True) -> dic
                 for task in cfg.tasks()]
         results[spec.policy] = list(map_progress(_run_job, jobs, workers=cfg.workers, desc=spec.policy,
                                                  unit="task", progress=progress, min_items=2))
-    report = {
+    report = build_report(cfg, results)
+    with atomic_path(out / "control.json", ".json") as tmp:
+        Path(tmp).write_text(json.dumps(report, indent=2))
+    return report
+
+
+def build_report(cfg: ControlBenchConfig, results: dict[str, list[EpisodeResult]]) -> dict:
+    """The benchmark's report of every policy's episodes: overall, per robot, and each episode."""
+    return {
         "config": dataclasses.asdict(cfg),
         "policies": {p: summarize(r) for p, r in results.items()},
         "per_robot": {p: {robot: summarize([x for x in r if x.robot == robot]) for robot in cfg.robots}
                       for p, r in results.items()},
         "episodes": {p: [x.to_dict() for x in r] for p, r in results.items()},
     }
-    with atomic_path(out / "control.json", ".json") as tmp:
-        Path(tmp).write_text(json.dumps(report, indent=2))
-    return report
+
+
+def episodes_of(report: dict, policy: str) -> list[EpisodeResult]:
+    """A report's episodes of ``policy``, as results again."""
+    return [EpisodeResult(**e) for e in report["episodes"][policy]]
 
 
 def format_report(report: dict) -> str:
