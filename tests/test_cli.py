@@ -63,3 +63,18 @@ def test_cache_build(sample_copy):
     assert "cached 18 camera streams of 5 trajectories at 24x32" in out.stdout
     frames = np.load(sample_copy / ".robonet" / "cache-24x32" / "frames.npy", mmap_mode="r")
     assert frames.shape == (18 * 31, 24, 32, 3)
+
+
+def test_a_plain_script_without_a_main_guard_can_use_worker_processes(tmp_path):
+    """A README example pasted into a file: the catalog's process pool must not re-run it."""
+    script = tmp_path / "example.py"
+    script.write_text(
+        "from robonet.catalog import Catalog\n"
+        "from robonet.synthetic import SyntheticConfig, write_dataset\n"
+        f"write_dataset({str(tmp_path / 'data')!r}, 20, config=SyntheticConfig(T=4, height=24, width=32), "
+        "progress=False)\n"
+        f"print('rows', len(Catalog.build({str(tmp_path / 'data')!r}, workers=2, progress=False)))\n"
+    )
+    run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.count("rows 20") == 1, run.stdout

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import TypeVar
@@ -15,6 +17,28 @@ R = TypeVar("R")
 
 # Below this many items a process pool costs more than it saves.
 PARALLEL_MIN_ITEMS = 16
+
+
+@contextlib.contextmanager
+def unguarded_script_safe() -> Iterator[None]:
+    """Let worker processes start from a user's plain script.
+
+    A spawned or forkserver worker re-runs the ``__main__`` script it was started from, so a
+    script without an ``if __name__ == "__main__":`` guard (a README example pasted into a
+    file) would start the whole job again inside every worker, and multiprocessing then
+    refuses to start them. Our workers run functions of the ``robonet`` package only and need
+    nothing from the script, so while they start, the script's path is not passed on.
+    """
+    main = sys.modules.get("__main__")
+    path = getattr(main, "__file__", None)
+    if path is None or getattr(main, "__spec__", None) is not None:  # `python -m` or interactive
+        yield
+        return
+    del main.__file__
+    try:
+        yield
+    finally:
+        main.__file__ = path
 
 
 def map_progress(fn: Callable[[T], R], items: Sequence[T], workers: int | None = None, desc: str = "",
@@ -31,7 +55,7 @@ def map_progress(fn: Callable[[T], R], items: Sequence[T], workers: int | None =
             context = multiprocessing.get_context("forkserver")
             # Import fn's module once in the server, not once per worker.
             context.set_forkserver_preload([fn.__module__])
-            with ProcessPoolExecutor(workers, mp_context=context) as pool:
+            with unguarded_script_safe(), ProcessPoolExecutor(workers, mp_context=context) as pool:
                 for result in pool.map(fn, items, chunksize=max(1, min(8, len(items) // (4 * workers)))):
                     bar.update()
                     yield result

@@ -13,6 +13,7 @@ import numpy as np
 from tqdm import tqdm
 
 from robonet.collect import PolicyConfig, RecordConfig, record_file
+from robonet.parallel import unguarded_script_safe
 from robonet.sim.env import SimConfig, SimRobot
 from robonet.sim.randomize import SceneRandomization
 from robonet.sim.robots import ROBOTS, robot_spec
@@ -90,7 +91,8 @@ class LabPool:
     def __init__(self, config: CollectConfig, workers: int):
         # spawn: each worker makes its own OpenGL context, never one inherited by fork.
         context = multiprocessing.get_context("spawn")
-        self._pool = context.Pool(workers, initializer=_init_worker, initargs=(config,))
+        with unguarded_script_safe():  # Pool starts its workers here
+            self._pool = context.Pool(workers, initializer=_init_worker, initargs=(config,))
 
     def imap(self, jobs: Sequence[Job]) -> Iterator[str]:
         """Write the jobs' files, yielding paths in completion order."""
