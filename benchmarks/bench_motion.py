@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import glob
+import json
 import os
 import shutil
 import tempfile
@@ -32,7 +33,7 @@ from pathlib import Path
 import numpy as np
 import torch
 import torch.nn.functional as F
-from common import markdown_table, write_results
+from common import RESULTS, markdown_table, write_results
 
 from robonet.format.hdf5 import TrajectoryFile
 from robonet.models import get_config, register_config
@@ -49,7 +50,6 @@ CHANGED = 0.05  # a pixel "changes" when a channel moves by more than this (of 1
 # name: (model overrides, TrainConfig overrides); each row adds one change to an earlier one.
 VARIANTS = {
     "old model (half-res flow, actions in metres), L1": (LEGACY_DEFAULTS, {}),
-    "old model, bf16": (LEGACY_DEFAULTS, {"precision": "bf16"}),
     "+ coarse-to-fine flow": ({"action_scale": ()}, {}),
     "+ actions in exploration-std units": ({}, {}),
     "+ pyramid L1 (the recipe), fp32": ({}, {"loss": "pyramid_l1"}),
@@ -129,16 +129,21 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=400)
     parser.add_argument("--data", nargs="*", default=[], help="NAME=DIR collections for part 1")
     parser.add_argument("--limit", type=int, default=300, help="trajectories read per collection")
-    parser.add_argument("--skip-train", action="store_true")
+    parser.add_argument("--skip-train", action="store_true", help="part 1 only; part 2 from the last motion.json")
     parser.add_argument("--work", default=str(Path(tempfile.gettempdir()) / "robonet-bench-motion"))
+    parser.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     args = parser.parse_args()
-    torch.set_num_threads(os.cpu_count() or 1)
+    torch.set_num_threads(args.threads)
     stats = {name: data_stats(root, args.limit) for name, root in (item.split("=", 1) for item in args.data)}
     keys = ["trajectories", "changed_pixel_share", "tool_px_per_step", "object_size_px", "object_moved_share",
             "camera_elevation_deg", "cameras_at_or_above_40_deg"]
     data_table = markdown_table(["collection", *keys], [[n, *(s[k] for k in keys)] for n, s in stats.items()])
     print(data_table)
-    runs = {} if args.skip_train else learnability(args.steps, Path(args.work))
+    if args.skip_train:  # part 1 only: keep the variants of the last full run
+        last = json.loads((RESULTS / "motion.json").read_text())["detail"]
+        runs, args.steps = last["variants"], last["steps"]
+    else:
+        runs = learnability(args.steps, Path(args.work))
 
     def at(motion: dict, key: str, step: int) -> float:
         return motion[key][step - 1]

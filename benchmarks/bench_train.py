@@ -55,8 +55,11 @@ def main() -> None:
     parser.add_argument("--mixed-lab", type=int, default=0, help="also score on this many mixed-lab trajectories")
     parser.add_argument("--out", default=str(Path(tempfile.gettempdir()) / "robonet-bench-train"))
     parser.add_argument("--ship", action="store_true", help="copy the trained weights into the package")
+    parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
+                        help="torch threads (1 leaves a core to other work: two OpenMP teams on shared cores "
+                             "slowed each other down 5-10x here)")
     args = parser.parse_args()
-    torch.set_num_threads(os.cpu_count() or 1)
+    torch.set_num_threads(args.threads)
     out = Path(args.out)
     data = out / f"push-data-{args.per_robot}"
     t0 = time.time()

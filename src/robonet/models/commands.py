@@ -27,6 +27,7 @@ def _info(args: argparse.Namespace) -> int:
           f" (states {'used' if config.use_state else 'unused'})")
     print(f"context frames:   {config.context_frames}")
     print(f"sources:          {config.num_sources} (CDNA kernels: {config.num_cdna})")
+    print(f"flow from:        {', '.join(f'1/{s}' for s in sorted(config.flow_scales, reverse=True))} resolution")
     print(f"parameters:       {count_params(model):,}")
     macs = macs_per_frame(model)
     print(f"MACs/frame:       {macs:,} (multiply-adds per predicted {h}x{w} frame)")
@@ -35,8 +36,12 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _list(args: argparse.Namespace) -> int:
+    from robonet.models.loading import pretrained_names
+
     for name in config_names():
         print(name)
+    for name in pretrained_names():
+        print(f"{name} (shipped weights: robonet.models.pretrained({name!r}))")
     return 0
 
 
@@ -46,5 +51,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = model_sub.add_parser("info", help="print a config's parameters and MACs per frame")
     p.add_argument("config", help=f"config name ({', '.join(config_names())})")
     p.set_defaults(func=_info)
-    p = model_sub.add_parser("list", help="print the registered config names")
+    p = model_sub.add_parser("list", help="print the registered config names and the shipped models")
     p.set_defaults(func=_list)
