@@ -50,9 +50,10 @@ CHANGED = 0.05  # a pixel "changes" when a channel moves by more than this (of 1
 # name: (model overrides, TrainConfig overrides); each row adds one change to an earlier one.
 VARIANTS = {
     "old model (half-res flow, actions in metres), L1": (LEGACY_DEFAULTS, {}),
-    "+ coarse-to-fine flow": ({"action_scale": ()}, {}),
-    "+ actions in exploration-std units": ({}, {}),
-    "+ pyramid L1 (the recipe), fp32": ({}, {"loss": "pyramid_l1"}),
+    "+ coarse-to-fine flow": ({"action_scale": (), "static_source": False}, {}),
+    "+ actions in exploration-std units": ({"static_source": False}, {}),
+    "+ pyramid L1": ({"static_source": False}, {"loss": "pyramid_l1"}),
+    "+ unwarped previous frame as a source (the recipe), fp32": ({}, {"loss": "pyramid_l1"}),
     "recipe, bf16": ({}, {"loss": "pyramid_l1", "precision": "bf16"}),
     "recipe, scheduled sampling (k=50)": ({}, {"loss": "pyramid_l1", "schedule_k": 50.0}),
 }
@@ -109,16 +110,22 @@ def learnability(steps: int, work: Path) -> dict[str, dict]:
     results = {}
     for i, (name, (model_changes, run_changes)) in enumerate(VARIANTS.items()):
         config = register_config(get_config("tiny").replace(name=f"tiny-variant{i}", **model_changes))
-        run = work / f"variant{i}"
+        run = work / f"variant{i}-{steps}"
+        done = run / "motion.json"
+        if done.exists():  # measured by an earlier, interrupted run of this script
+            results[name] = json.loads(done.read_text())
+            continue
         shutil.rmtree(run, ignore_errors=True)
+        settings = {"precision": "fp32", **run_changes}
         cfg = TrainConfig(data=str(data), out=str(run), model=config.name, load_T=10, img_size=SIZE, batch_size=16,
-                          steps=steps, precision="fp32", cache=True, val_every=10**9, checkpoint_every=10**9,
-                          gif_every=10**9, seed=0, **run_changes)
+                          steps=steps, cache=True, val_every=10**9, checkpoint_every=10**9, gif_every=10**9, seed=0,
+                          **settings)
         began = time.time()
         model, _ = checkpoint.load_model(train(cfg))
         motion = measure_motion(model, probe, "fp32")
         motion["train_s"] = time.time() - began
         motion["grad"] = grad_norms(run)
+        done.write_text(json.dumps(motion))
         results[name] = motion
         print(name, {k: [round(v, 3) for v in motion[k][:2]] for k in ("ee_gain", "ee_error_ratio")}, flush=True)
     return results
@@ -160,7 +167,7 @@ def main() -> None:
          "flow px", "flow px on EE", "prev mask", "mask entropy", "grad flow (first 1/5)", "grad flow (last 1/5)",
          "grad mask/pixel (last 1/5)"], rows)
     print(train_table)
-    recipe = runs.get("+ pyramid L1 (the recipe), fp32")
+    recipe = runs.get("+ unwarped previous frame as a source (the recipe), fp32")
     old = runs.get("old model (half-res flow, actions in metres), L1")
     summary = {}
     if recipe and old:

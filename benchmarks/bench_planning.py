@@ -41,11 +41,11 @@ from robonet.control.benchmark import (
     run_control_benchmark,
 )
 from robonet.control.learned import LearnedPredictor
-from robonet.models import build, pretrained_names
+from robonet.models import build
 from robonet.models.precision import autocast, to_channels_last
 from robonet.planning import PixelMPC, PlannerConfig, point_maps
 
-DEFAULT_CKPT = "push-base"  # the shipped model (benchmarks/bench_train.py --ship)
+DEFAULT_CKPT = Path(tempfile.gettempdir()) / "robonet-bench-train" / "push-base" / "last.pt"  # bench_train.py
 
 
 def replan_timing(config: str, precision: str, repeat: int, planner: PlannerConfig) -> dict[str, float]:
@@ -96,7 +96,7 @@ def main() -> None:
     parser.add_argument("--timing-only", action="store_true", help="print the timing table and stop")
     args = parser.parse_args()
     torch.set_num_threads(os.cpu_count() or 1)
-    if not Path(args.ckpt).exists() and args.ckpt not in pretrained_names():
+    if not Path(args.ckpt).exists():
         raise SystemExit(f"{args.ckpt}: no video model; run benchmarks/bench_train.py first or pass --ckpt")
 
     samples = {name: int(n) for name, n in (item.split("=") for item in args.samples.split(",") if item)}

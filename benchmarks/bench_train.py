@@ -1,4 +1,4 @@
-"""Train the pushing video model (the recipe behind ``pretrained("push-base")``) and score it.
+"""Train the pushing video model with the recipe of ``robonet.train.recipes`` and score it.
 
 Run: python benchmarks/bench_train.py [--minutes 60] [--per-robot 400] [--out DIR]
 
@@ -10,8 +10,7 @@ Run: python benchmarks/bench_train.py [--minutes 60] [--per-robot 400] [--out DI
    copy-last-frame) and, with ``--mixed-lab N``, on N trajectories of the plain mixed lab
    (random exploration over the whole table, any named camera) as well.
 
-Writes benchmarks/results/train.json. ``--ship`` copies the weights (no optimiser state)
-to src/robonet/models/pretrained/push-base.pt.
+Writes benchmarks/results/train.json.
 """
 
 from __future__ import annotations
@@ -31,10 +30,8 @@ from common import markdown_table, write_results
 from robonet.catalog import Catalog
 from robonet.control.push_data import collect_push_data
 from robonet.data import FrameCache
-from robonet.models import pretrained_path
 from robonet.sim import collect_dataset
 from robonet.train import train
-from robonet.train.checkpoint import export_weights
 from robonet.train.evaluate import evaluate
 from robonet.train.recipes import PUSH_RECIPE
 
@@ -54,7 +51,6 @@ def main() -> None:
     parser.add_argument("--per-robot", type=int, default=400)
     parser.add_argument("--mixed-lab", type=int, default=0, help="also score on this many mixed-lab trajectories")
     parser.add_argument("--out", default=str(Path(tempfile.gettempdir()) / "robonet-bench-train"))
-    parser.add_argument("--ship", action="store_true", help="copy the trained weights into the package")
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
                         help="torch threads (1 leaves a core to other work: two OpenMP teams on shared cores "
                              "slowed each other down 5-10x here)")
@@ -101,8 +97,6 @@ def main() -> None:
                                              else "") + ".")
     detail["command"] = "python " + " ".join(["benchmarks/bench_train.py", *sys.argv[1:]])
     write_results("train", summary, detail, table, notes)
-    if args.ship:
-        print(f"wrote {export_weights(ckpt, pretrained_path('push-base'))}")
     print(json.dumps(summary, indent=2))
 
 

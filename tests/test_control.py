@@ -121,35 +121,3 @@ def test_push_data_is_recorded_from_task_starts_and_resumes(tmp_path):
     assert collect_push_data(tmp_path, ["panda"], 3, steps=6, workers=1, progress=False) == paths
     assert [os.stat(p).st_mtime_ns for p in paths] == stamps  # kept, not rewritten
     assert max(moved) > 0.005, moved  # pushes reach the object
-
-
-@pytest.mark.slow
-def test_shipped_push_model_moves_the_tool_pixel_with_the_tool():
-    """push-base, replayed open loop on a scripted push in a real scene it never saw (a
-    benchmark task), carries a designated pixel on the tool where the tool really goes."""
-    from robonet.control.episode import start_still
-    from robonet.control.oracle import pixel_rc
-    from robonet.models import pretrained
-    from robonet.planning import point_maps
-
-    model = pretrained("push-base")
-    assert model.config.flow_scales == (2, 4, 8)
-    scene = PushScene(PushTask("sawyer", 3))
-    try:
-        tool = int(scene.robot.scene.tool_body)
-        raw_first, raw_second, still = start_still(scene)
-        frames = torch.stack([scene.planner_frame(raw_first), scene.planner_frame(raw_second)])
-        start = pixel_rc(scene.matrix, scene.robot.data.xpos[[tool]])
-        heading = scene.object_position()[:2] - scene.robot.data.xpos[tool][:2]
-        push = np.array([*(0.03 * heading / np.linalg.norm(heading)), 0.0, 0.0])
-        actions = [step_autograsp(scene.robot, push, t)[:4] for t in range(1, 5)]
-        true = pixel_rc(scene.matrix, scene.robot.data.xpos[[tool]])
-        out = LearnedPredictor(model).predict(frames[None], torch.tensor(still[:4])[None, None].float(),
-                                              torch.tensor(np.stack(actions))[None].float(),
-                                              pixel_maps=point_maps(torch.from_numpy(start), scene.plan_size)[None])
-        predicted = expected_pixels(out.maps[0, -1]).numpy()
-    finally:
-        scene.close()
-    moved = np.linalg.norm(true - start)
-    assert moved > 2.0  # pixels at 48x64: there is motion to follow
-    assert np.linalg.norm(predicted - true) < 0.5 * moved, (start, true, predicted)

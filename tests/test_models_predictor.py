@@ -176,7 +176,7 @@ def test_cost_figures_are_counted():
 def test_model_info_cli(capsys):
     assert main(["model", "info", "tiny"]) == 0
     out = capsys.readouterr().out
-    assert "parameters:       79,198" in out  # 77,458 + two coarse flow heads of 870
+    assert "parameters:       79,262" in out  # 77,458 + two coarse flow heads of 870 + a static-source mask (64)
     assert "MACs/frame:" in out
     assert main(["model", "info", "huge"]) == 2
     assert "unknown model config" in capsys.readouterr().err

@@ -2,8 +2,7 @@
 
 Collects trajectories in the simulated lab (six robots), catalogs them, saves a GIF of one,
 trains the ``tiny`` video model briefly, evaluates it against copy-last-frame, and ends
-with one pushing task planned with the shipped ``push-base`` model (designated-pixel visual
-MPC): minutes of ``tiny`` show training, but pushing takes the model trained for an hour.
+with one pushing task planned with it (designated-pixel visual MPC).
 """
 
 from __future__ import annotations
@@ -18,8 +17,6 @@ from robonet.format.hdf5 import TrajectoryFile
 from robonet.media import save_frames
 
 ROBOTS = ("sawyer", "panda", "kuka", "baxter", "ur5e", "widowx")
-PUSH_MODEL = "push-base"
-PUSH_TASK = ("panda", 0)
 
 
 def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> None:
@@ -55,10 +52,10 @@ def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> No
     result = evaluate(ckpt, split="test", out=out)
     print(format_table(result))
     print(f"wrote {out / 'eval_test.gif'} (ground truth | prediction) and {out / 'eval_test.json'}")
-    print(f"[5/5] pushing an object to a goal by planning with the shipped {PUSH_MODEL} model")
-    task = PushTask(*PUSH_TASK, seed)
+    print("[5/5] pushing an object to a goal by planning with the trained model")
+    task = PushTask("panda", 0, seed)
     result = run_push_episode(task, AgentSpec("learned", push_planner(samples=100, horizon=8, iterations=2, seed=seed),
-                                              ckpt=PUSH_MODEL), steps=15, gif=out / "push.gif")
+                                              ckpt=str(ckpt)), steps=12, gif=out / "push.gif")
     print(f"{task.name}: object {result.initial_distance * 100:.1f} cm from its goal at the start, "
           f"{result.final_distance * 100:.1f} cm at the end (success within {task.radius * 100:.0f} cm: "
           f"{'yes' if result.success else 'no'}); {result.replan_seconds:.2f} s per replanning step")

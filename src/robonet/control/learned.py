@@ -41,15 +41,11 @@ class LearnedPredictor:
 
 
 def load_predictor(ckpt: str | os.PathLike, precision: str = "auto") -> LearnedPredictor:
-    """The planner's predictor from a checkpoint file, or from a shipped model's name
-    (``"push-base"``, see :func:`robonet.models.pretrained`) where no such file exists."""
-    from robonet.models.loading import load_model, pretrained, pretrained_names
+    """The planner's predictor from a video-model checkpoint."""
+    from robonet.models.loading import load_model
     from robonet.models.predictor import VideoPredictor
 
-    if not os.path.exists(ckpt) and str(ckpt) in pretrained_names():
-        model = pretrained(str(ckpt))
-    else:
-        model, _ = load_model(ckpt)
+    model, _ = load_model(ckpt)
     if not isinstance(model, VideoPredictor):
         raise ModelError(f"{ckpt}: an inverse model; the planner needs a video model")
     return LearnedPredictor(model, precision)

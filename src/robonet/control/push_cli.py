@@ -12,8 +12,7 @@ def _run(args: argparse.Namespace) -> int:
 
     policies = tuple(p.strip() for p in args.policies.split(",") if p.strip())
     if "learned" in policies and not args.ckpt:
-        raise RoboNetError("the learned policy needs --ckpt (a video-model checkpoint from robonet train, "
-                           "or push-base, the shipped one)")
+        raise RoboNetError("the learned policy needs --ckpt (a video-model checkpoint from robonet train)")
     cfg = ControlBenchConfig(
         robots=tuple(args.robots.split(",")), per_robot=args.tasks, seed=args.seed, steps=args.steps,
         policies=policies, ckpt=args.ckpt,
@@ -32,8 +31,7 @@ def register(benches: argparse._SubParsersAction) -> None:
     p.add_argument("--robots", default="sawyer,panda,widowx", help="comma-separated simulated robots")
     p.add_argument("--tasks", type=int, default=10, help="seeded tasks per robot")
     p.add_argument("--policies", default="random,oracle,learned")
-    p.add_argument("--ckpt", default="push-base",
-                   help="video-model checkpoint for the learned planner, or a shipped model's name (push-base)")
+    p.add_argument("--ckpt", default=None, help="video-model checkpoint for the learned planner")
     p.add_argument("--steps", type=int, default=15, help="actions per episode")
     p.add_argument("--horizon", type=int, default=8)
     p.add_argument("--iterations", type=int, default=3)

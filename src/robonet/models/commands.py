@@ -36,12 +36,8 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _list(args: argparse.Namespace) -> int:
-    from robonet.models.loading import pretrained_names
-
     for name in config_names():
         print(name)
-    for name in pretrained_names():
-        print(f"{name} (shipped weights: robonet.models.pretrained({name!r}))")
     return 0
 
 
@@ -51,5 +47,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = model_sub.add_parser("info", help="print a config's parameters and MACs per frame")
     p.add_argument("config", help=f"config name ({', '.join(config_names())})")
     p.set_defaults(func=_info)
-    p = model_sub.add_parser("list", help="print the registered config names and the shipped models")
+    p = model_sub.add_parser("list", help="print the registered config names")
     p.set_defaults(func=_list)

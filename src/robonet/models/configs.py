@@ -26,6 +26,11 @@ class PredictorConfig:
     bilinear warp only sees an error gradient within a pixel of an edge, while the arm moves
     about 5 px a step at 48x64, and any stray flow on the textured table costs loss. Coarse
     levels make the flow coherent over the moving part (docs/models.md, "Learning motion").
+    ``static_source`` adds the previous frame unwarped as a source of its own (the
+    "background" of Finn et al.'s CDNA): the warped previous frame then need not serve the
+    static table too, so a coherent coarse flow can move the arm while the masks keep the
+    textured table where it was. Both start at the same mask logit; with zero flow they are
+    the same image, so the untrained model still copies the last frame.
     ``action_scale`` divides each action dimension before it is tiled into the features
     (RoboNet's exploration std for x, y, z, yaw; later dimensions are left as they are), so
     the network sees actions of unit size rather than metres.
@@ -46,6 +51,7 @@ class PredictorConfig:
     head_channels: int = 8
     flow_scales: tuple[int, ...] = (2, 4, 8)
     action_scale: tuple[float, ...] = ACTION_STD
+    static_source: bool = True
 
     def __post_init__(self) -> None:
         if self.context_frames < 1:
@@ -64,12 +70,13 @@ class PredictorConfig:
 
     @property
     def num_sources(self) -> int:
-        """Candidate images the masks mix: previous frame, context frames, CDNA, generated."""
-        return 2 + (self.context_frames if self.warp_context else 0) + self.num_cdna
+        """Candidate images the masks mix: previous frame warped, context frames warped, the
+        previous frame unwarped, CDNA, generated."""
+        return 2 + (self.context_frames if self.warp_context else 0) + self.static_source + self.num_cdna
 
 
 # Fields added after the first checkpoints were written, with the values those had.
-LEGACY_DEFAULTS: dict[str, object] = {"flow_scales": (2,), "action_scale": ()}
+LEGACY_DEFAULTS: dict[str, object] = {"flow_scales": (2,), "action_scale": (), "static_source": False}
 
 _REGISTRY: dict[str, PredictorConfig] = {}
 

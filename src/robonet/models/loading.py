@@ -1,4 +1,4 @@
-"""Models from saved weights: a training checkpoint, or a checkpoint shipped in the package.
+"""Models from saved weights: the model part of a training checkpoint.
 
 A checkpoint holds ``model_kind`` ("video" or "inverse"; absent in the first ones, which
 are all video predictors), ``model_config`` (the config's fields) and ``model`` (the state
@@ -8,8 +8,6 @@ dict); training adds its own state beside them, which loading ignores.
 from __future__ import annotations
 
 import os
-from importlib import resources
-from pathlib import Path
 from typing import Any
 
 import torch
@@ -25,7 +23,6 @@ MODELS: dict[str, tuple[type[nn.Module], type]] = {
     "video": (VideoPredictor, PredictorConfig),
     "inverse": (InverseModel, InverseConfig),
 }
-_SHIPPED = "robonet.models.pretrained"
 
 
 def kind_of(model: nn.Module) -> str:
@@ -68,21 +65,3 @@ def load_model(path: str | os.PathLike) -> tuple[VideoPredictor | InverseModel, 
     """The model of a checkpoint with its weights, in eval mode, and the checkpoint itself."""
     state = read_state(path)
     return from_state(state), state
-
-
-def pretrained_names() -> list[str]:
-    """Names of the checkpoints shipped in the package."""
-    return sorted(p.name.removesuffix(".pt") for p in resources.files(_SHIPPED).iterdir() if p.name.endswith(".pt"))
-
-
-def pretrained_path(name: str) -> Path:
-    """Where the shipped checkpoint ``name`` lives (it may not exist yet)."""
-    return Path(str(resources.files(_SHIPPED).joinpath(f"{name}.pt")))
-
-
-def pretrained(name: str) -> VideoPredictor | InverseModel:
-    """A model shipped with the package, by name (e.g. ``"push-base"``); nothing is downloaded."""
-    path = pretrained_path(name)
-    if not path.exists():
-        raise ModelError(f"no pretrained model {name!r} (shipped: {', '.join(pretrained_names()) or 'none'})")
-    return from_state(read_state(path))

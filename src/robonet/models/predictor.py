@@ -4,10 +4,10 @@ Per step the network reads one frame with the action (and optionally the state) 
 every encoder level, runs an encoder-decoder of strided convolutions and ConvLSTMs with skip
 connections, and emits one flow field per warped source, summed coarse to fine over the
 levels of ``flow_scales`` (1/8, 1/4 and 1/2 by default); at full resolution it emits
-generated pixels and compositing masks. The next frame is the masked sum
-of the previous frame warped, each context frame warped, optional CDNA transforms of the
-previous frame, and the generated pixels. Designated-pixel maps go through the same warps,
-kernels and masks (with nothing in the generated slot) and are renormalised.
+generated pixels and compositing masks. The next frame is the masked sum of the previous
+frame warped, each context frame warped, the previous frame as it was, optional CDNA
+transforms of the previous frame, and the generated pixels. Designated-pixel maps go through
+the same warps, kernels and masks (with nothing in the generated slot) and are renormalised.
 """
 
 from __future__ import annotations
@@ -93,6 +93,8 @@ class VideoPredictor(nn.Module):
         )
         with torch.no_grad():
             self.pixel_head.bias[config.image_channels].fill_(_PREVIOUS_FRAME_LOGIT)
+            if config.static_source:  # the unwarped previous frame, right after the warped sources
+                self.pixel_head.bias[config.image_channels + self.num_flows].fill_(_PREVIOUS_FRAME_LOGIT)
         self.cdna_head = (
             nn.Linear(chans[-1], config.num_cdna * config.cdna_kernel_size**2)
             if config.num_cdna else None
@@ -382,6 +384,9 @@ class VideoPredictor(nn.Module):
         # Compositing is linear: mixing each group of candidates separately saves
         # concatenating full-size copies of all of them.
         out = composite(warped.unflatten(0, (b, f)), tf.masks[:, :f])
+        if self.config.static_source:
+            out = torch.addcmul(out, previous.to(out.dtype), tf.masks[:, f : f + 1])
+            f += 1
         if tf.kernels is not None:
             out = out + composite(apply_cdna(previous, tf.kernels), tf.masks[:, f:-1])
         return torch.addcmul(out, generated.to(out.dtype), tf.masks[:, -1:])

@@ -13,7 +13,7 @@ from robonet.atomic import atomic_path
 from robonet.models.loading import MODELS, kind, kind_of, load_model, model_config, read_state
 from robonet.train.config import TrainConfig
 
-__all__ = ["MODELS", "export_weights", "kind", "load", "load_model", "model_config", "save"]
+__all__ = ["MODELS", "kind", "load", "load_model", "model_config", "save"]
 
 
 def save(path: str | os.PathLike, model: torch.nn.Module, train_config: TrainConfig, step: int,
@@ -37,14 +37,3 @@ def save(path: str | os.PathLike, model: torch.nn.Module, train_config: TrainCon
 def load(path: str | os.PathLike) -> dict[str, Any]:
     """The checkpoint's contents; ``load_model`` builds the model from it."""
     return read_state(path)
-
-
-def export_weights(ckpt: str | os.PathLike, path: str | os.PathLike) -> Path:
-    """Write ``ckpt``'s model alone (kind, config, weights, the run's config; no optimiser
-    state) to ``path``: what a shipped checkpoint holds."""
-    state = read_state(ckpt)
-    slim = {k: state[k] for k in ("model_kind", "model_config", "model", "train_config", "step") if k in state}
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        torch.save(slim, tmp)
-    return path
