@@ -31,7 +31,7 @@ from robonet.catalog import Catalog
 from robonet.control.push_data import collect_push_data
 from robonet.data import FrameCache
 from robonet.sim import collect_dataset
-from robonet.train import train
+from robonet.train import TrainConfig, train
 from robonet.train.evaluate import evaluate
 from robonet.train.recipes import PUSH_RECIPE
 
@@ -51,6 +51,7 @@ def main() -> None:
     parser.add_argument("--per-robot", type=int, default=400)
     parser.add_argument("--mixed-lab", type=int, default=0, help="also score on this many mixed-lab trajectories")
     parser.add_argument("--out", default=str(Path(tempfile.gettempdir()) / "robonet-bench-train"))
+    parser.add_argument("--eval-only", action="store_true", help="score the run's last checkpoint as it stands")
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
                         help="torch threads (1 leaves a core to other work: two OpenMP teams on shared cores "
                              "slowed each other down 5-10x here)")
@@ -65,7 +66,13 @@ def main() -> None:
     FrameCache.build(cat, PUSH_RECIPE.img_size)
     cfg = dataclasses.replace(PUSH_RECIPE, data=str(data), out=str(out / "push-base"), budget_minutes=args.minutes)
     t1 = time.time()
-    ckpt = train(cfg)  # resumes from out/push-base/last.pt when it is there
+    if args.eval_only:
+        ckpt = Path(cfg.out) / "last.pt"
+        if not ckpt.exists():
+            raise SystemExit(f"{ckpt}: no run to score")
+        cfg = TrainConfig.from_dict(torch.load(ckpt, weights_only=False, map_location="cpu")["train_config"])
+    else:
+        ckpt = train(cfg)  # resumes from out/push-base/last.pt when it is there
     session_s = time.time() - t1
     state = torch.load(ckpt, weights_only=False, map_location="cpu")
     done, spent = int(state["step"]), float(state["extra"].get("seconds", 0.0))
@@ -75,7 +82,7 @@ def main() -> None:
              per["copy_last_ssim"][t - 1]] for t in (1, 5, 10)]
     summary = {**scores(result), "train_steps": done, "train_minutes": spent / 60, "trajectories": len(cat),
                "test_clips": result["clips"]}
-    detail = {"collect_s": collect_s, "this_session_train_s": session_s, "train_config": cfg.to_dict(),
+    detail = {"model_config": state["model_config"], "collect_s": collect_s, "this_session_train_s": session_s, "train_config": cfg.to_dict(),
               "evaluation": result}
     if args.mixed_lab:
         mixed = out / f"mixed-lab-{args.mixed_lab}"
@@ -90,7 +97,9 @@ def main() -> None:
     table = markdown_table(["data", "predicted step", "PSNR model", "PSNR copy-last", "SSIM model",
                             "SSIM copy-last"], rows)
     print(table)
-    notes = (f"`base` with coarse-to-fine flow trained for {spent / 60:.1f} minutes ({done} steps of batch "
+    notes = (("Scored as the run stood (--eval-only). " if args.eval_only else "") +
+             f"`base` (flow from 1/{max(state['model_config']['flow_scales'])} up, unwarped source "
+             f"{'on' if state['model_config'].get('static_source') else 'off'}) trained for {spent / 60:.1f} minutes ({done} steps of batch "
              f"{cfg.batch_size}, {cfg.loss}, precision {cfg.precision}) on {len(cat)} pushing trajectories (six "
              f"robots, task cameras, 96x128 cached at 48x64); evaluated closed loop on the {result['clips']} clips "
              "of the held-out test split" + (f" and on {args.mixed_lab} mixed-lab trajectories" if args.mixed_lab
