@@ -82,7 +82,8 @@ def main() -> None:
              per["copy_last_ssim"][t - 1]] for t in (1, 5, 10)]
     summary = {**scores(result), "train_steps": done, "train_minutes": spent / 60, "trajectories": len(cat),
                "test_clips": result["clips"]}
-    detail = {"model_config": state["model_config"], "collect_s": collect_s, "this_session_train_s": session_s, "train_config": cfg.to_dict(),
+    detail = {"model_config": state["model_config"],
+              "collect_s": collect_s, "this_session_train_s": session_s, "train_config": cfg.to_dict(),
               "evaluation": result}
     if args.mixed_lab:
         mixed = out / f"mixed-lab-{args.mixed_lab}"
@@ -99,7 +100,8 @@ def main() -> None:
     print(table)
     notes = (("Scored as the run stood (--eval-only). " if args.eval_only else "") +
              f"`base` (flow from 1/{max(state['model_config']['flow_scales'])} up, unwarped source "
-             f"{'on' if state['model_config'].get('static_source') else 'off'}) trained for {spent / 60:.1f} minutes ({done} steps of batch "
+             f"{'on' if state['model_config'].get('static_source') else 'off'}) trained for {spent / 60:.1f} "
+             f"minutes ({done} steps of batch "
              f"{cfg.batch_size}, {cfg.loss}, precision {cfg.precision}) on {len(cat)} pushing trajectories (six "
              f"robots, task cameras, 96x128 cached at 48x64); evaluated closed loop on the {result['clips']} clips "
              "of the held-out test split" + (f" and on {args.mixed_lab} mixed-lab trajectories" if args.mixed_lab
