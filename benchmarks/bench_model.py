@@ -226,11 +226,6 @@ def main(argv: list[str] | None = None) -> int:
                  "train_clip": TRAIN_T, "image": [H, W]},
         "configs": configs,
     }
-    # bench_train.py owns the held-out PSNR gain; keep it across reruns of this script.
-    if args.out.exists():
-        previous = json.loads(args.out.read_text())["summary"]
-        if "psnr_gain_step10_db" in previous:
-            summary["psnr_gain_step10_db"] = previous["psnr_gain_step10_db"]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
     print(f"\nwrote {args.out}")
