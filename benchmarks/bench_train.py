@@ -1,6 +1,8 @@
 """Train the pushing video model with the recipe of ``robonet.train.recipes`` and score it.
 
 Run: python benchmarks/bench_train.py [--minutes 60] [--per-robot 400] [--out DIR]
+     python benchmarks/bench_train.py --robots sawyer,panda,widowx --per-robot 200 --cameras sim055 --model tiny
+         (the one-camera experiment of docs/models.md)
 
 1. Collects pushing-rich exploration in the pushing tasks' own scenes (six robots, the task
    cameras, data seeds never used by a benchmark task; ``robonet.control.push_data``).
@@ -52,19 +54,27 @@ def main() -> None:
     parser.add_argument("--mixed-lab", type=int, default=0, help="also score on this many mixed-lab trajectories")
     parser.add_argument("--out", default=str(Path(tempfile.gettempdir()) / "robonet-bench-train"))
     parser.add_argument("--eval-only", action="store_true", help="score the run's last checkpoint as it stands")
+    parser.add_argument("--robots", default=",".join(ROBOTS))
+    parser.add_argument("--cameras", default="", help="named cameras instead of the tasks' own (e.g. sim055)")
+    parser.add_argument("--model", default=PUSH_RECIPE.model)
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
                         help="torch threads (1 leaves a core to other work: two OpenMP teams on shared cores "
                              "slowed each other down 5-10x here)")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     out = Path(args.out)
-    data = out / f"push-data-{args.per_robot}"
+    robots = tuple(args.robots.split(","))
+    cameras = tuple(c for c in args.cameras.split(",") if c)
+    tag = f"{'-'.join(robots) if robots != ROBOTS else 'all'}{'-' + '-'.join(cameras) if cameras else ''}"
+    data = out / (f"push-data-{args.per_robot}" if tag == "all" else f"push-data-{args.per_robot}-{tag}")
     t0 = time.time()
-    collect_push_data(data, ROBOTS, args.per_robot, progress=True)
+    collect_push_data(data, robots, args.per_robot, progress=True, cameras=cameras)
     collect_s = time.time() - t0
     cat = Catalog.build(data)
     FrameCache.build(cat, PUSH_RECIPE.img_size)
-    cfg = dataclasses.replace(PUSH_RECIPE, data=str(data), out=str(out / "push-base"), budget_minutes=args.minutes)
+    run = f"push-{args.model}" + ("" if tag == "all" else f"-{tag}")
+    cfg = dataclasses.replace(PUSH_RECIPE, data=str(data), out=str(out / run), model=args.model,
+                              budget_minutes=args.minutes)
     t1 = time.time()
     if args.eval_only:
         ckpt = Path(cfg.out) / "last.pt"
@@ -72,7 +82,7 @@ def main() -> None:
             raise SystemExit(f"{ckpt}: no run to score")
         cfg = TrainConfig.from_dict(torch.load(ckpt, weights_only=False, map_location="cpu")["train_config"])
     else:
-        ckpt = train(cfg)  # resumes from out/push-base/last.pt when it is there
+        ckpt = train(cfg)  # resumes from its last.pt when it is there
     session_s = time.time() - t1
     state = torch.load(ckpt, weights_only=False, map_location="cpu")
     done, spent = int(state["step"]), float(state["extra"].get("seconds", 0.0))
@@ -99,11 +109,12 @@ def main() -> None:
                             "SSIM copy-last"], rows)
     print(table)
     notes = (("Scored as the run stood (--eval-only). " if args.eval_only else "") +
-             f"`base` (flow from 1/{max(state['model_config']['flow_scales'])} up, unwarped source "
+             f"`{cfg.model}` (flow from 1/{max(state['model_config']['flow_scales'])} up, unwarped source "
              f"{'on' if state['model_config'].get('static_source') else 'off'}) trained for {spent / 60:.1f} "
              f"minutes ({done} steps of batch "
-             f"{cfg.batch_size}, {cfg.loss}, precision {cfg.precision}) on {len(cat)} pushing trajectories (six "
-             f"robots, task cameras, 96x128 cached at 48x64); evaluated closed loop on the {result['clips']} clips "
+             f"{cfg.batch_size}, {cfg.loss}, precision {cfg.precision}) on {len(cat)} pushing trajectories "
+             f"({', '.join(robots)}; {'cameras ' + ', '.join(cameras) if cameras else 'the tasks cameras'}; "
+             f"96x128 cached at 48x64); evaluated closed loop on the {result['clips']} clips "
              "of the held-out test split" + (f" and on {args.mixed_lab} mixed-lab trajectories" if args.mixed_lab
                                              else "") + ".")
     detail["command"] = "python " + " ".join(["benchmarks/bench_train.py", *sys.argv[1:]])

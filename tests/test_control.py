@@ -121,3 +121,6 @@ def test_push_data_is_recorded_from_task_starts_and_resumes(tmp_path):
     assert collect_push_data(tmp_path, ["panda"], 3, steps=6, workers=1, progress=False) == paths
     assert [os.stat(p).st_mtime_ns for p in paths] == stamps  # kept, not rewritten
     assert max(moved) > 0.005, moved  # pushes reach the object
+    fixed = collect_push_data(tmp_path / "one-camera", ["panda"], 2, steps=2, workers=1, progress=False,
+                              cameras=("sim055",))
+    assert [read(p).metadata["camera_configuration"] for p in fixed] == ["sim055", "sim055"]

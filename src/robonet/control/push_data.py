@@ -78,6 +78,7 @@ class _Job:
     path: str
     steps: int
     push_p: float
+    camera: str | None
 
 
 _scenes: dict = {}  # robot -> compiled scene, per worker process
@@ -90,7 +91,7 @@ def _record(job: _Job) -> float:
 
     if job.task.robot not in _scenes:
         _scenes[job.task.robot] = build_scene(robot_spec(job.task.robot))
-    scene = PushScene(job.task, scene=_scenes[job.task.robot])
+    scene = PushScene(job.task, scene=_scenes[job.task.robot], camera=job.camera)
     start = scene.object_position()
     try:
         policy = PushExploration(scene, push_p=job.push_p)
@@ -105,16 +106,18 @@ def _record(job: _Job) -> float:
 
 def collect_push_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_robot: int, seed: int = DATA_SEED,
                       steps: int = 30, push_p: float = 0.8, workers: int | None = None,
-                      progress: bool = True) -> list[str]:
+                      progress: bool = True, cameras: Sequence[str] = ()) -> list[str]:
     """Write ``n_per_robot`` pushing trajectories per robot as ``<out_dir>/push_<robot>_traj<i>.hdf5``
-    and say how often the object was moved.
+    and say how often the object was moved. ``cameras``: named cameras taken in turn instead of
+    each task's own (one camera makes the image motion of an action the same in every file).
 
     Files already there are kept (a rerun resumes); the same arguments give the same files
     whatever the worker count.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    jobs = [_Job(PushTask(robot, i, seed), str(out / f"push_{robot}_traj{i:05d}.hdf5"), steps, push_p)
+    jobs = [_Job(PushTask(robot, i, seed), str(out / f"push_{robot}_traj{i:05d}.hdf5"), steps, push_p,
+                 cameras[i % len(cameras)] if cameras else None)
             for robot in robots for i in range(n_per_robot)]
     todo = [job for job in jobs if not os.path.exists(job.path)]
     moved = np.array(list(map_progress(_record, todo, workers=workers or 2, desc="push data", unit="traj",

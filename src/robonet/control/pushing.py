@@ -67,11 +67,13 @@ class PushScene:
     """
 
     def __init__(self, task: PushTask, image_size: tuple[int, int] = (96, 128),
-                 plan_size: tuple[int, int] = (48, 64), scene: Scene | None = None):
-        """``scene``: the robot's compiled MuJoCo scene, to reuse one across many tasks."""
+                 plan_size: tuple[int, int] = (48, 64), scene: Scene | None = None, camera: str | None = None):
+        """``scene``: the robot's compiled MuJoCo scene, to reuse one across many tasks;
+        ``camera``: a named camera instead of the task's own (the rest of the task is unchanged)."""
         self.task, self.image_size, self.plan_size = task, tuple(image_size), tuple(plan_size)
         rng = task.rng()
-        camera = task_camera(rng)
+        drawn = task_camera(rng)  # drawn even when overridden: the goal and start stay the task's
+        camera = camera or drawn
         self.robot = SimRobot(SimConfig(robot=task.robot, image_size=self.image_size,
                                         randomization=SceneRandomization(n_objects=(1, 1), cameras=(camera,))),
                               scene=scene)
