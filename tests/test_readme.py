@@ -9,12 +9,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_readme_python_examples_run(monkeypatch):
+def test_readme_python_examples_run(monkeypatch, tmp_path):
     monkeypatch.chdir(ROOT)
-    blocks = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
+    # The examples write under /tmp; here under the test's own folder, so that a user who
+    # runs them after `make test` finds no leftovers (a finished run would "resume").
+    text = (ROOT / "README.md").read_text().replace('"/tmp/', f'"{tmp_path}/')
+    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
     assert len(blocks) >= 3
     namespace: dict = {}
     for block in blocks:
         exec(compile(block, "README.md", "exec"), namespace)  # noqa: S102 - the README is ours
     assert namespace["batch"]["images"].shape[1:] == (15, 1, 3, 48, 64)
-    assert os.path.exists("/tmp/kuka_exact.hdf5")
+    assert os.path.exists(tmp_path / "kuka_exact.hdf5")
