@@ -40,10 +40,11 @@ def machine() -> dict:
         lines = Path("/proc/cpuinfo").read_text().splitlines()
         cpu = next(line.split(":", 1)[1].strip() for line in lines if line.startswith("model name"))
         flags = next(line.split(":", 1)[1].split() for line in lines if line.startswith("flags"))
+    from robonet.models.precision import cpu_bf16_flags
+
     # What bf16 costs depends on these (AMX ~3x fp32, AVX-512 BF16 ~2x, neither: 0.5x).
-    bf16 = [f for f in ("amx_bf16", "avx512_bf16") if f in flags]
     return {"cpu": cpu or platform.processor(), "cores": os.cpu_count(), "python": sys.version.split()[0],
-            "platform": platform.platform(), "bf16_flags": bf16, "avx512f": "avx512f" in flags}
+            "platform": platform.platform(), "bf16_flags": list(cpu_bf16_flags()), "avx512f": "avx512f" in flags}
 
 
 def git_commit() -> str:

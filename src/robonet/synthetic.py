@@ -58,17 +58,13 @@ def _radius(ee: np.ndarray) -> float:
 def _render(ee: np.ndarray, objects: np.ndarray, colours: np.ndarray, table: np.ndarray,
             cam_shift: np.ndarray, h: int, w: int) -> np.ndarray:
     ys, xs = np.mgrid[0:h, 0:w]
-
-    def to_px(p: np.ndarray) -> tuple[float, float]:
-        return _pixel(p, cam_shift, h, w)
-
     image = np.broadcast_to(table, (h, w, 3)).astype(np.float32).copy()
     image += 12 * np.sin(xs / 7.0)[..., None]  # table texture, so motion is visible everywhere
     for obj, colour in zip(objects, colours, strict=True):
-        v, u = to_px(obj)
+        v, u = _pixel(obj, cam_shift, h, w)
         half = 0.035 / (HIGH[0] - LOW[0]) * h
         image[(np.abs(ys - v) < half) & (np.abs(xs - u) < half)] = colour
-    v, u = to_px(ee)
+    v, u = _pixel(ee, cam_shift, h, w)
     image[(ys - v) ** 2 + (xs - u) ** 2 < _radius(ee) ** 2] = (40, 40, 40)
     return np.clip(image, 0, 255).astype(np.uint8)
 

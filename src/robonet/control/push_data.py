@@ -14,7 +14,6 @@ would); what is stored is the ordinary RoboNet trajectory.
 from __future__ import annotations
 
 import os
-import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -95,9 +94,8 @@ def _record(job: _Job) -> float:
     start = scene.object_position()
     try:
         policy = PushExploration(scene, push_p=job.push_p)
-        # Its own stream: the scene's (task.rng()) chose the camera and the start.
-        rng = np.random.default_rng([job.task.seed, zlib.crc32(job.task.robot.encode()), job.task.index, 1])
-        traj = record(scene.robot, policy, rng, RecordConfig(job.steps), reset_robot=False)
+        # A stream of its own: the task's chose the camera and the start.
+        traj = record(scene.robot, policy, job.task.rng(1), RecordConfig(job.steps), reset_robot=False)
         write(traj, job.path)
         return float(np.linalg.norm(scene.object_position()[:2] - start[:2]))
     finally:
@@ -120,7 +118,7 @@ def collect_push_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_r
                  cameras[i % len(cameras)] if cameras else None)
             for robot in robots for i in range(n_per_robot)]
     todo = [job for job in jobs if not os.path.exists(job.path)]
-    moved = np.array(list(map_progress(_record, todo, workers=workers or 2, desc="push data", unit="traj",
+    moved = np.array(list(map_progress(_record, todo, workers=workers, desc="push data", unit="traj",
                                        progress=progress, min_items=2)))
     if len(moved) and progress:
         print(f"objects moved in {np.mean(moved > 0.01):.0%} of {len(moved)} new trajectories "

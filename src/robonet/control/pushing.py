@@ -46,8 +46,10 @@ class PushTask:
     def name(self) -> str:
         return f"{self.robot}-{self.index:02d}"
 
-    def rng(self) -> np.random.Generator:
-        return np.random.default_rng([self.seed, zlib.crc32(self.robot.encode()), self.index])
+    def rng(self, *stream: int) -> np.random.Generator:
+        """The task's random stream (scene, camera, goal, start); ``stream`` numbers others
+        derived from the same task, independent of it."""
+        return np.random.default_rng([self.seed, zlib.crc32(self.robot.encode()), self.index, *stream])
 
 
 def push_tasks(robots: Sequence[str], per_robot: int, seed: int = 0, **kwargs: float) -> list[PushTask]:
