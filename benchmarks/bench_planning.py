@@ -89,6 +89,8 @@ def main() -> None:
     parser.add_argument("--oracle-samples", type=int, default=60)
     parser.add_argument("--learned-samples", type=int, default=60)
     parser.add_argument("--horizon", type=int, default=8)
+    parser.add_argument("--camera", default=None, help="one named camera for every task (e.g. sim055), "
+                        "as the model's training data was filmed; default: each task's own")
     parser.add_argument("--skip-timing", action="store_true")
     parser.add_argument("--reuse-baselines", action="store_true",
                         help="run the learned planner only; take random and oracle from the last planning.json, "
@@ -127,11 +129,12 @@ def main() -> None:
     out = Path(tempfile.gettempdir()) / "robonet-bench-control"
     cfg = ControlBenchConfig(robots=tuple(args.robots.split(",")), per_robot=args.tasks, steps=args.steps,
                              ckpt=args.ckpt, oracle=push_planner(args.oracle_samples, args.horizon),
-                             learned=push_planner(args.learned_samples, args.horizon), out=str(out))
+                             learned=push_planner(args.learned_samples, args.horizon), camera=args.camera,
+                             out=str(out))
     previous = json.loads((RESULTS / "planning.json").read_text())["detail"]["control"] if args.reuse_baselines \
         else None
     if previous is not None:
-        same = ("robots", "per_robot", "seed", "steps", "oracle", "goal_distance", "radius")
+        same = ("robots", "per_robot", "seed", "steps", "oracle", "goal_distance", "radius", "camera")
         mismatch = [k for k in same if json.loads(json.dumps(dataclasses.asdict(cfg)[k])) != previous["config"][k]]
         if mismatch:
             raise SystemExit(f"--reuse-baselines: the last run differs in {', '.join(mismatch)}; run them all")
@@ -172,7 +175,8 @@ def main() -> None:
               {p: [report["per_robot"][p][r]["success"] for r in cfg.robots] + [policies[p]["success"]]
                for p in cfg.policies}, "success rate")
     gif_list = " ".join(f"[{p} {r}](control/{p}_{r}-00.gif)" for r in cfg.robots for p in cfg.policies)
-    notes = (f"Tasks: one object per scene, a goal {cfg.goal_distance * 100:.0f} cm away, success within "
+    filmed = f"camera {cfg.camera} for every task" if cfg.camera else "each task's own camera"
+    notes = (f"Tasks ({filmed}): one object per scene, a goal {cfg.goal_distance * 100:.0f} cm away, success within "
              f"{cfg.radius * 100:.0f} cm after {cfg.steps} actions; the tool starts 8 cm beside the object, low "
              f"over the table. Planners: CEM over (dx, dy, dz), horizon {args.horizon}, 3 iterations, "
              f"{args.oracle_samples} samples for the oracle (physics rollouts, nothing rendered) and "

@@ -68,10 +68,12 @@ def main() -> None:
     parser.add_argument("--robots", default="sawyer,panda,widowx")
     parser.add_argument("--tasks", type=int, default=5, help="per robot")
     parser.add_argument("--steps", type=int, default=8)
+    parser.add_argument("--camera", default=None, help="one named camera for every task; default: each task's own")
     args = parser.parse_args()
     torch.set_num_threads(os.cpu_count() or 1)
     predictor = load_predictor(args.ckpt)
-    rows = [replay(task, predictor, args.steps) for task in push_tasks(args.robots.split(","), args.tasks)]
+    tasks = push_tasks(args.robots.split(","), args.tasks, camera=args.camera)
+    rows = [replay(task, predictor, args.steps) for task in tasks]
     keys = [k for k in rows[0] if k != "task"]
     mean = {k: float(np.mean([r[k] for r in rows])) for k in keys}
     # 1.0 is what a model that moves nothing scores; 0 is perfect transport.
@@ -81,7 +83,9 @@ def main() -> None:
     table = markdown_table(["task", *keys], [[r["task"], *(r[k] for k in keys)] for r in rows]
                            + [["mean", *(summary[f"mean_{k}"] for k in keys)]])
     print(table)
-    notes = (f"Model: {args.ckpt}. Pixels at the model's 48x64 frames, after {args.steps} oracle-planned pushing "
+    filmed = f"camera {args.camera}" if args.camera else "each task its own camera"
+    notes = (f"Model: {args.ckpt}; {filmed}. Pixels at the model's 48x64 frames, after {args.steps} oracle-planned "
+             "pushing "
              "actions replayed open-loop; *_true_px is how far the point really moved, *_model_px how far the "
              "model's transported map moved it, *_error_px the distance between the two; the error ratios are "
              "mean error over mean true displacement (1.0 for a model that moves nothing).")

@@ -176,7 +176,8 @@ def test_cost_figures_are_counted():
 def test_model_info_cli(capsys):
     assert main(["model", "info", "tiny"]) == 0
     out = capsys.readouterr().out
-    assert "parameters:       79,262" in out  # 77,458 + two coarse flow heads of 870 + a static-source mask (64)
+    # 77,458 + two coarse flow heads of 870 + a static-source mask (64) + per-action flows (4 x 2178)
+    assert "parameters:       87,974" in out
     assert "MACs/frame:" in out
     assert main(["model", "info", "huge"]) == 2
     assert "unknown model config" in capsys.readouterr().err
@@ -258,13 +259,34 @@ def test_coarse_flow_moves_content_coherently():
     model = build(get_config("tiny").replace(name="coarse8", flow_scales=(8,))).eval()
     with torch.no_grad():
         # -0.25 px at 1/8 resolution is 2 px to the right at full size
-        model.flow_heads[0].bias.copy_(torch.tensor([-0.25, 0.0] * model.num_flows))
+        model.flow_heads[0].bias.zero_()
+        model.flow_heads[0].bias[: 2 * model.num_flows].copy_(torch.tensor([-0.25, 0.0] * model.num_flows))
         model.pixel_head.bias[3:].copy_(torch.tensor([30.0] + [0.0] * (model.config.num_sources - 1)))
     frames = torch.zeros(1, 2, 3, H, W)
     frames[..., 6:10, 8:12] = 1.0
     out = model.predict(frames, torch.zeros(1, 1, 4), torch.zeros(1, 1, 4)).frames[0, 0]
     expected = torch.zeros(3, H, W)
     expected[:, 6:10, 10:14] = 1.0
+    assert torch.allclose(out, expected, atol=1e-3)
+
+
+@pytest.mark.parametrize("dx_units", [1, 2])
+def test_action_flow_is_linear_in_the_action(dx_units):
+    """A head's per-action flows are weighted by the scaled action: with -1/8 px per unit of
+    dx at 1/8 resolution (1 px at full size), a push of k exploration stds moves content k px."""
+    torch.manual_seed(0)
+    model = build(get_config("tiny").replace(name="coarse8", flow_scales=(8,))).eval()
+    f = model.num_flows
+    with torch.no_grad():
+        model.flow_heads[0].bias.zero_()
+        model.flow_heads[0].bias[2 * f : 4 * f : 2] = -0.125  # term 1 (dx), x components
+        model.pixel_head.bias[3:].copy_(torch.tensor([30.0] + [0.0] * (model.config.num_sources - 1)))
+    frames = torch.zeros(1, 2, 3, H, W)
+    frames[..., 6:10, 8:12] = 1.0
+    action = torch.tensor([[[0.035 * dx_units, 0.0, 0.0, 0.0]]])
+    out = model.predict(frames, torch.zeros(1, 1, 4), action).frames[0, 0]
+    expected = torch.zeros(3, H, W)
+    expected[:, 6:10, 8 + dx_units : 12 + dx_units] = 1.0
     assert torch.allclose(out, expected, atol=1e-3)
 
 

@@ -49,6 +49,7 @@ class ControlBenchConfig:
     precision: str = "auto"
     goal_distance: float = 0.12
     radius: float = 0.05
+    camera: str | None = None  # one named camera for every task instead of each task's own
     workers: int = 2
     out: str = "bench_control"
 
@@ -59,7 +60,7 @@ class ControlBenchConfig:
 
     def tasks(self) -> list[PushTask]:
         return push_tasks(self.robots, self.per_robot, self.seed, goal_distance=self.goal_distance,
-                          radius=self.radius)
+                          radius=self.radius, camera=self.camera)
 
 
 @dataclass(frozen=True)

@@ -77,7 +77,6 @@ class _Job:
     path: str
     steps: int
     push_p: float
-    camera: str | None
 
 
 _scenes: dict = {}  # robot -> compiled scene, per worker process
@@ -90,7 +89,7 @@ def _record(job: _Job) -> float:
 
     if job.task.robot not in _scenes:
         _scenes[job.task.robot] = build_scene(robot_spec(job.task.robot))
-    scene = PushScene(job.task, scene=_scenes[job.task.robot], camera=job.camera)
+    scene = PushScene(job.task, scene=_scenes[job.task.robot])
     start = scene.object_position()
     try:
         policy = PushExploration(scene, push_p=job.push_p)
@@ -114,8 +113,8 @@ def collect_push_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_r
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    jobs = [_Job(PushTask(robot, i, seed), str(out / f"push_{robot}_traj{i:05d}.hdf5"), steps, push_p,
-                 cameras[i % len(cameras)] if cameras else None)
+    jobs = [_Job(PushTask(robot, i, seed, camera=cameras[i % len(cameras)] if cameras else None),
+                 str(out / f"push_{robot}_traj{i:05d}.hdf5"), steps, push_p)
             for robot in robots for i in range(n_per_robot)]
     todo = [job for job in jobs if not os.path.exists(job.path)]
     moved = np.array(list(map_progress(_record, todo, workers=workers, desc="push data", unit="traj",

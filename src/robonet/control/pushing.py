@@ -41,6 +41,7 @@ class PushTask:
     seed: int = 0
     goal_distance: float = 0.12
     radius: float = 0.05
+    camera: str | None = None  # a named camera instead of the one drawn for the task
 
     @property
     def name(self) -> str:
@@ -52,7 +53,7 @@ class PushTask:
         return np.random.default_rng([self.seed, zlib.crc32(self.robot.encode()), self.index, *stream])
 
 
-def push_tasks(robots: Sequence[str], per_robot: int, seed: int = 0, **kwargs: float) -> list[PushTask]:
+def push_tasks(robots: Sequence[str], per_robot: int, seed: int = 0, **kwargs: float | str | None) -> list[PushTask]:
     return [PushTask(robot, i, seed, **kwargs) for robot in robots for i in range(per_robot)]
 
 
@@ -69,13 +70,14 @@ class PushScene:
     """
 
     def __init__(self, task: PushTask, image_size: tuple[int, int] = (96, 128),
-                 plan_size: tuple[int, int] = (48, 64), scene: Scene | None = None, camera: str | None = None):
-        """``scene``: the robot's compiled MuJoCo scene, to reuse one across many tasks;
-        ``camera``: a named camera instead of the task's own (the rest of the task is unchanged)."""
+                 plan_size: tuple[int, int] = (48, 64), scene: Scene | None = None):
+        """``scene``: the robot's compiled MuJoCo scene, to reuse one across many tasks."""
         self.task, self.image_size, self.plan_size = task, tuple(image_size), tuple(plan_size)
         rng = task.rng()
         drawn = task_camera(rng)  # drawn even when overridden: the goal and start stay the task's
-        camera = camera or drawn
+        camera = task.camera or drawn
+        if camera not in NAMED_CAMERAS:
+            raise ValueError(f"{task.name}: unknown camera {camera!r} (see robonet.sim.cameras.NAMED_CAMERAS)")
         self.robot = SimRobot(SimConfig(robot=task.robot, image_size=self.image_size,
                                         randomization=SceneRandomization(n_objects=(1, 1), cameras=(camera,))),
                               scene=scene)

@@ -12,7 +12,8 @@ class LoaderConfig:
     Defaults follow the original RoboNet loader: 48x64 images, 4-D actions, 5-D states.
     ``cams=None`` picks one random camera per sample, as the original did; a list loads
     those cameras in that order. Zero padding is allowed by default, truncation is not
-    (it drops information, so it must be asked for).
+    (it drops information, so it must be asked for). ``tracks`` adds the tool's and the
+    objects' pixel tracks where files carry them (:mod:`robonet.data.tracks`).
     """
 
     load_T: int = 15
@@ -28,6 +29,7 @@ class LoaderConfig:
     normalize: bool = False
     color_augment: float = 0.0
     image_dtype: str = "uint8"
+    tracks: bool = False
     seed: int = 0
 
     def __post_init__(self) -> None:

@@ -4,13 +4,17 @@ Each item is a dict:
 
 - ``images``: (load_T, ncams, 3, H, W), uint8 (or float32 in [0, 1]), RGB;
 - ``actions``: (load_T - 1, target_adim) float32; ``states``: (load_T, target_sdim) float32;
-- ``file`` (catalog key), ``robot``, ``start`` (first frame), ``cams`` (camera indices).
+- ``file`` (catalog key), ``robot``, ``start`` (first frame), ``cams`` (camera indices);
+- with ``config.tracks``: ``tracks`` (load_T, ncams, POINTS, 2) float32 pixel (row, col) at
+  ``img_size`` of the tool and the objects, and ``track_valid`` (load_T, ncams, POINTS) bool
+  (all false for a file without annotations).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import warnings
 from collections import OrderedDict
 from typing import Any
 
@@ -25,6 +29,7 @@ from robonet.data.adapt import fit_actions, fit_states, usable_length
 from robonet.data.augment import color_jitter
 from robonet.data.cache import FrameCache
 from robonet.data.config import LoaderConfig
+from robonet.data.tracks import POINTS, pixel_tracks
 from robonet.format.exceptions import FormatError
 from robonet.format.hdf5 import TrajectoryFile
 
@@ -58,6 +63,7 @@ class RoboNetDataset(Dataset):
         self.epoch = 0
         self._open: OrderedDict[str, TrajectoryFile] = OrderedDict()
         self._fitted: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._tracks: dict[int, tuple[np.ndarray, np.ndarray] | None] = {}
         self._pid = os.getpid()
         self.stats = load_or_compute_stats(self) if self.config.normalize else None
 
@@ -109,6 +115,18 @@ class RoboNetDataset(Dataset):
         states, actions = cached[0].astype(np.float64), cached[1].astype(np.float64)
         return fit_actions(actions, states, row, self.config, row["path"]), fit_states(states, self.config, row["path"])
 
+    def tracks(self, index: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """Full-length ``(tracks, valid)`` of one file (:func:`~robonet.data.tracks.pixel_tracks`),
+        read once per process; None without annotations. Malformed ones are reported by name
+        and the file is trained on without them."""
+        if index not in self._tracks:
+            try:
+                self._tracks[index] = pixel_tracks(self._file(self.rows[index]["path"]), self.config.img_size)
+            except FormatError as exc:
+                warnings.warn(f"{exc}; its clips carry no tracks", stacklevel=2)
+                self._tracks[index] = None
+        return self._tracks[index]
+
     def __getitem__(self, key: int | tuple[int, int]) -> dict[str, Any]:
         """Item ``key``: an index (its clip drawn from the epoch), or ``(index, draw)`` as a
         keyed :class:`~robonet.data.sampler.BalancedSampler` yields (drawn from ``draw``)."""
@@ -129,7 +147,7 @@ class RoboNetDataset(Dataset):
         tensor = torch.from_numpy(np.ascontiguousarray(images.transpose(0, 1, 4, 2, 3)))
         if cfg.image_dtype == "float32":
             tensor = tensor.float().div_(255)
-        return {
+        item = {
             "images": tensor,
             "actions": torch.from_numpy(actions.astype(np.float32)),
             "states": torch.from_numpy(states.astype(np.float32)),
@@ -138,6 +156,15 @@ class RoboNetDataset(Dataset):
             "start": start,
             "cams": torch.tensor(cams),
         }
+        if cfg.tracks:
+            found = self.tracks(index)
+            if found is None:
+                item["tracks"] = torch.zeros(cfg.load_T, len(cams), POINTS, 2)
+                item["track_valid"] = torch.zeros(cfg.load_T, len(cams), POINTS, dtype=torch.bool)
+            else:
+                item["tracks"] = torch.from_numpy(found[0][start:stop][:, cams])
+                item["track_valid"] = torch.from_numpy(found[1][start:stop][:, cams])
+        return item
 
     def _frames(self, row: dict[str, Any], cam: int, start: int, stop: int) -> np.ndarray:
         if self.cache is not None:

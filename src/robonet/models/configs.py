@@ -34,6 +34,12 @@ class PredictorConfig:
     ``action_scale`` divides each action dimension before it is tiled into the features
     (RoboNet's exploration std for x, y, z, yaw; later dimensions are left as they are), so
     the network sees actions of unit size rather than metres.
+    ``action_flow`` makes each flow head emit, per pixel, an offset and one flow per action
+    dimension, combined linearly with the step's (scaled) action: image motion is locally
+    linear in a small commanded displacement, so the network has to learn where and how the
+    arm's pixels respond (an image Jacobian of the view), not to multiply by the action
+    itself, which a stack of convolutions with the action added as input channels learns
+    slowly: with additive conditioning the flows stayed under 0.05 px in the lab.
     """
 
     name: str
@@ -52,6 +58,7 @@ class PredictorConfig:
     flow_scales: tuple[int, ...] = (2, 4, 8)
     action_scale: tuple[float, ...] = ACTION_STD
     static_source: bool = True
+    action_flow: bool = True
 
     def __post_init__(self) -> None:
         if self.context_frames < 1:
@@ -76,7 +83,8 @@ class PredictorConfig:
 
 
 # Fields added after the first checkpoints were written, with the values those had.
-LEGACY_DEFAULTS: dict[str, object] = {"flow_scales": (2,), "action_scale": (), "static_source": False}
+LEGACY_DEFAULTS: dict[str, object] = {"flow_scales": (2,), "action_scale": (), "static_source": False,
+                                      "action_flow": False}
 
 _REGISTRY: dict[str, PredictorConfig] = {}
 

@@ -1,9 +1,12 @@
-"""Reconstruction losses between predicted and true frames (any matching shapes)."""
+"""Training losses: reconstruction of the predicted frames (any matching shapes), and the
+distance a transported designated pixel ends from where the world took it."""
 
 from __future__ import annotations
 
 import torch.nn.functional as F
 from torch import Tensor
+
+from robonet.models.pixel_maps import expected_pixels
 
 
 def l1_loss(predicted: Tensor, target: Tensor) -> Tensor:
@@ -43,3 +46,16 @@ def _blur(x: Tensor) -> Tensor:
 
 
 LOSSES = {"l1": l1_loss, "l2": l2_loss, "pyramid_l1": pyramid_l1}
+
+
+def track_loss(maps: Tensor, tracks: Tensor, valid: Tensor) -> Tensor:
+    """Mean distance (pixels) between transported maps' expected positions and true tracks.
+
+    ``maps`` (B, T, M, H, W) as the predictor transports them; ``tracks`` (B, T, M, 2) true
+    (row, col); ``valid`` (B, T, M) marks the points that count (zero when none does). The
+    distance is smoothed at zero (``sqrt(d^2 + 0.01)``) so a perfect track has a gradient.
+    """
+    error = expected_pixels(maps.float()) - tracks.float()
+    distance = (error.square().sum(-1) + 0.01).sqrt()
+    weight = valid.float()
+    return (distance * weight).sum() / weight.sum().clamp_min(1.0)

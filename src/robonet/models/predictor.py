@@ -78,8 +78,10 @@ class VideoPredictor(nn.Module):
 
         self.num_flows = 1 + (config.context_frames if config.warp_context else 0)
         # One head per level of flow_scales, coarsest first (level of scale 2**j has chans[j-1]).
+        # With action_flow a head emits an offset and one flow per action dimension.
+        self._flow_terms = 1 + (config.action_dim if config.action_flow else 0)
         self.flow_heads = nn.ModuleList(
-            nn.Conv2d(chans[s.bit_length() - 2], 2 * self.num_flows, 3, padding=1)
+            nn.Conv2d(chans[s.bit_length() - 2], 2 * self.num_flows * self._flow_terms, 3, padding=1)
             for s in sorted(config.flow_scales, reverse=True)
         )
         for head in self.flow_heads:  # zero flow at initialisation: every warp starts as the identity
@@ -109,6 +111,7 @@ class VideoPredictor(nn.Module):
         actions: Tensor,
         states: Tensor | None = None,
         ground_truth_prob: float = 0.0,
+        pixel_maps: Tensor | None = None,
     ) -> Rollout:
         """Predict frames ``context_frames..T-1`` of a training clip.
 
@@ -117,6 +120,8 @@ class VideoPredictor(nn.Module):
         (and state) is the ground truth with probability ``ground_truth_prob`` (scheduled
         sampling, see :func:`~robonet.models.schedule.inverse_sigmoid`), else its own
         previous prediction; 1.0 is teacher forcing, 0.0 a closed-loop rollout.
+        ``pixel_maps`` (as in :meth:`predict`) are transported along, differentiably, so that
+        training can supervise where designated pixels go.
         """
         n = self.config.context_frames
         _check(frames.dim() == 5, f"frames must be (B, T, C, H, W), got {tuple(frames.shape)}")
@@ -136,6 +141,7 @@ class VideoPredictor(nn.Module):
             targets=frames[:, n:],
             target_states=None if states is None else states[:, n:],
             ground_truth_prob=ground_truth_prob,
+            context_maps=None if pixel_maps is None else _context_maps(pixel_maps, n, frames.shape[-2:]),
         )
 
     @torch.no_grad()
@@ -177,20 +183,7 @@ class VideoPredictor(nn.Module):
             f"context_actions must be (N, {n - 1}, A), got {tuple(context_actions.shape)}",
         )
         self._check_states(context_states, context_frames.shape[0], n)
-        maps = None
-        if pixel_maps is not None:
-            if pixel_maps.dim() == 4:
-                # Known at the last context frame only: the earlier ones carry none of the
-                # mass (copying it there would claim the pixel stood still in the context).
-                earlier = pixel_maps.new_zeros(pixel_maps.shape[0], n - 1, *pixel_maps.shape[1:])
-                pixel_maps = torch.cat([earlier, pixel_maps.unsqueeze(1)], dim=1)
-            _check(
-                pixel_maps.dim() == 5 and pixel_maps.shape[1] == n
-                and pixel_maps.shape[-2:] == context_frames.shape[-2:],
-                f"pixel_maps must be (N, M, H, W) or (N, {n}, M, H, W) at the frames' size, "
-                f"got {tuple(pixel_maps.shape)}",
-            )
-            maps = pixel_maps.float()
+        maps = None if pixel_maps is None else _context_maps(pixel_maps, n, context_frames.shape[-2:])
         lstm = self._warm_up(context_frames, context_actions, context_states)
         if chunk_size is None:
             chunk_size = _CPU_CHUNK if future_actions.device.type == "cpu" else batch
@@ -337,7 +330,7 @@ class VideoPredictor(nn.Module):
         """Heads: flows (upsampled to full size), CDNA kernels, masks, generated pixels."""
         b, c, h, w = frame.shape
         features, bottleneck = levels[-1], levels[0]
-        flows = self._flow(levels, (h, w))
+        flows = self._flow(levels, (h, w), cond[:, : self.config.action_dim])
         grids = flow_to_grid(flows.unflatten(1, (self.num_flows, 2)).flatten(0, 1))
         pixel = resize(F.leaky_relu(self.pixel_features(features), 0.2), (h, w))
         out = self.pixel_head(torch.cat([pixel, frame.to(pixel.dtype)], dim=1)).float()
@@ -358,15 +351,21 @@ class VideoPredictor(nn.Module):
             state_delta=delta,
         )
 
-    def _flow(self, levels: list[Tensor], size: tuple[int, int]) -> Tensor:
+    def _flow(self, levels: list[Tensor], size: tuple[int, int], action: Tensor) -> Tensor:
         """(B, 2F, H, W) pixel flows: each level's head, coarse to fine, added to the flow so far
         upsampled to its resolution (linear, so equal to summing full-size upsampled heads up to
-        interpolation), then upsampled to ``size``."""
+        interpolation), then upsampled to ``size``. With ``action_flow`` a head's flow is its
+        offset plus its per-dimension flows weighted by the (scaled) ``action`` (B, A)."""
         flow = None
         depth = len(self.config.channels)
+        weights = torch.cat([action.new_ones(action.shape[0], 1), action], dim=1).float()
         for scale, head in zip(sorted(self.config.flow_scales, reverse=True), self.flow_heads, strict=True):
             feature = levels[depth - scale.bit_length() + 1]
             here = head(feature).float()
+            if self._flow_terms > 1:
+                # A weighted sum, not an einsum: autocast would run that in bf16, and flows (then
+                # grids of pixel coordinates up to the frame's width) must stay float32.
+                here = (here.unflatten(1, (self._flow_terms, -1)) * weights[:, :, None, None, None]).sum(1)
             flow = here if flow is None else upsample_flow(flow, here.shape[-2:]) + here
         return upsample_flow(flow, size)
 
@@ -400,6 +399,22 @@ class VideoPredictor(nn.Module):
             and states.shape[1] >= frames and states.shape[2] == self.config.state_dim,
             f"this config needs states (B, {frames}, {self.config.state_dim})",
         )
+
+
+def _context_maps(pixel_maps: Tensor, n: int, size: tuple[int, int]) -> Tensor:
+    """(B, n, M, H, W) float maps at each of the ``n`` context frames, from maps given at the
+    last one (B, M, H, W) or at each."""
+    if pixel_maps.dim() == 4:
+        # Known at the last context frame only: the earlier ones carry none of the
+        # mass (copying it there would claim the pixel stood still in the context).
+        earlier = pixel_maps.new_zeros(pixel_maps.shape[0], n - 1, *pixel_maps.shape[1:])
+        pixel_maps = torch.cat([earlier, pixel_maps.unsqueeze(1)], dim=1)
+    _check(
+        pixel_maps.dim() == 5 and pixel_maps.shape[1] == n and pixel_maps.shape[-2:] == size,
+        f"pixel_maps must be (N, M, H, W) or (N, {n}, M, H, W) at the frames' size, "
+        f"got {tuple(pixel_maps.shape)}",
+    )
+    return pixel_maps.float()
 
 
 def _action_unit(config: PredictorConfig) -> Tensor:

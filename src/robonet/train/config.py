@@ -17,7 +17,9 @@ class TrainConfig:
     truth with probability ``k / (k + exp(step / k))``. With ``budget_minutes`` the run is
     one of fixed compute instead: the learning rate anneals and the sampling schedule runs
     over the wall-clock budget (its drop at 40% of it), and the run stops when the budget is
-    spent (``steps`` is then only an upper bound).
+    spent (``steps`` is then only an upper bound). ``track_weight`` > 0 adds, per pixel of
+    error, the distance between where the model carries the tool's and objects' designated
+    pixels and where they went, on files that carry pixel tracks (:mod:`robonet.data.tracks`).
     """
 
     data: str = ""
@@ -34,6 +36,7 @@ class TrainConfig:
     lr: float = 1e-3
     grad_clip: float = 1.0
     loss: str = "l1"
+    track_weight: float = 0.0
     schedule_k: float = 900.0
     precision: str = "auto"
     channels_last: bool = True
@@ -50,6 +53,8 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.loss not in LOSSES:
             raise ValueError(f"loss must be one of {sorted(LOSSES)}, got {self.loss!r}")
+        if self.track_weight < 0:
+            raise ValueError(f"track_weight must be >= 0, got {self.track_weight}")
         if self.steps < 1 or self.batch_size < 1:
             raise ValueError("steps and batch_size must be positive")
         self.img_size = tuple(self.img_size)  # type: ignore[assignment]

@@ -1,7 +1,10 @@
-"""Training the video predictor: L1 (or L2) on the predicted frames with scheduled sampling,
-validated closed loop against copy-last-frame, with prediction GIFs."""
+"""Training the video predictor: L1 (or L2, or pyramid L1) on the predicted frames with
+scheduled sampling, plus, where the data carries pixel tracks, the distance its designated
+pixels end from the truth; validated closed loop against copy-last-frame, with prediction GIFs."""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -12,7 +15,8 @@ from robonet.data.dataset import RoboNetDataset
 from robonet.format.exceptions import RoboNetError
 from robonet.media import grid_video
 from robonet.models.configs import get_config
-from robonet.models.losses import LOSSES, l1_loss
+from robonet.models.losses import LOSSES, l1_loss, track_loss
+from robonet.models.pixel_maps import expected_pixels, point_maps
 from robonet.models.precision import autocast
 from robonet.models.predictor import VideoPredictor
 from robonet.models.schedule import inverse_sigmoid
@@ -48,6 +52,46 @@ def prediction_grid(model: VideoPredictor, dataset: RoboNetDataset, cfg: TrainCo
     return grid_video([[to_uint8(frames[i]), to_uint8(predicted[i])] for i in range(len(items))])
 
 
+@dataclass
+class Tracked:
+    """A batch's pixel tracks (first camera) around the end of its context: ``start`` (B, M, 2)
+    at the last context frame, ``future`` (B, T, M, 2) at the predicted frames, and ``valid``
+    (B, T, M), true where a point is in view both at the start and then."""
+
+    start: Tensor
+    future: Tensor
+    valid: Tensor
+
+    def start_maps(self, size: tuple[int, int]) -> Tensor:
+        return point_maps(self.start, tuple(size))
+
+    def final_errors(self, maps: Tensor) -> np.ndarray:
+        """(2, 3): for the tool, then the objects, the summed last-step error and true
+        displacement (pixels) of ``maps`` (B, T, M, H, W), and the number of points counted."""
+        valid = self.valid[:, -1]
+        error = (expected_pixels(maps[:, -1].float()) - self.future[:, -1]).norm(dim=-1)
+        moved = (self.start - self.future[:, -1]).norm(dim=-1)
+        out = np.zeros((2, 3))
+        for kind, points in enumerate((slice(0, 1), slice(1, None))):  # robonet.data.tracks: the tool first
+            v = valid[:, points]
+            out[kind] = [float(error[:, points][v].sum()), float(moved[:, points][v].sum()), float(v.sum())]
+        return out
+
+
+def _tracked(batch: dict, n: int, device: torch.device) -> Tracked | None:
+    """The batch's :class:`Tracked`, or None when no clip in it carries tracks."""
+    if "tracks" not in batch or not bool(batch["track_valid"].any()):
+        return None
+    tracks = batch["tracks"][:, :, 0].to(device)
+    valid = batch["track_valid"][:, :, 0].to(device)
+    return Tracked(start=tracks[:, n - 1], future=tracks[:, n:], valid=valid[:, n:] & valid[:, n - 1 : n])
+
+
+def _module(net: nn.Module) -> nn.Module:
+    """The model inside a DistributedDataParallel wrapper (or the model itself)."""
+    return getattr(net, "module", net)
+
+
 class VideoTask(Task):
     """The action-conditioned video predictor (DESIGN.md section 4)."""
 
@@ -69,10 +113,18 @@ class VideoTask(Task):
         cfg = self.cfg
         frames, actions, states = clip_tensors(batch, device)
         prob = inverse_sigmoid(schedule_step, cfg.schedule_k)
+        n = _module(net).config.context_frames
+        tracked = _tracked(batch, n, device) if cfg.track_weight > 0 else None
         with autocast(cfg.precision):
-            rollout = net(frames, actions, states if cfg.use_state else None, ground_truth_prob=prob)
-        n = frames.shape[1] - rollout.frames.shape[1]
-        return LOSSES[cfg.loss](rollout.frames.float(), frames[:, n:]), {"ground_truth_prob": prob}
+            rollout = net(frames, actions, states if cfg.use_state else None, ground_truth_prob=prob,
+                          pixel_maps=None if tracked is None else tracked.start_maps(frames.shape[-2:]))
+        loss = LOSSES[cfg.loss](rollout.frames.float(), frames[:, n:])
+        scalars = {"ground_truth_prob": prob}
+        if tracked is not None:
+            track = track_loss(rollout.maps, tracked.future, tracked.valid)
+            loss = loss + cfg.track_weight * track
+            scalars["track_px"] = float(track)
+        return loss, scalars
 
     @torch.no_grad()
     def validate(self, model: VideoPredictor, dataset: RoboNetDataset, device: torch.device,
@@ -83,13 +135,18 @@ class VideoTask(Task):
         loader = DataLoader(dataset, batch_size=cfg.batch_size, shuffle=False)
         n = model.config.context_frames
         totals = {"l1": 0.0, "psnr": 0.0, "copy_l1": 0.0, "copy_psnr": 0.0}
+        track_totals = np.zeros((2, 3))  # tool, objects: summed error, true displacement (px), count
         count = 0
         for i, batch in enumerate(loader):
             if i >= batches:
                 break
             frames, actions, states = clip_tensors(batch, device)
+            tracked = _tracked(batch, n, device)
             with autocast(cfg.precision):
-                out = model(frames, actions, states if cfg.use_state else None, ground_truth_prob=0.0)
+                out = model(frames, actions, states if cfg.use_state else None, ground_truth_prob=0.0,
+                            pixel_maps=None if tracked is None else tracked.start_maps(frames.shape[-2:]))
+            if tracked is not None:
+                track_totals += tracked.final_errors(out.maps)
             target = frames[:, n:]
             copy = frames[:, n - 1 : n].expand_as(target)
             predicted = out.frames.float().clamp(0, 1)
@@ -100,11 +157,21 @@ class VideoTask(Task):
             totals["copy_psnr"] += float(psnr(copy, target).mean()) * b
             count += b
         model.train()
-        return {k: v / max(count, 1) for k, v in totals.items()}
+        metrics = {k: v / max(count, 1) for k, v in totals.items()}
+        for kind, (error, moved, points) in zip(("tool", "object"), track_totals, strict=True):
+            if points:  # only where the clips carried tracks: no figure claims data it lacks
+                metrics[f"{kind}_track_px"] = error / points
+                metrics[f"{kind}_moved_px"] = moved / points
+        return metrics
 
     def describe(self, metrics: dict[str, float]) -> str:
-        return (f"val l1 {metrics['l1']:.4f} (copy-last {metrics['copy_l1']:.4f}), "
+        line = (f"val l1 {metrics['l1']:.4f} (copy-last {metrics['copy_l1']:.4f}), "
                 f"psnr {metrics['psnr']:.2f} dB (copy-last {metrics['copy_psnr']:.2f})")
+        for kind in ("tool", "object"):
+            if f"{kind}_track_px" in metrics:
+                line += (f", {kind} pixel off by {metrics[f'{kind}_track_px']:.2f} px at the last step "
+                         f"(copy-last {metrics[f'{kind}_moved_px']:.2f})")
+        return line
 
     def visualise(self, model: VideoPredictor, dataset: RoboNetDataset, device: torch.device) -> np.ndarray:
         return prediction_grid(model, dataset, self.cfg, device)

@@ -1,0 +1,103 @@
+"""Pixel tracks from the simulator's annotations, and the training term that supervises them."""
+
+from __future__ import annotations
+
+import shutil
+
+import h5py
+import numpy as np
+import pytest
+import torch
+
+pytest.importorskip("robonet.sim.env")  # sets MUJOCO_GL before MuJoCo loads
+
+from robonet.catalog import Catalog  # noqa: E402
+from robonet.data import RoboNetDataset  # noqa: E402
+from robonet.data.config import LoaderConfig  # noqa: E402
+from robonet.data.tracks import POINTS, pixel_tracks  # noqa: E402
+from robonet.format.exceptions import FormatError  # noqa: E402
+from robonet.format.hdf5 import TrajectoryFile  # noqa: E402
+from robonet.models.configs import get_config  # noqa: E402
+from robonet.models.losses import track_loss  # noqa: E402
+from robonet.models.pixel_maps import expected_pixels, point_maps  # noqa: E402
+from robonet.models.predictor import build  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def pushes(tmp_path_factory):
+    from robonet.control.push_data import collect_push_data
+
+    out = tmp_path_factory.mktemp("pushes")
+    return out, collect_push_data(out, ["panda", "widowx"], 2, steps=8, workers=1, progress=False)
+
+
+def test_object_track_lies_in_its_annotated_box(pushes):
+    _, paths = pushes
+    for path in paths:
+        with TrajectoryFile(path) as f:
+            tracks, valid = pixel_tracks(f, (48, 64))
+            native = f.frame_shape(0)[:2]
+            boxes = f.env_array("bbox_annotations")[:, 0, 0]  # (T, 2, 2) [[x0, y0], [x1, y1]], recorded size
+        assert tracks.shape == (9, 1, POINTS, 2) and valid[:, 0, :2].all() and not valid[:, 0, 2:].any()
+        scale = np.array([48 / native[0], 64 / native[1]])
+        lo = boxes[:, 0, ::-1] * scale - 0.5  # (row, col) at 48x64
+        hi = (boxes[:, 1, ::-1] + 1) * scale - 0.5
+        obj = tracks[:, 0, 1]
+        assert np.all(obj >= lo - 0.5) and np.all(obj <= hi + 0.5), (path, obj, lo, hi)
+
+
+def test_files_without_annotations_are_untracked(samples):
+    with TrajectoryFile(samples[0]) as f:
+        assert pixel_tracks(f, (48, 64)) is None
+    data = RoboNetDataset(Catalog.build(samples[0].parent, progress=False), LoaderConfig(load_T=5, tracks=True))
+    item = data[0]
+    assert item["tracks"].shape == (5, 1, POINTS, 2) and not item["track_valid"].any()
+
+
+def test_malformed_annotations_name_the_file_and_keep_its_clips(pushes, tmp_path):
+    _, paths = pushes
+    bad = tmp_path / "bad" / "push_bad.hdf5"
+    bad.parent.mkdir()
+    shutil.copyfile(paths[0], bad)
+    with h5py.File(bad, "a") as f:
+        del f["env/camera_matrices"]
+        f["env/camera_matrices"] = np.zeros((10**6, 1, 3, 4), np.float32)[:1]  # wrong length
+    with TrajectoryFile(bad) as f, pytest.raises(FormatError, match="push_bad.hdf5.*camera_matrices"):
+        pixel_tracks(f, (48, 64))
+    data = RoboNetDataset(Catalog.build(bad.parent, progress=False), LoaderConfig(load_T=5, tracks=True))
+    with pytest.warns(UserWarning, match="push_bad.hdf5"):
+        item = data[0]
+    assert item["images"].shape[0] == 5 and not item["track_valid"].any()
+
+
+def test_dataset_clips_carry_their_tracks(pushes):
+    out, paths = pushes
+    data = RoboNetDataset(Catalog.build(out, progress=False), LoaderConfig(load_T=5, tracks=True))
+    item = data[0]
+    with TrajectoryFile(out / item["file"]) as f:
+        tracks, valid = pixel_tracks(f, (48, 64))
+    start = item["start"]
+    np.testing.assert_array_equal(item["tracks"].numpy(), tracks[start : start + 5])
+    np.testing.assert_array_equal(item["track_valid"].numpy(), valid[start : start + 5])
+
+
+def test_track_loss_moves_the_flow_heads_toward_the_true_motion():
+    torch.manual_seed(0)
+    model = build(get_config("tiny").replace(image_size=(24, 32)))
+    frames, actions = torch.rand(2, 4, 3, 24, 32), torch.randn(2, 3, 4) * 0.03
+    start = torch.tensor([[[10.3, 12.6]], [[8.2, 20.4]]])
+    target = start[:, None] + torch.tensor([0.8, -0.6]) * torch.arange(1, 3).view(1, 2, 1, 1)
+    valid = torch.ones(2, 2, 1, dtype=torch.bool)
+    opt = torch.optim.Adam(model.parameters(), lr=3e-3)
+    losses = []
+    for _ in range(30):
+        out = model(frames, actions, pixel_maps=point_maps(start, (24, 32)))
+        loss = track_loss(out.maps, target, valid)
+        losses.append(loss.item())
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    assert losses[0] > 0.9 * float((target - start[:, None]).norm(dim=-1).mean())  # starts at copy-last
+    assert losses[-1] < 0.5 * losses[0], losses
+    moved = expected_pixels(out.maps[:, -1].detach()) - start
+    assert torch.all((moved * torch.tensor([0.8, -0.6])).sum(-1) > 0)  # in the true direction
