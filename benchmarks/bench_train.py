@@ -32,12 +32,14 @@ from common import markdown_table, write_results
 from robonet.catalog import Catalog
 from robonet.control.push_data import collect_push_data
 from robonet.data import FrameCache
+from robonet.models.pretrained import write_pretrained
 from robonet.sim import collect_dataset
 from robonet.train import TrainConfig, train
 from robonet.train.evaluate import evaluate
 from robonet.train.recipes import PUSH_RECIPE
 
 ROBOTS = ("sawyer", "panda", "kuka", "baxter", "ur5e", "widowx")
+WEIGHTS = Path(__file__).resolve().parents[1] / "src" / "robonet" / "models" / "weights"
 
 
 def scores(result: dict) -> dict[str, float]:
@@ -57,6 +59,8 @@ def main() -> None:
     parser.add_argument("--robots", default=",".join(ROBOTS))
     parser.add_argument("--cameras", default="", help="named cameras instead of the tasks' own (e.g. sim055)")
     parser.add_argument("--model", default=PUSH_RECIPE.model)
+    parser.add_argument("--ship", default=None, metavar="NAME",
+                        help="also write the model into the package as robonet.models.pretrained(NAME)")
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
                         help="torch threads (1 leaves a core to other work: two OpenMP teams on shared cores "
                              "slowed each other down 5-10x here)")
@@ -120,6 +124,11 @@ def main() -> None:
     detail["command"] = "python " + " ".join(["benchmarks/bench_train.py", *sys.argv[1:]])
     write_results("train", summary, detail, table, notes)
     print(json.dumps(summary, indent=2))
+    if args.ship:
+        dest = write_pretrained(ckpt, WEIGHTS / f"{args.ship}.pt", {
+            "name": args.ship, "robots": list(robots), "cameras": list(cameras), "trajectories": len(cat),
+            "command": detail["command"], "scores": summary})
+        print(f"wrote {dest} ({dest.stat().st_size / 1e6:.1f} MB): robonet.models.pretrained({args.ship!r})")
 
 
 if __name__ == "__main__":

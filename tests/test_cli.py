@@ -78,3 +78,23 @@ def test_a_plain_script_without_a_main_guard_can_use_worker_processes(tmp_path):
     run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr[-2000:]
     assert run.stdout.count("rows 20") == 1, run.stdout
+
+
+def test_wrong_paths_get_one_line_and_leave_nothing_behind(tmp_path, samples):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    missing = tmp_path / "mistyped"
+    cases = {
+        ("catalog", missing): "mistyped: no such folder",
+        ("catalog", empty): "empty: no trajectory files",
+        ("query", missing, "robot == 'sawyer'"): "mistyped: no such folder",
+        ("catalog", samples[0]): "not a folder",
+        ("check", missing / "x.hdf5"): "x.hdf5: no such file",
+        ("check", empty): "a folder, not a trajectory file",
+        ("train", "--data", empty, "--steps", "1", "--out", tmp_path / "run"): "empty: no readable trajectory files",
+    }
+    for args, message in cases.items():
+        out = robonet(*args)
+        assert out.returncode == 2 and message in out.stderr, (args, out.stderr)
+        assert len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr, (args, out.stderr)
+    assert list(empty.iterdir()) == [] and not missing.exists()  # no .robonet/ in a folder that was wrong

@@ -132,7 +132,9 @@ class Catalog:
         bad_frame = pd.DataFrame.from_dict(bad, orient="index", columns=["path", "reason", "size", "mtime"])
         stats.bad = len(bad_frame)
         frame.index.name = bad_frame.index.name = "file"
-        if persist:
+        # An empty folder gets no .robonet/: it may be a mistyped path, and a table without
+        # columns could not be updated incrementally later.
+        if persist and (listing or previous is not None):
             store.write_table(root, CATALOG_TABLE, frame)
             store.write_table(root, BAD_TABLE, bad_frame)
         return cls(_with_tags(frame, root), root, bad_frame, stats)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from robonet.catalog.catalog import Catalog, parse_value
+from robonet.format.exceptions import RoboNetError
 
 
 def print_summary(cat: Catalog) -> None:
@@ -20,14 +21,22 @@ def print_summary(cat: Catalog) -> None:
             print(f"  {path}: {reason}")
 
 
+def collection(root: str, **build: object) -> Catalog:
+    """The built catalog of ``root``; a :class:`RoboNetError` when it holds no trajectory file."""
+    cat = Catalog.build(root, **build)
+    if not len(cat) and not len(cat.bad):
+        raise RoboNetError(f"{root}: no trajectory files (.hdf5, .h5) in this folder")
+    return cat
+
+
 def _catalog(args: argparse.Namespace) -> int:
-    cat = Catalog.build(args.root, workers=args.workers, progress=not args.quiet)
+    cat = collection(args.root, workers=args.workers, progress=not args.quiet)
     print_summary(cat)
     return 0
 
 
 def _query(args: argparse.Namespace) -> int:
-    cat = Catalog.build(args.root, progress=False).query(args.expr)
+    cat = collection(args.root, progress=False).query(args.expr)
     for path in cat.files:
         print(path)
     return 0
@@ -40,7 +49,7 @@ def _tag(args: argparse.Namespace) -> int:
         if not sep or not name:
             raise SystemExit(f"robonet tag: --set takes NAME=VALUE, got {item!r}")
         values[name] = parse_value(value)
-    cat = Catalog.build(args.root, progress=False)
+    cat = collection(args.root, progress=False)
     selected = cat.query(args.where) if args.where else cat
     selected.tag(**values)
     print(f"tagged {len(selected)} of {len(cat)} trajectories with {values}")

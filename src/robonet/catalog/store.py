@@ -15,6 +15,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from robonet.format.exceptions import RoboNetError
+
 STORE_DIR = ".robonet"
 
 
@@ -73,6 +75,10 @@ def list_files(root: str) -> dict[str, tuple[str, int, float]]:
     url = "://" in root
     fs, base = fsspec.core.url_to_fs(root)
     base = base.rstrip("/")
+    if not fs.exists(base):
+        raise RoboNetError(f"{root}: no such folder")
+    if not fs.isdir(base):
+        raise RoboNetError(f"{root}: not a folder (give the folder that holds the .hdf5 trajectories)")
     found: dict[str, tuple[str, int, float]] = {}
     for name, info in fs.find(base, detail=True).items():
         if not name.endswith((".hdf5", ".h5")) or f"/{STORE_DIR}/" in name:

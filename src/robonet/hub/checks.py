@@ -312,7 +312,13 @@ def _run(subject: _Subject, report: Report) -> None:
 
 
 def check_file(path: str, config: CheckConfig | None = None, known_sha256: Container[str] = ()) -> Report:
-    """:func:`check_bytes` on a local file or fsspec URL."""
-    with open_binary(path) as f:
-        data = f.read()
+    """:func:`check_bytes` on a local file or fsspec URL; a :class:`FormatError` when there is
+    no file to check."""
+    try:
+        with open_binary(path) as f:
+            data = f.read()
+    except FileNotFoundError:
+        raise FormatError(path, "no such file") from None
+    except IsADirectoryError:
+        raise FormatError(path, "a folder, not a trajectory file (robonet check takes files)") from None
     return check_bytes(data, path, config, known_sha256)

@@ -21,7 +21,8 @@ def selection(cfg: TrainConfig, progress: bool = True) -> Catalog:
     if cfg.where:
         cat = cat.query(cfg.where)
     if not len(cat):
-        raise RoboNetError(f"{cfg.data}: no trajectory matches {cfg.where!r}")
+        raise RoboNetError(f"{cfg.data}: no trajectory matches {cfg.where!r}" if cfg.where
+                           else f"{cfg.data}: no readable trajectory files in this folder")
     return cat
 
 
