@@ -57,6 +57,14 @@ def test_resume_continues_to_the_same_state(collection, tmp_path):
     assert checkpoint.load(done)["step"] == 6
 
 
+def test_resuming_with_other_settings_is_refused_with_the_differences(collection, tmp_path):
+    out = tmp_path / "run"
+    train(_cfg(collection, out, steps=4), stop_at=2)
+    with pytest.raises(RoboNetError, match=r"img_size=\(24, 32\) \(now \(48, 64\)\), loss='l1' \(now 'l2'\)"):
+        train(_cfg(collection, out, steps=4, img_size=(48, 64), loss="l2"))
+    assert checkpoint.load(train(_cfg(collection, out, steps=6)))["step"] == 6  # more steps may be asked for
+
+
 def test_finetune_starts_from_the_checkpoint(collection, tmp_path):
     base = train(_cfg(collection, tmp_path / "base", where="robot != 'widowx'"))
     tuned = train(_cfg(collection, tmp_path / "tuned", where="robot == 'widowx'", steps=2), init_from=str(base))

@@ -45,6 +45,24 @@ def gradient_norms(model: torch.nn.Module) -> dict[str, float]:
     return norms
 
 
+# What a resumed run may not change: the model, what it sees, and what it is trained to do.
+RESUME_FIXED = ("model", "img_size", "load_T", "target_adim", "target_sdim", "use_state", "loss", "track_weight",
+                "batch_size", "data", "where")
+
+
+def config_changes(cfg: TrainConfig, saved: dict) -> list[str]:
+    """``"name=saved (now new)"`` for each :data:`RESUME_FIXED` setting ``cfg`` changes from a
+    checkpoint's ``train_config`` (settings the checkpoint predates are not compared)."""
+    now = TrainConfig.from_dict(saved).to_dict() if saved else {}
+    mine = cfg.to_dict()
+    return [f"{k}={saved[k]!r} (now {mine[k]!r})" for k in RESUME_FIXED
+            if k in saved and _same(now[k]) != _same(mine[k])]
+
+
+def _same(value: object) -> object:
+    return tuple(value) if isinstance(value, list | tuple) else value
+
+
 def _budget_step(seconds: float, budget: float, k: float) -> float:
     """The schedule step at which a budgeted run stands: the inverse sigmoid's drop (at
     ``k ln k``) falls at 40% of the budget, whatever the machine's speed."""
@@ -77,6 +95,10 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
     start, spent = 0, 0.0
     if resume and (out / LAST).exists():
         state = checkpoint.load(out / LAST)
+        changed = config_changes(cfg, state.get("train_config", {}))
+        if changed:
+            raise RoboNetError(f"{out / LAST}: the run was started with {', '.join(changed)}; resuming it "
+                               "with other settings would mix two runs (use a new --out)")
         model.load_state_dict(state["model"])
         optimizer.load_state_dict(state["optimizer"])
         scheduler.load_state_dict(state["scheduler"])
