@@ -48,10 +48,62 @@ def _wrong_T(folder):
     path = _copy_of(folder, "wrong_T.hdf5")
     with h5py.File(path, "r+") as h5:
         h5["env/cam1_video/frames"].attrs["T"] = 20
-    return path, "camera 1: attribute T=20 but the video holds 31 frames"
+    return path, "camera 1: attribute T=20 but env/state has 31 steps"
 
 
-BREAKERS = [_truncated, _random_bytes, _missing_state, _garbage_mp4, _wrong_T]
+def _replace(h5: h5py.File, name: str, **dataset: object) -> None:
+    del h5[name]
+    h5.create_dataset(name, **dataset)
+
+
+def _unstored_actions(folder):
+    """28 KB on disk, 1.6 GB declared: a dataset with no data written (fill value only)."""
+    path = _copy_of(folder, "unstored_actions.hdf5", "stanford_fetch_traj464.hdf5")
+    with h5py.File(path, "r+") as h5:
+        _replace(h5, "policy/actions", shape=(14, 2), dtype="f4")
+        _replace(h5, "env/state", shape=(15, 4 * 10**7), dtype="f4")
+    return path, "env/state declares"
+
+
+def _too_many_steps(folder):
+    path = _copy_of(folder, "too_many_steps.hdf5", "stanford_fetch_traj464.hdf5")
+    with h5py.File(path, "r+") as h5:
+        _replace(h5, "env/state", shape=(5 * 10**7, 5), dtype="f8")
+        _replace(h5, "policy/actions", shape=(5 * 10**7 - 1, 2), dtype="f4")
+    return path, "env/state declares 50000000 steps"
+
+
+def _huge_frame_shape(folder):
+    path = _copy_of(folder, "huge_frame_shape.hdf5", "stanford_fetch_traj464.hdf5")
+    with h5py.File(path, "r+") as h5:
+        h5["env/cam0_video/frames"].attrs["shape"] = np.array([200000, 64, 3])
+    return path, "camera 0: attribute 'shape' (200000, 64, 3) is not (H, W, 3)"
+
+
+def _text_frame_shape(folder):
+    path = _copy_of(folder, "text_frame_shape.hdf5", "stanford_fetch_traj464.hdf5")
+    with h5py.File(path, "r+") as h5:
+        h5["env/cam0_video/frames"].attrs["shape"] = "abc"
+    return path, "camera 0: attribute 'shape' is 'abc'"
+
+
+def _big_misc(folder):
+    path = _copy_of(folder, "big_misc.hdf5", "stanford_fetch_traj464.hdf5")
+    with h5py.File(path, "r+") as h5:
+        h5.require_group("misc").create_dataset("blob", data=np.zeros(3 * 2**20, np.uint8), compression="gzip")
+    return path, "misc/blob declares 3.0 MB"
+
+
+def _actions_disagree_with_T(folder):
+    path = _copy_of(folder, "actions_vs_T.hdf5", "stanford_fetch_traj464.hdf5")
+    with h5py.File(path, "r+") as h5:
+        _replace(h5, "policy/actions", data=np.zeros((9, 2), np.float32))
+    return path, "policy/actions has 9 rows; env/state has T=15"
+
+
+HOSTILE = [_unstored_actions, _too_many_steps, _huge_frame_shape, _text_frame_shape, _big_misc,
+           _actions_disagree_with_T]
+BREAKERS = [_truncated, _random_bytes, _missing_state, _garbage_mp4, _wrong_T, *HOSTILE]
 
 
 @pytest.mark.parametrize("breaker", BREAKERS, ids=lambda b: b.__name__.strip("_"))
@@ -81,3 +133,31 @@ def test_catalog_lists_bad_files_and_keeps_good_rows(sample_copy):
 def test_missing_file_is_a_format_error(tmp_path):
     with pytest.raises(robonet.FormatError, match="no such file"):
         robonet.read(tmp_path / "nope.hdf5")
+
+
+def test_hostile_files_fail_fast_without_allocating(sample_copy):
+    """Each file is small; reading, cataloging and checking all of them in a fresh process
+    stays far below the gigabytes they declare."""
+    import subprocess
+    import sys
+
+    paths = [breaker(sample_copy)[0] for breaker in HOSTILE]
+    assert max(p.stat().st_size for p in paths) < 1e6
+    script = (
+        "import resource, sys, robonet\n"
+        "from robonet.hub.checks import check_file\n"
+        "for path in sys.argv[1:]:\n"
+        "    try:\n"
+        "        robonet.read(path)\n"
+        "    except robonet.FormatError:\n"
+        "        pass\n"
+        "    else:\n"
+        "        raise SystemExit(f'{path} was read')\n"
+        "    assert not check_file(path).passed\n"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script, *map(str, paths)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert int(out.stdout.strip()) < 500  # MB at peak, imports included
+    cat = Catalog.build(sample_copy, progress=False)
+    assert {p.name for p in paths} <= set(cat.bad.index)

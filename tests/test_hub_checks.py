@@ -88,3 +88,24 @@ def test_check_command(tmp_path: Path, samples: list[Path], capsys: pytest.Captu
     assert "frozen" in reports[1]["failed"] and reports[2]["failed"] == ["duplicate"]
     assert main(["check", "--allowed-size", "240x320", str(bad)]) == 1
     assert "frame_size        fail" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("where", "value", "why"), [
+    ("metadata", 1 + 2j, "metadata 'extra': a value of type complex"),
+    ("metadata", "x" * 20_000, "text of 20000 characters"),
+    ("misc", np.arange(1000.0), "misc 'extra': 1000 values"),
+    ("misc", np.zeros(2 * 2**20, np.uint8), "misc/extra declares 2.0 MB"),
+])
+def test_values_the_catalog_cannot_hold_fail_metadata(tmp_path: Path, samples: list[Path], where: str,
+                                                      value: object, why: str) -> None:
+    import h5py
+
+    path = tmp_path / "odd.hdf5"
+    path.write_bytes(samples[0].read_bytes())
+    with h5py.File(path, "r+") as h5:
+        if where == "metadata":
+            h5["metadata"].attrs["extra"] = value
+        else:
+            h5.require_group("misc").create_dataset("extra", data=value, compression="gzip")
+    result = check_file(str(path)).result("metadata")
+    assert result.verdict == "fail" and why in result.detail, result

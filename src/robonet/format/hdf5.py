@@ -37,6 +37,18 @@ _ENV_ARRAYS = {
 }
 
 
+# Sanity limits, checked against what a file declares before anything is allocated (a few
+# KB of HDF5 can declare gigabytes of unstored data). RoboNet's trajectories have ~30 steps,
+# frames of at most 240x320 and scalar misc values.
+MAX_STEPS = 100_000
+MAX_FRAME_SIDE = 8192
+MAX_ARRAY_BYTES = 512 * 2**20
+MAX_MISC_BYTES = 2**20
+# Compression can shrink an array, not a thousandfold beyond this size: past it the data
+# declared is simply not there.
+_MAX_COMPRESSION, _COMPRESSION_FLOOR = 1000, 2**20
+
+
 def is_url(path: PathLike) -> bool:
     return "://" in os.fspath(path)
 
@@ -92,11 +104,57 @@ class TrajectoryFile:
                 f"env/state {h5['env/state'].shape} and policy/actions "
                 f"{h5['policy/actions'].shape} must both be 2-D"
             )
+        t, rows = h5["env/state"].shape[0], h5["policy/actions"].shape[0]
+        if not 1 <= t <= MAX_STEPS:
+            raise self._fail(f"env/state declares {t} steps (at most {MAX_STEPS})")
+        if rows not in (t - 1, t):
+            raise self._fail(f"policy/actions has {rows} rows; env/state has T={t} (expected {t - 1})")
+        for name in ("env/state", "policy/actions"):  # read by every catalog row and loader
+            self._check_size(h5[name])
+        if not 0 <= self.ncam <= 64:
+            raise self._fail(f"env/n_cams is {self.ncam}")
         for cam in range(self.ncam):
             if f"cam{cam}_video" not in h5["env"]:
                 raise self._fail(f"env/n_cams is {self.ncam} but env/cam{cam}_video is missing")
         if self.cam_encoding not in ("mp4", "jpeg"):
             raise self._fail(f"unknown env/cam_encoding {self.cam_encoding!r}")
+        for cam in range(self.ncam):
+            group = h5[f"env/cam{cam}_video"]
+            key = "frames" if self.cam_encoding == "mp4" else "frame0"
+            if key not in group:
+                continue  # reported by whatever reads this camera
+            shape = group[key].attrs.get("shape")
+            if shape is not None:
+                try:
+                    sides = [int(v) for v in np.asarray(shape).reshape(-1)]
+                except (TypeError, ValueError):
+                    raise self._fail(f"camera {cam}: attribute 'shape' is {shape!r}, not (H, W, 3)") from None
+                if len(sides) != 3 or sides[2] != 3 or not all(1 <= v <= MAX_FRAME_SIDE for v in sides[:2]):
+                    raise self._fail(f"camera {cam}: attribute 'shape' {tuple(sides)} is not (H, W, 3) "
+                                     f"with sides up to {MAX_FRAME_SIDE}")
+            declared = group[key].attrs.get("T") if self.cam_encoding == "mp4" else None
+            if declared is not None and int(np.asarray(declared).reshape(-1)[0]) != t:
+                raise self._fail(f"camera {cam}: attribute T={int(np.asarray(declared).reshape(-1)[0])} but "
+                                 f"env/state has {t} steps")
+
+    def _read(self, ds: h5py.Dataset, limit: int = MAX_ARRAY_BYTES) -> np.ndarray:
+        """``ds`` in memory, once its declared size is known to be sane and really stored."""
+        self._check_size(ds, limit)
+        return ds[()]
+
+    def _check_size(self, ds: h5py.Dataset, limit: int = MAX_ARRAY_BYTES) -> None:
+        declared = int(ds.size) * ds.dtype.itemsize
+        if declared > limit:
+            raise self._fail(f"{ds.name} declares {declared / 2**20:.1f} MB (shape {ds.shape}); "
+                             f"the limit is {limit / 2**20:.0f} MB")
+        stored = ds.id.get_storage_size()
+        if ds.chunks is None:
+            complete = stored >= declared
+        else:
+            complete = declared <= _COMPRESSION_FLOOR or stored * _MAX_COMPRESSION >= declared
+        if not complete:
+            raise self._fail(f"{ds.name} declares {declared / 2**20:.1f} MB (shape {ds.shape}) "
+                             f"but stores only {stored} bytes")
 
     def close(self) -> None:
         h5 = getattr(self, "_h5", None)
@@ -145,20 +203,20 @@ class TrajectoryFile:
     @property
     def misc(self) -> dict[str, Any]:
         group = self._h5.get("misc")
-        return {} if group is None else {k: to_python(group[k][()]) for k in group}
+        return {} if group is None else {k: to_python(self._read(group[k], MAX_MISC_BYTES)) for k in group}
 
     @property
     def states(self) -> np.ndarray:
-        return self._h5["env/state"][()]
+        return self._read(self._h5["env/state"])
 
     @property
     def actions(self) -> np.ndarray:
-        return self._h5["policy/actions"][()]
+        return self._read(self._h5["policy/actions"])
 
     def env_array(self, name: str) -> np.ndarray | None:
         """``env/<name>`` as an array, or None when the file lacks it."""
         ds = self._h5["env"].get(name)
-        return ds[()] if isinstance(ds, h5py.Dataset) else None
+        return self._read(ds) if isinstance(ds, h5py.Dataset) else None
 
     def extra_paths(self) -> list[str]:
         """HDF5 paths of datasets that have no field of their own on :class:`Trajectory`."""
@@ -206,14 +264,14 @@ class TrajectoryFile:
             return sum(1 for k in group if k.startswith("frame"))
         declared = group["frames"].attrs.get("T")
         if declared is None:
-            return count_mp4_frames(group["frames"][()])
+            return count_mp4_frames(self._read(group["frames"]))
         return int(declared)
 
     def video_bytes(self, cam: int = 0) -> bytes:
         """The stored MP4 file of camera ``cam`` (MP4-encoded files only)."""
         if self.cam_encoding != "mp4":
             raise self._fail(f"camera {cam} is JPEG-encoded; it has no MP4 stream")
-        return self._camera(cam)["frames"][()].tobytes()
+        return self._read(self._camera(cam)["frames"]).tobytes()
 
     def frames(
         self,
@@ -235,10 +293,11 @@ class TrajectoryFile:
         try:
             if self.cam_encoding == "mp4":
                 # Without a stop the whole stream is decoded, so a T that undercounts shows.
-                images = decode_mp4(self._camera(cam)["frames"][()], start, stop, size, swap)
+                images = decode_mp4(self._read(self._camera(cam)["frames"]), start, stop, size, swap)
             else:
                 group = self._camera(cam)
-                images = np.stack([decode_jpeg(group[f"frame{t}"][()], size, swap) for t in range(start, end)])
+                images = np.stack([decode_jpeg(self._read(group[f"frame{t}"]), size, swap)
+                                   for t in range(start, end)])
         except VideoError as exc:
             raise self._fail(f"camera {cam}: {exc}") from exc
         if images.shape[0] != end - start:
@@ -254,7 +313,7 @@ class TrajectoryFile:
             return
         declared = self.n_frames(cam)
         try:
-            actual = count_mp4_frames(self._camera(cam)["frames"][()])
+            actual = count_mp4_frames(self._read(self._camera(cam)["frames"]))
         except VideoError as exc:
             raise self._fail(f"camera {cam}: {exc}") from exc
         if actual != declared:
@@ -270,7 +329,7 @@ class TrajectoryFile:
             actions=self.actions,
             metadata=self.metadata,
             misc=self.misc,
-            extra={p: self._h5[p][()] for p in self.extra_paths()},
+            extra={p: self._read(self._h5[p]) for p in self.extra_paths()},
             file_version=self.file_version,
             cam_encoding=self.cam_encoding,
             **env,

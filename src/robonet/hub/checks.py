@@ -119,7 +119,36 @@ def _metadata(s: _Subject) -> Outcome:
     missing = [k for k in MANDATORY_METADATA if k not in meta]
     mistyped = [k for k in MANDATORY_METADATA if k in meta and not _typed(k, meta[k])]
     problems = [f"missing {k}" for k in missing] + [f"{k} has type {type(meta[k]).__name__}" for k in mistyped]
-    return (FAIL if problems else PASS), len(problems), "0 missing or mistyped", "; ".join(problems)
+    try:
+        misc = s.traj.misc  # the reader bounds each value's size
+    except FormatError as exc:
+        problems.append(exc.problem)
+        misc = {}
+    for where, values in (("metadata", meta), ("misc", misc)):
+        problems += [f"{where} {k!r}: {why}" for k, v in values.items() if (why := _unstorable(v))]
+    return (FAIL if problems else PASS), len(problems), "0 missing, mistyped or unstorable", "; ".join(problems)
+
+
+_MAX_TEXT, _MAX_ITEMS = 10_000, 256  # a catalog cell: a name or a note, a short list or vector
+
+
+def _unstorable(value: Any) -> str | None:
+    """Why the catalog (a Parquet table) cannot hold ``value`` as a cell, or None."""
+    if value is None or isinstance(value, bool | int | float | np.bool_ | np.integer | np.floating):
+        return None
+    if isinstance(value, str):
+        return f"text of {len(value)} characters (at most {_MAX_TEXT})" if len(value) > _MAX_TEXT else None
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind not in "biufUS":
+            return f"an array of {value.dtype}"
+        return f"{value.size} values (at most {_MAX_ITEMS})" if value.size > _MAX_ITEMS else None
+    if isinstance(value, list | tuple):
+        if len(value) > _MAX_ITEMS:
+            return f"{len(value)} values (at most {_MAX_ITEMS})"
+        if any(isinstance(v, list | tuple | np.ndarray) or _unstorable(v) for v in value):
+            return "a list holding lists or unstorable values"
+        return None
+    return f"a value of type {type(value).__name__}"
 
 
 def _typed(key: str, value: Any) -> bool:
