@@ -176,8 +176,8 @@ def test_cost_figures_are_counted():
 def test_model_info_cli(capsys):
     assert main(["model", "info", "tiny"]) == 0
     out = capsys.readouterr().out
-    # 77,458 + two coarse flow heads of 870 + a static-source mask (64) + per-action flows (4 x 2178)
-    assert "parameters:       87,974" in out
+    # 77,458 + two coarse flow heads of 870 + a static-source mask (64) + flows per action sign (8 x 2178)
+    assert "parameters:       96,686" in out
     assert "MACs/frame:" in out
     assert main(["model", "info", "huge"]) == 2
     assert "unknown model config" in capsys.readouterr().err
@@ -272,14 +272,15 @@ def test_coarse_flow_moves_content_coherently():
 
 @pytest.mark.parametrize("dx_units", [1, 2])
 def test_action_flow_is_linear_in_the_action(dx_units):
-    """A head's per-action flows are weighted by the scaled action: with -1/8 px per unit of
-    dx at 1/8 resolution (1 px at full size), a push of k exploration stds moves content k px."""
+    """A head's per-action flows are weighted by the scaled action's positive part (and its
+    negative part, here left at zero): with -1/8 px per unit of +dx at 1/8 resolution (1 px at
+    full size), a push of k exploration stds moves content k px, and one the other way none."""
     torch.manual_seed(0)
     model = build(get_config("tiny").replace(name="coarse8", flow_scales=(8,))).eval()
     f = model.num_flows
     with torch.no_grad():
         model.flow_heads[0].bias.zero_()
-        model.flow_heads[0].bias[2 * f : 4 * f : 2] = -0.125  # term 1 (dx), x components
+        model.flow_heads[0].bias[2 * f : 4 * f : 2] = -0.125  # term 1 (+dx), x components
         model.pixel_head.bias[3:].copy_(torch.tensor([30.0] + [0.0] * (model.config.num_sources - 1)))
     frames = torch.zeros(1, 2, 3, H, W)
     frames[..., 6:10, 8:12] = 1.0
@@ -288,6 +289,8 @@ def test_action_flow_is_linear_in_the_action(dx_units):
     expected = torch.zeros(3, H, W)
     expected[:, 6:10, 8 + dx_units : 12 + dx_units] = 1.0
     assert torch.allclose(out, expected, atol=1e-3)
+    back = model.predict(frames, torch.zeros(1, 1, 4), -action).frames[0, 0]
+    assert torch.allclose(back, frames[0, 1], atol=1e-3)  # the negative part has flows of its own
 
 
 def test_actions_reach_the_network_in_units_of_exploration_std():

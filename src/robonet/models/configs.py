@@ -34,12 +34,14 @@ class PredictorConfig:
     ``action_scale`` divides each action dimension before it is tiled into the features
     (RoboNet's exploration std for x, y, z, yaw; later dimensions are left as they are), so
     the network sees actions of unit size rather than metres.
-    ``action_flow`` makes each flow head emit, per pixel, an offset and one flow per action
-    dimension, combined linearly with the step's (scaled) action: image motion is locally
-    linear in a small commanded displacement, so the network has to learn where and how the
-    arm's pixels respond (an image Jacobian of the view), not to multiply by the action
-    itself, which a stack of convolutions with the action added as input channels learns
-    slowly: with additive conditioning the flows stayed under 0.05 px in the lab.
+    ``action_flow`` makes each flow head emit, per pixel, an offset and two flows per action
+    dimension, weighted by the positive and the negative part of the step's (scaled) action:
+    the arm's image motion is about linear in a small commanded displacement, so the network
+    has to learn where and how pixels respond (an image Jacobian of the view), not to
+    multiply by the action itself, which a stack of convolutions with the action added as
+    input channels learns slowly (with additive conditioning the flows stayed under 0.05 px
+    in the lab). The two signs let a response be one-sided, as contact is: a push towards an
+    object moves it, the same motion away leaves it.
     """
 
     name: str

@@ -78,8 +78,8 @@ class VideoPredictor(nn.Module):
 
         self.num_flows = 1 + (config.context_frames if config.warp_context else 0)
         # One head per level of flow_scales, coarsest first (level of scale 2**j has chans[j-1]).
-        # With action_flow a head emits an offset and one flow per action dimension.
-        self._flow_terms = 1 + (config.action_dim if config.action_flow else 0)
+        # With action_flow a head emits an offset and a flow per sign of each action dimension.
+        self._flow_terms = 1 + (2 * config.action_dim if config.action_flow else 0)
         self.flow_heads = nn.ModuleList(
             nn.Conv2d(chans[s.bit_length() - 2], 2 * self.num_flows * self._flow_terms, 3, padding=1)
             for s in sorted(config.flow_scales, reverse=True)
@@ -355,10 +355,11 @@ class VideoPredictor(nn.Module):
         """(B, 2F, H, W) pixel flows: each level's head, coarse to fine, added to the flow so far
         upsampled to its resolution (linear, so equal to summing full-size upsampled heads up to
         interpolation), then upsampled to ``size``. With ``action_flow`` a head's flow is its
-        offset plus its per-dimension flows weighted by the (scaled) ``action`` (B, A)."""
+        offset plus its flows for the positive and the negative part of each dimension of the
+        (scaled) ``action`` (B, A), weighted by those parts."""
         flow = None
         depth = len(self.config.channels)
-        weights = torch.cat([action.new_ones(action.shape[0], 1), action], dim=1).float()
+        weights = torch.cat([action.new_ones(action.shape[0], 1), action.relu(), (-action).relu()], dim=1).float()
         for scale, head in zip(sorted(self.config.flow_scales, reverse=True), self.flow_heads, strict=True):
             feature = levels[depth - scale.bit_length() + 1]
             here = head(feature).float()
