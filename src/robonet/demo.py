@@ -2,7 +2,8 @@
 
 Collects trajectories in the simulated lab (six robots), catalogs them, saves a GIF of one,
 trains the ``tiny`` video model briefly, evaluates it against copy-last-frame, and ends
-with one pushing task planned with it (designated-pixel visual MPC).
+with one pushing task planned (designated-pixel visual MPC) with the video model that ships
+in the package, ``robonet.models.pretrained("push-base")``.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from robonet.format.hdf5 import TrajectoryFile
 from robonet.media import save_frames
 
 ROBOTS = ("sawyer", "panda", "kuka", "baxter", "ur5e", "widowx")
+PUSH_MODEL = "push-base"
 
 
 def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> None:
@@ -24,6 +26,7 @@ def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> No
     from robonet.control.benchmark import push_planner
     from robonet.control.episode import run_push_episode
     from robonet.control.pushing import PushTask
+    from robonet.models.pretrained import card, pretrained_path
     from robonet.sim import collect_dataset
     from robonet.train import TrainConfig, train
     from robonet.train.evaluate import evaluate, format_table
@@ -52,10 +55,16 @@ def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> No
     result = evaluate(ckpt, split="test", out=out)
     print(format_table(result))
     print(f"wrote {out / 'eval_test.gif'} (ground truth | prediction) and {out / 'eval_test.json'}")
-    print("[5/5] pushing an object to a goal by planning with the trained model")
-    task = PushTask("panda", 0, seed)
-    result = run_push_episode(task, AgentSpec("learned", push_planner(samples=100, horizon=8, iterations=2, seed=seed),
-                                              ckpt=str(ckpt)), steps=12, gif=out / "push.gif")
+    # A few hundred steps of tiny cannot push: the planner uses the model that ships, trained by
+    # benchmarks/bench_train.py (its card says on what), and the camera that model was trained with.
+    info = card(PUSH_MODEL)
+    camera = (info.get("cameras") or [None])[0]
+    print(f"[5/5] pushing an object to a goal by planning with the shipped {PUSH_MODEL!r} video model "
+          f"(trained on {', '.join(info.get('robots', []))}{f', camera {camera}' if camera else ''})")
+    task = PushTask("panda", 0, seed, camera=camera)
+    planner = push_planner(samples=100, horizon=8, iterations=2, seed=seed)
+    result = run_push_episode(task, AgentSpec("learned", planner, ckpt=str(pretrained_path(PUSH_MODEL))),
+                              steps=15, gif=out / "push.gif")
     print(f"{task.name}: object {result.initial_distance * 100:.1f} cm from its goal at the start, "
           f"{result.final_distance * 100:.1f} cm at the end (success within {task.radius * 100:.0f} cm: "
           f"{'yes' if result.success else 'no'}); {result.replan_seconds:.2f} s per replanning step")

@@ -6,6 +6,7 @@ import argparse
 import dataclasses
 
 from robonet.data.config import parse_size
+from robonet.models.losses import LOSSES
 from robonet.train.config import TrainConfig
 
 
@@ -17,7 +18,9 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--steps", type=int, default=defaults.steps)
     p.add_argument("--batch-size", type=int, default=defaults.batch_size)
     p.add_argument("--lr", type=float, default=defaults.lr)
-    p.add_argument("--loss", choices=["l1", "l2"], default=defaults.loss)
+    p.add_argument("--loss", choices=sorted(LOSSES), default=defaults.loss)
+    p.add_argument("--track-weight", type=float, default=defaults.track_weight,
+                   help="weight per pixel of designated-pixel error, on files with simulator tracks")
     p.add_argument("--precision", choices=["auto", "bf16", "fp32"], default=defaults.precision,
                    help="auto: bf16 where the CPU has native bf16 (AMX, AVX-512 BF16), else fp32")
     p.add_argument("--load-t", type=int, default=defaults.load_T, dest="load_T")

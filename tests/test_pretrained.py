@@ -1,0 +1,64 @@
+"""The video model that ships in the package: found by name, described by its card, and it
+carries designated pixels where a real simulated push takes them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+pytest.importorskip("robonet.sim.env")  # sets MUJOCO_GL before MuJoCo loads
+
+from robonet.control.episode import start_still  # noqa: E402
+from robonet.control.execute import step_autograsp  # noqa: E402
+from robonet.control.oracle import pixel_rc  # noqa: E402
+from robonet.control.pushing import PushScene, PushTask  # noqa: E402
+from robonet.models import ModelError, VideoPredictor  # noqa: E402
+from robonet.models.pixel_maps import expected_pixels, point_maps  # noqa: E402
+from robonet.models.pretrained import card, pretrained, pretrained_names, pretrained_path  # noqa: E402
+
+NAME = "push-base"
+
+
+def test_push_base_ships_small_with_its_card():
+    assert NAME in pretrained_names()
+    assert pretrained_path(NAME).stat().st_size < 5e6
+    info = card(NAME)
+    assert info["command"].startswith("python benchmarks/bench_train.py") and info["cameras"] and info["robots"]
+    model = pretrained(NAME)
+    assert isinstance(model, VideoPredictor) and not model.training
+
+
+def test_an_unknown_name_lists_the_shipped_ones():
+    with pytest.raises(ModelError, match=f"push-huge.*{NAME}"):
+        pretrained("push-huge")
+
+
+@pytest.mark.parametrize("robot", ["panda", "widowx"])
+def test_the_tool_pixel_follows_a_push_on_an_unseen_task(robot):
+    """Benchmark task seeds (0) are never training data (1000 on): the tool heads at the
+    object for 6 steps; the model, given only the frames and actions, must carry the tool's
+    pixel within 50% of its true displacement and the right way."""
+    info = card(NAME)
+    task = PushTask(robot, 3, 0, camera=info["cameras"][0])
+    model = pretrained(NAME)
+    scene = PushScene(task)
+    try:
+        tool = int(scene.robot.scene.tool_body)
+        first, second, still = start_still(scene)
+        start = pixel_rc(scene.matrix, scene.robot.data.xpos[[tool]])
+        heading = scene.object_position()[:2] - scene.robot.data.xpos[tool][:2]
+        step = 0.03 * heading / np.linalg.norm(heading)
+        actions = [step_autograsp(scene.robot, np.array([*step, 0.0, 0.0]), t)[:4] for t in range(1, 7)]
+        true = pixel_rc(scene.matrix, scene.robot.data.xpos[[tool]])
+        context = torch.stack([scene.planner_frame(first), scene.planner_frame(second)])[None]
+    finally:
+        scene.close()
+    out = model.predict(context, torch.tensor(still[:4])[None, None].float(),
+                        torch.tensor(np.stack(actions))[None].float(),
+                        pixel_maps=point_maps(torch.from_numpy(start).float(), scene.plan_size)[None])
+    predicted = expected_pixels(out.maps[0, -1]).numpy()
+    moved = np.linalg.norm(true - start)
+    assert moved > 2.0  # the push really moved the tool in the image
+    assert np.linalg.norm(predicted - true) < 0.5 * moved, (predicted, true, start)
+    assert float(((predicted - start) * (true - start)).sum()) > 0
