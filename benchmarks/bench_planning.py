@@ -10,8 +10,8 @@ models are freshly initialised.
 
 Part 2 is ``robonet bench control``: pushing on seeded tasks (3 robots x 10 by default)
 with random actions, the simulator-oracle planner and the learned planner. The learned
-model is the checkpoint of ``benchmarks/bench_train.py`` (``base`` trained on the simulated
-lab), by default where that script leaves it.
+model is by default the one that ships, ``robonet.models.pretrained("push-base")`` (made by
+``benchmarks/bench_train.py --ship``), on the camera its card names.
 
 Writes benchmarks/results/planning.json, docs/benchmarks/planning.md (+ .png) and a GIF per
 robot and policy into docs/benchmarks/control/.
@@ -42,10 +42,18 @@ from robonet.control.benchmark import (
 )
 from robonet.control.learned import LearnedPredictor
 from robonet.models import build
+from robonet.models.loading import read_state
 from robonet.models.precision import autocast, to_channels_last
+from robonet.models.pretrained import pretrained_path
 from robonet.planning import PixelMPC, PlannerConfig, point_maps
 
-DEFAULT_CKPT = Path(tempfile.gettempdir()) / "robonet-bench-train" / "push-base" / "last.pt"  # bench_train.py
+DEFAULT_CKPT = pretrained_path("push-base")  # shipped; benchmarks/bench_train.py --ship push-base made it
+
+
+def camera_of(ckpt: str | Path, camera: str | None) -> str | None:
+    """``camera``, else the first camera on the model's card (what a shipped model was trained
+    with), else None (each task its own)."""
+    return camera or (read_state(ckpt).get("card", {}).get("cameras") or [None])[0]
 
 
 def replan_timing(config: str, precision: str, repeat: int, planner: PlannerConfig) -> dict[str, float]:
@@ -89,8 +97,8 @@ def main() -> None:
     parser.add_argument("--oracle-samples", type=int, default=60)
     parser.add_argument("--learned-samples", type=int, default=60)
     parser.add_argument("--horizon", type=int, default=8)
-    parser.add_argument("--camera", default=None, help="one named camera for every task (e.g. sim055), "
-                        "as the model's training data was filmed; default: each task's own")
+    parser.add_argument("--camera", default=None, help="one named camera for every task (e.g. sim055); default: "
+                        "the camera on the model's card (a shipped model's), else each task's own")
     parser.add_argument("--skip-timing", action="store_true")
     parser.add_argument("--reuse-baselines", action="store_true",
                         help="run the learned planner only; take random and oracle from the last planning.json, "
@@ -129,7 +137,8 @@ def main() -> None:
     out = Path(tempfile.gettempdir()) / "robonet-bench-control"
     cfg = ControlBenchConfig(robots=tuple(args.robots.split(",")), per_robot=args.tasks, steps=args.steps,
                              ckpt=args.ckpt, oracle=push_planner(args.oracle_samples, args.horizon),
-                             learned=push_planner(args.learned_samples, args.horizon), camera=args.camera,
+                             learned=push_planner(args.learned_samples, args.horizon),
+                             camera=camera_of(args.ckpt, args.camera),
                              out=str(out))
     previous = json.loads((RESULTS / "planning.json").read_text())["detail"]["control"] if args.reuse_baselines \
         else None

@@ -17,7 +17,7 @@ import os
 
 import numpy as np
 import torch
-from bench_planning import DEFAULT_CKPT
+from bench_planning import DEFAULT_CKPT, camera_of
 from common import markdown_table, write_results
 
 from robonet.control.agents import AgentSpec
@@ -68,10 +68,12 @@ def main() -> None:
     parser.add_argument("--robots", default="sawyer,panda,widowx")
     parser.add_argument("--tasks", type=int, default=5, help="per robot")
     parser.add_argument("--steps", type=int, default=8)
-    parser.add_argument("--camera", default=None, help="one named camera for every task; default: each task's own")
+    parser.add_argument("--camera", default=None, help="one named camera for every task; default: the camera on "
+                        "the model's card (a shipped model's), else each task's own")
     args = parser.parse_args()
     torch.set_num_threads(os.cpu_count() or 1)
     predictor = load_predictor(args.ckpt)
+    args.camera = camera_of(args.ckpt, args.camera)
     tasks = push_tasks(args.robots.split(","), args.tasks, camera=args.camera)
     rows = [replay(task, predictor, args.steps) for task in tasks]
     keys = [k for k in rows[0] if k != "task"]
