@@ -44,7 +44,7 @@ from robonet.control.learned import LearnedPredictor
 from robonet.models import build
 from robonet.models.loading import read_state
 from robonet.models.precision import autocast, to_channels_last
-from robonet.models.pretrained import pretrained_path
+from robonet.models.shipped import pretrained_path
 from robonet.planning import PixelMPC, PlannerConfig, point_maps
 
 DEFAULT_CKPT = pretrained_path("push-base")  # shipped; benchmarks/bench_train.py --ship push-base made it

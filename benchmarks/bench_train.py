@@ -32,7 +32,7 @@ from common import markdown_table, write_results
 from robonet.catalog import Catalog
 from robonet.control.push_data import collect_push_data
 from robonet.data import FrameCache
-from robonet.models.pretrained import write_pretrained
+from robonet.models.shipped import write_pretrained
 from robonet.sim import collect_dataset
 from robonet.train import TrainConfig, train
 from robonet.train.evaluate import evaluate

@@ -15,7 +15,7 @@ from robonet.control.oracle import pixel_rc  # noqa: E402
 from robonet.control.pushing import PushScene, PushTask  # noqa: E402
 from robonet.models import ModelError, VideoPredictor  # noqa: E402
 from robonet.models.pixel_maps import expected_pixels, point_maps  # noqa: E402
-from robonet.models.pretrained import card, pretrained, pretrained_names, pretrained_path  # noqa: E402
+from robonet.models.shipped import card, pretrained, pretrained_names, pretrained_path  # noqa: E402
 
 NAME = "push-base"
 

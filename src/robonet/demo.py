@@ -26,7 +26,7 @@ def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> No
     from robonet.control.benchmark import push_planner
     from robonet.control.episode import run_push_episode
     from robonet.control.pushing import PushTask
-    from robonet.models.pretrained import card, pretrained_path
+    from robonet.models.shipped import card, pretrained_path
     from robonet.sim import collect_dataset
     from robonet.train import TrainConfig, train
     from robonet.train.evaluate import evaluate, format_table
