@@ -109,3 +109,24 @@ def test_values_the_catalog_cannot_hold_fail_metadata(tmp_path: Path, samples: l
             h5.require_group("misc").create_dataset("extra", data=value, compression="gzip")
     result = check_file(str(path)).result("metadata")
     assert result.verdict == "fail" and why in result.detail, result
+
+
+def test_a_file_cannot_choose_its_own_hash_or_path(tmp_path: Path, samples: list[Path]) -> None:
+    """misc/sha256 (or any column the catalog computes) inside a file is refused everywhere:
+    QC fails it, the catalog lists it as bad, and storage keys take hex digests only."""
+    import h5py
+
+    from robonet.catalog import Catalog
+    from robonet.hub.storage import COLLECTION, Storage
+
+    path = tmp_path / "forged.hdf5"
+    path.write_bytes(samples[0].read_bytes())
+    with h5py.File(path, "r+") as h5:
+        h5.require_group("misc").create_dataset("sha256", data="../../../../etc/passwd")
+    result = check_file(str(path)).result("metadata")
+    assert result.verdict == "fail" and "'sha256' clashes" in result.detail
+    cat = Catalog.build(tmp_path, progress=False)
+    assert len(cat) == 0 and "misc 'sha256' clashes" in cat.bad.loc["forged.hdf5", "reason"]
+    with pytest.raises(ValueError, match="not a sha256"):
+        Storage.key(COLLECTION, "../../../../etc/passwd")
+    assert Storage.key(COLLECTION, "ab" * 32).endswith("ab" * 32 + ".hdf5")

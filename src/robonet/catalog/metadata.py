@@ -31,6 +31,7 @@ DERIVED_COLUMNS = (
     "image_format",
 )
 FILE_COLUMNS = ("path", "size", "mtime")
+RESERVED_COLUMNS = frozenset((*DERIVED_COLUMNS, *FILE_COLUMNS))
 
 
 def file_row(path: str) -> dict[str, Any]:
@@ -60,12 +61,13 @@ def file_row(path: str) -> dict[str, Any]:
             row["image_format"] = traj.image_format(0)
             for cam in range(traj.ncam):
                 traj.check_frame_count(cam)
-        for key, value in traj.misc.items():
-            row[key] = value
-        for key, value in traj.metadata.items():
-            if key in row:
-                raise FormatError(path, f"metadata attribute {key!r} clashes with a derived column")
-            row[key] = value
+        # A value read from the file never takes the place of one computed here (the hash is
+        # what the hub's storage keys are made of).
+        for where, values in (("misc", traj.misc), ("metadata", traj.metadata)):
+            for key, value in values.items():
+                if key in row or key in RESERVED_COLUMNS:
+                    raise FormatError(path, f"{where} {key!r} clashes with a derived column")
+                row[key] = value
         for bound in ("low_bound", "high_bound"):
             if bound not in row:
                 value = traj.env_array(bound)

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from robonet.catalog.metadata import RESERVED_COLUMNS
 from robonet.format.exceptions import FormatError
 from robonet.format.hdf5 import TrajectoryFile, open_binary
 from robonet.format.trajectory import MANDATORY_METADATA
@@ -126,6 +127,8 @@ def _metadata(s: _Subject) -> Outcome:
         misc = {}
     for where, values in (("metadata", meta), ("misc", misc)):
         problems += [f"{where} {k!r}: {why}" for k, v in values.items() if (why := _unstorable(v))]
+        problems += [f"{where} {k!r} clashes with a column the catalog computes" for k in values
+                     if k in RESERVED_COLUMNS]
     return (FAIL if problems else PASS), len(problems), "0 missing, mistyped or unstorable", "; ".join(problems)
 
 

@@ -8,6 +8,7 @@ that no listing picks up (no ``.hdf5`` suffix), then renamed.
 from __future__ import annotations
 
 import os
+import re
 import uuid
 from typing import IO
 
@@ -15,6 +16,7 @@ import fsspec
 
 COLLECTION, QUARANTINE = "collection", "quarantine"
 _SUFFIX = ".hdf5"
+_SHA256 = re.compile("[0-9a-f]{64}")
 
 
 class Storage:
@@ -27,6 +29,10 @@ class Storage:
 
     @staticmethod
     def key(area: str, sha256: str) -> str:
+        """The key of a file by the hash the server computed: 64 hex digits, nothing else, so
+        no value that came from inside a file can become a path."""
+        if not isinstance(sha256, str) or not _SHA256.fullmatch(sha256):
+            raise ValueError(f"not a sha256 hex digest: {str(sha256)[:80]!r}")
         return f"{area}/{sha256[:2]}/{sha256}{_SUFFIX}"
 
     def area_url(self, area: str) -> str:
