@@ -5,6 +5,7 @@ PostgreSQL binaries are installed, or the server named by ROBONET_TEST_POSTGRES_
 from __future__ import annotations
 
 import glob
+import json
 import os
 import shutil
 import subprocess
@@ -155,6 +156,28 @@ def test_path_in_file_name_is_never_used_as_path(hub: LiveHub) -> None:
     assert hub.stored() == [f"collection/{body['sha256'][:2]}/{body['sha256']}.hdf5"]
     body = hub.post(clean(4), name="..\\..\\evil/..\\").json()
     assert "/" not in body["name"] and "\\" not in body["name"] and ".." not in body["name"]
+
+
+def test_a_hash_inside_the_file_never_becomes_a_key(hub: LiveHub, tmp_path: Path) -> None:
+    """The attack that worked: misc/sha256 holding a path outside the hub, then /download."""
+    import io
+    import zipfile
+
+    import h5py
+
+    secret = hub.root.parent / "secret.hdf5"
+    secret.write_bytes(b"not for download")
+    forged = tmp_path / "forged.hdf5"
+    forged.write_bytes(clean(9))
+    with h5py.File(forged, "r+") as h5:
+        h5.require_group("misc").create_dataset("sha256", data="../../secret")
+    body = hub.post(forged.read_bytes(), "forged.hdf5").json()
+    assert body["status"] == "quarantined" and "'sha256' clashes" in json.dumps(body["report"])
+    assert hub.post(clean(10), "good.hdf5").json()["status"] == "accepted"
+    archive = zipfile.ZipFile(io.BytesIO(httpx.get(f"{hub.url}/download", timeout=60).content))
+    names = [n for n in archive.namelist() if n != "catalog.parquet"]
+    assert len(names) == 1 and all(len(n) == 64 + 5 and "/" not in n and ".." not in n for n in names)
+    assert all(archive.read(n) != secret.read_bytes() for n in names)
 
 
 def test_over_size_limit_413_and_nothing_stored(hub: LiveHub) -> None:
