@@ -180,6 +180,16 @@ def test_a_hash_inside_the_file_never_becomes_a_key(hub: LiveHub, tmp_path: Path
     assert all(archive.read(n) != secret.read_bytes() for n in names)
 
 
+def test_security_headers_and_bounded_listing(hub: LiveHub) -> None:
+    for path in ("/", "/api/trajectories", "/upload"):
+        headers = httpx.get(f"{hub.url}{path}").headers
+        assert headers["x-content-type-options"] == "nosniff" and headers["x-frame-options"] == "DENY", path
+        assert "frame-ancestors 'none'" in headers["content-security-policy"], path
+    for params in ({"start": -1}, {"limit": -1}, {"limit": 0}, {"limit": 5000}):
+        assert httpx.get(f"{hub.url}/api/trajectories", params=params).status_code == 422, params
+    assert httpx.get(f"{hub.url}/api/trajectories", params={"start": 0, "limit": 1000}).status_code == 200
+
+
 def test_over_size_limit_413_and_nothing_stored(hub: LiveHub) -> None:
     big = os.urandom(hub.config.max_upload_bytes + 1)
     assert hub.post(big).status_code == 413

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -58,7 +59,11 @@ def test_browse_filter_play_video_and_upload(browser: object, tmp_path: Path, sa
         page.wait_for_selector("video#cam0")
         assert page.locator("video").count() == 3
         # Playing, not just present: the stored H.264 stream decodes and time advances.
-        page.wait_for_function("document.querySelector('video#cam0').currentTime > 0.2", timeout=20_000)
+        # Polled from here, not with wait_for_function, whose in-page eval the hub's CSP forbids.
+        deadline = time.monotonic() + 20
+        while page.evaluate("document.querySelector('video#cam0').currentTime") <= 0.2:
+            assert time.monotonic() < deadline, "the video does not play"
+            page.wait_for_timeout(100)
         assert page.evaluate("document.querySelector('video#cam0').error") is None
 
         upload = tmp_path / "mine.hdf5"

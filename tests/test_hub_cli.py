@@ -40,6 +40,16 @@ def test_add_user_prints_a_token_stored_only_hashed(tmp_path: Path, capsys: pyte
     assert db.user_for_token(sessions, token).name == "carol"
 
 
+def test_add_user_refuses_a_taken_or_oversized_name_in_one_line(tmp_path: Path,
+                                                                capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["hub", "add-user", "dave", "--data", str(tmp_path)]) == 0
+    capsys.readouterr()
+    assert main(["hub", "add-user", "dave", "--data", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.strip() == "robonet hub: error: user 'dave' exists already"
+    assert main(["hub", "add-user", "x" * 300, "--data", str(tmp_path)]) == 2
+    assert "1-100 printable characters, got 300" in capsys.readouterr().err
+
+
 def test_upload_command_sends_a_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     data = tmp_path / "mine"
     write_dataset(data, 4, progress=False)

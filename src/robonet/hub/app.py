@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 
-from fastapi import FastAPI, Request
+from fastapi import FastAPI, Query, Request
 from fastapi.responses import JSONResponse, Response
 
 from robonet.hub import browse, pages
@@ -23,12 +23,31 @@ from robonet.hub.service import Hub, HubConfig
 ENV_CONFIG = "ROBONET_HUB_CONFIG"
 
 
+# Every response: no MIME sniffing, no framing, scripts and styles only from the hub itself
+# (the docs page loads Swagger UI from a CDN, hence its own sources), no referrer leaks.
+SECURITY_HEADERS = {
+    "X-Content-Type-Options": "nosniff",
+    "X-Frame-Options": "DENY",
+    "Referrer-Policy": "no-referrer",
+    "Content-Security-Policy": "default-src 'self'; img-src 'self' data:; style-src 'self' 'unsafe-inline'; "
+                               "script-src 'self' 'unsafe-inline' https://cdn.jsdelivr.net; "
+                               "frame-ancestors 'none'",
+}
+
+
 def create_app(config: HubConfig, recover: bool = True) -> FastAPI:
     hub = Hub(config)
     if recover:
         hub.recover()
     app = FastAPI(title="RoboNet Hub", docs_url="/api/docs", openapi_url="/api/openapi.json")
     app.state.hub = hub
+
+    @app.middleware("http")
+    async def security_headers(request: Request, call_next) -> Response:
+        response = await call_next(request)
+        for name, value in SECURITY_HEADERS.items():
+            response.headers.setdefault(name, value)
+        return response
 
     @app.exception_handler(HubError)
     async def hub_error(request: Request, exc: HubError) -> Response:
@@ -51,9 +70,10 @@ def create_app(config: HubConfig, recover: bool = True) -> FastAPI:
         return JSONResponse(result.to_dict(), status_code=200 if result.status == "duplicate" else 201)
 
     @app.get("/api/trajectories")
-    def list_trajectories(request: Request, start: int = 0, limit: int = 100) -> dict:
+    def list_trajectories(request: Request, start: int = Query(0, ge=0),
+                          limit: int = Query(100, ge=1, le=1000)) -> dict:
         selected = browse.select(hub.catalog, request.query_params)
-        return {"matched": len(selected), "trajectories": browse.rows(selected, start, min(limit, 1000))}
+        return {"matched": len(selected), "trajectories": browse.rows(selected, start, limit)}
 
     @app.get("/api/trajectories/{sha256}")
     def get_trajectory(sha256: str) -> Response:

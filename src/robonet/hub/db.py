@@ -21,6 +21,8 @@ from sqlalchemy import JSON, DateTime, ForeignKey, Integer, String, create_engin
 from sqlalchemy.engine import Connection, Engine
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, relationship, sessionmaker
 
+from robonet.hub.exceptions import HubError
+
 ACCEPTED, QUARANTINED = "accepted", "quarantined"
 TOKEN_PREFIX = "rn_"
 
@@ -29,11 +31,14 @@ class Base(DeclarativeBase):
     pass
 
 
+MAX_NAME = 100  # the users.name column
+
+
 class User(Base):
     __tablename__ = "users"
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
-    name: Mapped[str] = mapped_column(String(100), unique=True)
+    name: Mapped[str] = mapped_column(String(MAX_NAME), unique=True)
     # Tokens are 256 random bits, so one SHA-256 is as strong as a slow password hash.
     token_hash: Mapped[str] = mapped_column(String(64), unique=True, index=True)
     created: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=lambda: datetime.now(UTC))
@@ -106,9 +111,14 @@ def _sqlite_pragmas(connection: object, _record: object) -> None:
 
 
 def add_user(sessions: sessionmaker[Session], name: str) -> str:
-    """Register contributor ``name`` and return their token; only its hash is stored."""
+    """Register contributor ``name`` and return their token; only its hash is stored.
+    :class:`HubError` when the name is empty, too long or taken."""
+    if not name.strip() or len(name) > MAX_NAME or not name.isprintable():
+        raise HubError(f"user name must be 1-{MAX_NAME} printable characters, got {len(name)}")
     token = TOKEN_PREFIX + secrets.token_urlsafe(32)
     with sessions.begin() as session:
+        if session.scalar(select(User).where(User.name == name)) is not None:
+            raise HubError(f"user {name!r} exists already")
         session.add(User(name=name, token_hash=hash_token(token)))
     return token
 
