@@ -42,9 +42,8 @@ from robonet.control.benchmark import (
 )
 from robonet.control.learned import LearnedPredictor
 from robonet.models import build
-from robonet.models.loading import read_state
 from robonet.models.precision import autocast, to_channels_last
-from robonet.models.shipped import pretrained_path
+from robonet.models.shipped import card_camera, checkpoint_card, pretrained_path
 from robonet.planning import PixelMPC, PlannerConfig, point_maps
 
 DEFAULT_CKPT = pretrained_path("push-base")  # shipped; benchmarks/bench_train.py --ship push-base made it
@@ -53,7 +52,7 @@ DEFAULT_CKPT = pretrained_path("push-base")  # shipped; benchmarks/bench_train.p
 def camera_of(ckpt: str | Path, camera: str | None) -> str | None:
     """``camera``, else the first camera on the model's card (what a shipped model was trained
     with), else None (each task its own)."""
-    return camera or (read_state(ckpt).get("card", {}).get("cameras") or [None])[0]
+    return camera or card_camera(checkpoint_card(ckpt))
 
 
 def replan_timing(config: str, precision: str, repeat: int, planner: PlannerConfig) -> dict[str, float]:

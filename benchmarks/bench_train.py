@@ -32,14 +32,13 @@ from common import markdown_table, write_results
 from robonet.catalog import Catalog
 from robonet.control.push_data import collect_push_data
 from robonet.data import FrameCache
-from robonet.models.shipped import write_pretrained
+from robonet.models.shipped import weights_dir, write_pretrained
 from robonet.sim import collect_dataset
 from robonet.train import TrainConfig, train
 from robonet.train.evaluate import evaluate
 from robonet.train.recipes import PUSH_RECIPE
 
 ROBOTS = ("sawyer", "panda", "kuka", "baxter", "ur5e", "widowx")
-WEIGHTS = Path(__file__).resolve().parents[1] / "src" / "robonet" / "models" / "weights"
 
 
 def scores(result: dict) -> dict[str, float]:
@@ -125,7 +124,7 @@ def main() -> None:
     write_results("train", summary, detail, table, notes)
     print(json.dumps(summary, indent=2))
     if args.ship:
-        dest = write_pretrained(ckpt, WEIGHTS / f"{args.ship}.pt", {
+        dest = write_pretrained(ckpt, weights_dir() / f"{args.ship}.pt", {
             "name": args.ship, "robots": list(robots), "cameras": list(cameras), "trajectories": len(cat),
             "command": detail["command"], "scores": summary})
         print(f"wrote {dest} ({dest.stat().st_size / 1e6:.1f} MB): robonet.models.pretrained({args.ship!r})")

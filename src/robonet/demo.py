@@ -26,7 +26,7 @@ def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> No
     from robonet.control.benchmark import push_planner
     from robonet.control.episode import run_push_episode
     from robonet.control.pushing import PushTask
-    from robonet.models.shipped import card, pretrained_path
+    from robonet.models.shipped import card, card_camera, pretrained_path
     from robonet.sim import collect_dataset
     from robonet.train import TrainConfig, train
     from robonet.train.evaluate import evaluate, format_table
@@ -58,7 +58,7 @@ def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> No
     # A few hundred steps of tiny cannot push: the planner uses the model that ships, trained by
     # benchmarks/bench_train.py (its card says on what), and the camera that model was trained with.
     info = card(PUSH_MODEL)
-    camera = (info.get("cameras") or [None])[0]
+    camera = card_camera(info)
     print(f"[5/5] pushing an object to a goal by planning with the shipped {PUSH_MODEL!r} video model "
           f"(trained on {', '.join(info.get('robots', []))}{f', camera {camera}' if camera else ''})")
     task = PushTask("panda", 0, seed, camera=camera)

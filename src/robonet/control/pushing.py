@@ -76,8 +76,6 @@ class PushScene:
         rng = task.rng()
         drawn = task_camera(rng)  # drawn even when overridden: the goal and start stay the task's
         camera = task.camera or drawn
-        if camera not in NAMED_CAMERAS:
-            raise ValueError(f"{task.name}: unknown camera {camera!r} (see robonet.sim.cameras.NAMED_CAMERAS)")
         self.robot = SimRobot(SimConfig(robot=task.robot, image_size=self.image_size,
                                         randomization=SceneRandomization(n_objects=(1, 1), cameras=(camera,))),
                               scene=scene)

@@ -19,15 +19,16 @@ from robonet.format.hdf5 import TrajectoryFile
 POINTS = 4  # the tool, then up to three objects
 
 
-def _dataset(f: TrajectoryFile, name: str, shape: tuple[int | None, ...]) -> h5py.Dataset | None:
-    """``env/<name>`` when present; its declared shape checked before anything is read."""
+def _array(f: TrajectoryFile, name: str, shape: tuple[int | None, ...]) -> np.ndarray | None:
+    """``env/<name>`` when present, read by the file's own (size-checked) reader once its
+    declared shape is the expected one."""
     ds = f.h5["env"].get(name)
     if ds is None:
         return None
     if not isinstance(ds, h5py.Dataset) or ds.ndim != len(shape) or any(
             want is not None and have != want for have, want in zip(ds.shape, shape, strict=True)):
         raise FormatError(f.path, f"env/{name} has shape {getattr(ds, 'shape', None)}, expected {shape}")
-    return ds
+    return f.env_array(name)
 
 
 def pixel_tracks(f: TrajectoryFile, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray] | None:
@@ -36,9 +37,9 @@ def pixel_tracks(f: TrajectoryFile, size: tuple[int, int]) -> tuple[np.ndarray, 
     outside the frame. None when the file has no annotations; a :class:`FormatError` naming
     the file when they are malformed."""
     t, ncam = f.T, f.ncam
-    matrices = _dataset(f, "camera_matrices", (t, ncam, 3, 4))
-    tool = _dataset(f, "eef_pose", (t, 7))
-    objects = _dataset(f, "object_poses", (t, None, 7))
+    matrices = _array(f, "camera_matrices", (t, ncam, 3, 4))
+    tool = _array(f, "eef_pose", (t, 7))
+    objects = _array(f, "object_poses", (t, None, 7))
     if matrices is None or tool is None:
         return None
     world = np.zeros((t, POINTS, 3))
@@ -47,7 +48,7 @@ def pixel_tracks(f: TrajectoryFile, size: tuple[int, int]) -> tuple[np.ndarray, 
     if objects is not None:
         k = min(objects.shape[1], POINTS - 1)
         world[:, 1 : 1 + k], present[1 : 1 + k] = objects[:, :k, :3], True
-    hom = np.einsum("tcij,tpj->tcpi", matrices[()], np.concatenate([world, np.ones((t, POINTS, 1))], axis=-1))
+    hom = np.einsum("tcij,tpj->tcpi", matrices, np.concatenate([world, np.ones((t, POINTS, 1))], axis=-1))
     depth = hom[..., 2]
     with np.errstate(divide="ignore", invalid="ignore"):
         xy = hom[..., :2] / depth[..., None]

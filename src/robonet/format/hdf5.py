@@ -119,23 +119,15 @@ class TrajectoryFile:
         if self.cam_encoding not in ("mp4", "jpeg"):
             raise self._fail(f"unknown env/cam_encoding {self.cam_encoding!r}")
         for cam in range(self.ncam):
-            group = h5[f"env/cam{cam}_video"]
             key = "frames" if self.cam_encoding == "mp4" else "frame0"
-            if key not in group:
+            if key not in h5[f"env/cam{cam}_video"]:
                 continue  # reported by whatever reads this camera
-            shape = group[key].attrs.get("shape")
-            if shape is not None:
-                try:
-                    sides = [int(v) for v in np.asarray(shape).reshape(-1)]
-                except (TypeError, ValueError):
-                    raise self._fail(f"camera {cam}: attribute 'shape' is {shape!r}, not (H, W, 3)") from None
-                if len(sides) != 3 or sides[2] != 3 or not all(1 <= v <= MAX_FRAME_SIDE for v in sides[:2]):
-                    raise self._fail(f"camera {cam}: attribute 'shape' {tuple(sides)} is not (H, W, 3) "
-                                     f"with sides up to {MAX_FRAME_SIDE}")
-            declared = group[key].attrs.get("T") if self.cam_encoding == "mp4" else None
-            if declared is not None and int(np.asarray(declared).reshape(-1)[0]) != t:
-                raise self._fail(f"camera {cam}: attribute T={int(np.asarray(declared).reshape(-1)[0])} but "
-                                 f"env/state has {t} steps")
+            attrs = self._frame_attrs(cam)
+            if "shape" in attrs:
+                self.frame_shape(cam)  # validates what it parses
+            declared = attrs.get("T") if self.cam_encoding == "mp4" else None
+            if declared is not None and int(declared) != t:
+                raise self._fail(f"camera {cam}: attribute T={int(declared)} but env/state has {t} steps")
 
     def _read(self, ds: h5py.Dataset, limit: int = MAX_ARRAY_BYTES) -> np.ndarray:
         """``ds`` in memory, once its declared size is known to be sane and really stored."""
@@ -251,11 +243,19 @@ class TrajectoryFile:
         return str(to_python(self._frame_attrs(cam).get("image_format", "RGB"))).upper()
 
     def frame_shape(self, cam: int = 0) -> tuple[int, int, int]:
-        """(H, W, 3) of camera ``cam`` as declared by its ``shape`` attribute."""
+        """(H, W, 3) of camera ``cam`` as declared by its ``shape`` attribute, sides at most
+        ``MAX_FRAME_SIDE``."""
         shape = self._frame_attrs(cam).get("shape")
         if shape is None:
             raise self._fail(f"camera {cam}: missing attribute 'shape'")
-        return tuple(int(s) for s in shape)  # type: ignore[return-value]
+        try:
+            sides = tuple(int(v) for v in np.asarray(shape).reshape(-1))
+        except (TypeError, ValueError):
+            raise self._fail(f"camera {cam}: attribute 'shape' is {shape!r}, not (H, W, 3)") from None
+        if len(sides) != 3 or sides[2] != 3 or not all(1 <= v <= MAX_FRAME_SIDE for v in sides[:2]):
+            raise self._fail(f"camera {cam}: attribute 'shape' {sides} is not (H, W, 3) "
+                             f"with sides up to {MAX_FRAME_SIDE}")
+        return sides  # type: ignore[return-value]
 
     def n_frames(self, cam: int = 0) -> int:
         """Frame count of camera ``cam`` as declared (attribute ``T``, else the JPEG count)."""

@@ -359,11 +359,12 @@ class VideoPredictor(nn.Module):
         (scaled) ``action`` (B, A), weighted by those parts."""
         flow = None
         depth = len(self.config.channels)
-        weights = torch.cat([action.new_ones(action.shape[0], 1), action.relu(), (-action).relu()], dim=1).float()
+        weights = (torch.cat([action.new_ones(action.shape[0], 1), action.relu(), (-action).relu()], dim=1).float()
+                   if self._flow_terms > 1 else None)
         for scale, head in zip(sorted(self.config.flow_scales, reverse=True), self.flow_heads, strict=True):
             feature = levels[depth - scale.bit_length() + 1]
             here = head(feature).float()
-            if self._flow_terms > 1:
+            if weights is not None:
                 # A weighted sum, not an einsum: autocast would run that in bf16, and flows (then
                 # grids of pixel coordinates up to the frame's width) must stay float32.
                 here = (here.unflatten(1, (self._flow_terms, -1)) * weights[:, :, None, None, None]).sum(1)

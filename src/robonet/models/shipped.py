@@ -23,10 +23,14 @@ WEIGHTS = "weights"
 _SUFFIX = ".pt"
 
 
+def weights_dir() -> Path:
+    """The package's folder of shipped models."""
+    return Path(str(resources.files("robonet.models") / WEIGHTS))
+
+
 def pretrained_names() -> list[str]:
     """Names of the models that ship with this installation."""
-    folder = resources.files("robonet.models") / WEIGHTS
-    return sorted(p.name[: -len(_SUFFIX)] for p in folder.iterdir() if p.name.endswith(_SUFFIX))
+    return sorted(p.name[: -len(_SUFFIX)] for p in weights_dir().iterdir() if p.name.endswith(_SUFFIX))
 
 
 def pretrained_path(name: str) -> Path:
@@ -34,7 +38,7 @@ def pretrained_path(name: str) -> Path:
     names = pretrained_names()
     if name not in names:
         raise ModelError(f"no pretrained model {name!r} (shipped: {', '.join(names) or 'none'})")
-    return Path(str(resources.files("robonet.models") / WEIGHTS / f"{name}{_SUFFIX}"))
+    return weights_dir() / f"{name}{_SUFFIX}"
 
 
 def pretrained(name: str) -> torch.nn.Module:
@@ -44,7 +48,17 @@ def pretrained(name: str) -> torch.nn.Module:
 
 def card(name: str) -> dict[str, Any]:
     """What the shipped model ``name`` was trained on, how, and what it scored."""
-    return dict(read_state(pretrained_path(name)).get("card", {}))
+    return checkpoint_card(pretrained_path(name))
+
+
+def checkpoint_card(path: str | os.PathLike) -> dict[str, Any]:
+    """The card of any checkpoint file (empty for a training checkpoint, which has none)."""
+    return dict(read_state(path).get("card") or {})
+
+
+def card_camera(info: dict[str, Any]) -> str | None:
+    """The named camera a card's model was trained with (None: it saw each task's own)."""
+    return (info.get("cameras") or [None])[0]
 
 
 def write_pretrained(checkpoint: str | os.PathLike, dest: str | os.PathLike, info: dict[str, Any]) -> Path:

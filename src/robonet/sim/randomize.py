@@ -86,6 +86,13 @@ class SceneRandomization:
     n_cams: tuple[int, int] = (1, 1)
     cameras: str | tuple[str, ...] = "named"
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.cameras, str):
+            unknown = [c for c in self.cameras if c not in NAMED_CAMERAS]
+            if unknown:
+                raise ValueError(f"unknown camera {', '.join(map(repr, unknown))} "
+                                 "(see robonet.sim.cameras.NAMED_CAMERAS)")
+
     def sample(self, rng: np.random.Generator, workspace_low: np.ndarray,
                workspace_high: np.ndarray) -> SceneSample:
         tint = lambda: tuple(rng.uniform(0.55, 1.0, 3)) + (1.0,)  # noqa: E731

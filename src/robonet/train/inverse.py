@@ -18,7 +18,7 @@ from torch import Tensor, nn
 from robonet.data.dataset import RoboNetDataset
 from robonet.format.exceptions import RoboNetError
 from robonet.models.inverse import InverseModel, get_inverse_config
-from robonet.train import checkpoint
+from robonet.train import checkpoint, distributed
 from robonet.train.tasks import Task
 
 _STAT_SAMPLES = 4096  # (t, k) draws for the target spread: enough for two significant digits
@@ -97,7 +97,7 @@ class InverseTask(Task):
 
     def loss(self, net: nn.Module, batch: dict, device: torch.device, draw: int,
              schedule_step: float) -> tuple[Tensor, dict]:
-        model = net.module if isinstance(net, nn.parallel.DistributedDataParallel) else net
+        model = distributed.unwrap(net)
         generator = torch.Generator().manual_seed(self.cfg.seed * 1_000_003 + draw)
         predicted, target = self._errors(net, model, batch, device, generator)
         return (predicted - target).abs().mean(), {}

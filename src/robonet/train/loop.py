@@ -53,14 +53,9 @@ RESUME_FIXED = ("model", "img_size", "load_T", "target_adim", "target_sdim", "us
 def config_changes(cfg: TrainConfig, saved: dict) -> list[str]:
     """``"name=saved (now new)"`` for each :data:`RESUME_FIXED` setting ``cfg`` changes from a
     checkpoint's ``train_config`` (settings the checkpoint predates are not compared)."""
-    now = TrainConfig.from_dict(saved).to_dict() if saved else {}
-    mine = cfg.to_dict()
-    return [f"{k}={saved[k]!r} (now {mine[k]!r})" for k in RESUME_FIXED
-            if k in saved and _same(now[k]) != _same(mine[k])]
-
-
-def _same(value: object) -> object:
-    return tuple(value) if isinstance(value, list | tuple) else value
+    before = TrainConfig.from_dict(saved).to_dict() if saved else {}
+    now = cfg.to_dict()
+    return [f"{k}={before[k]!r} (now {now[k]!r})" for k in RESUME_FIXED if k in saved and before[k] != now[k]]
 
 
 def _budget_step(seconds: float, budget: float, k: float) -> float:

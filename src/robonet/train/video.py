@@ -20,7 +20,7 @@ from robonet.models.pixel_maps import expected_pixels, point_maps
 from robonet.models.precision import autocast
 from robonet.models.predictor import VideoPredictor
 from robonet.models.schedule import inverse_sigmoid
-from robonet.train import checkpoint
+from robonet.train import checkpoint, distributed
 from robonet.train.config import TrainConfig
 from robonet.train.metrics import psnr
 from robonet.train.tasks import Task
@@ -87,11 +87,6 @@ def _tracked(batch: dict, n: int, device: torch.device) -> Tracked | None:
     return Tracked(start=tracks[:, n - 1], future=tracks[:, n:], valid=valid[:, n:] & valid[:, n - 1 : n])
 
 
-def _module(net: nn.Module) -> nn.Module:
-    """The model inside a DistributedDataParallel wrapper (or the model itself)."""
-    return getattr(net, "module", net)
-
-
 class VideoTask(Task):
     """The action-conditioned video predictor (DESIGN.md section 4)."""
 
@@ -113,7 +108,7 @@ class VideoTask(Task):
         cfg = self.cfg
         frames, actions, states = clip_tensors(batch, device)
         prob = inverse_sigmoid(schedule_step, cfg.schedule_k)
-        n = _module(net).config.context_frames
+        n = distributed.unwrap(net).config.context_frames
         tracked = _tracked(batch, n, device) if cfg.track_weight > 0 else None
         with autocast(cfg.precision):
             rollout = net(frames, actions, states if cfg.use_state else None, ground_truth_prob=prob,
