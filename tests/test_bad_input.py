@@ -143,10 +143,17 @@ def test_hostile_files_fail_fast_without_allocating(sample_copy):
 
     paths = [breaker(sample_copy)[0] for breaker in HOSTILE]
     assert max(p.stat().st_size for p in paths) < 1e6
+    # Peak memory is measured above a baseline taken after imports and one honest read and
+    # check, so that the figure is what the hostile files cost and not what torch costs.
     script = (
         "import resource, sys, robonet\n"
         "from robonet.hub.checks import check_file\n"
-        "for path in sys.argv[1:]:\n"
+        "def peak():\n"
+        "    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024\n"
+        "robonet.read(sys.argv[1])\n"
+        "check_file(sys.argv[1])\n"
+        "print(peak())\n"
+        "for path in sys.argv[2:]:\n"
         "    try:\n"
         "        robonet.read(path)\n"
         "    except robonet.FormatError:\n"
@@ -154,10 +161,14 @@ def test_hostile_files_fail_fast_without_allocating(sample_copy):
         "    else:\n"
         "        raise SystemExit(f'{path} was read')\n"
         "    assert not check_file(path).passed\n"
-        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024)\n"
+        "    print(peak())\n"
     )
-    out = subprocess.run([sys.executable, "-c", script, *map(str, paths)], capture_output=True, text=True)
+    honest = next(p for p in sorted(sample_copy.glob("*.hdf5")) if p not in paths)
+    cmd = [sys.executable, "-c", script, str(honest), *map(str, paths)]
+    out = subprocess.run(cmd, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
-    assert int(out.stdout.strip()) < 500  # MB at peak, imports included
+    base, *peaks = map(int, out.stdout.split())
+    grew = {p.name: peak - base for p, peak in zip(paths, peaks, strict=True) if peak - base >= 200}
+    assert not grew, f"MB above the {base} MB baseline: {grew}"  # the files declare GBs
     cat = Catalog.build(sample_copy, progress=False)
     assert {p.name for p in paths} <= set(cat.bad.index)
