@@ -194,13 +194,71 @@ def test_over_size_limit_413_and_nothing_stored(hub: LiveHub) -> None:
     big = os.urandom(hub.config.max_upload_bytes + 1)
     assert hub.post(big).status_code == 413
 
-    def chunked() -> Iterator[bytes]:  # no Content-Length: the limit holds while streaming
-        for i in range(0, len(big), 65536):
-            yield big[i:i + 65536]
-
-    assert hub.post(chunked()).status_code == 413  # type: ignore[arg-type]
+    assert hub.post(_in_pieces(big)).status_code == 413  # type: ignore[arg-type]
     assert hub.rows() == [] and hub.stored() == []
     assert list((hub.root / "incoming").iterdir()) == []
+
+
+def _multipart(parts: list[tuple[str, str | None, bytes]], boundary: str = "rnboundary") -> bytes:
+    """A multipart/form-data body: (field name, file name or None, content) in this order."""
+    out = b""
+    for name, filename, content in parts:
+        disposition = f'form-data; name="{name}"' + (f'; filename="{filename}"' if filename else "")
+        out += f"--{boundary}\r\nContent-Disposition: {disposition}\r\n\r\n".encode() + content + b"\r\n"
+    return out + f"--{boundary}--\r\n".encode()
+
+
+def _in_pieces(data: bytes) -> Iterator[bytes]:  # a generator body goes out chunked, no Content-Length
+    for i in range(0, len(data), 65536):
+        yield data[i:i + 65536]
+
+
+def test_multipart_over_limit_413_while_streaming(hub: LiveHub) -> None:
+    """Chunked multipart used to be spooled whole and accepted past the limit."""
+    body = _multipart([("file", "big.hdf5", os.urandom(hub.config.max_upload_bytes + 1))])
+    response = httpx.post(f"{hub.url}/api/trajectories", content=_in_pieces(body), timeout=60,
+                          headers={"Authorization": f"Bearer {hub.token}",
+                                   "Content-Type": "multipart/form-data; boundary=rnboundary"})
+    assert response.status_code == 413
+    assert hub.rows() == [] and hub.stored() == [] and list((hub.root / "incoming").iterdir()) == []
+
+
+def test_web_form_refuses_files_before_a_token(hub: LiveHub) -> None:
+    """The form's token is checked before any file byte is stored: a file part that comes
+    before a valid token is refused, and so are a wrong token and a malformed body."""
+    headers = {"Content-Type": "multipart/form-data; boundary=rnboundary"}
+    cases = {
+        "file first": [("file", "a.hdf5", clean(6)), ("token", None, hub.token.encode())],
+        "wrong token": [("token", None, b"rn_wrong"), ("file", "a.hdf5", clean(6))],
+        "no token": [("file", "a.hdf5", clean(6))],
+    }
+    for case, parts in cases.items():
+        response = httpx.post(f"{hub.url}/upload", content=_multipart(parts), headers=headers, timeout=60)
+        assert response.status_code == 401, case
+    truncated = _multipart([("token", None, hub.token.encode()), ("file", "a.hdf5", clean(6))])[:-40]
+    assert httpx.post(f"{hub.url}/upload", content=truncated, headers=headers, timeout=60).status_code == 400
+    assert hub.rows() == [] and hub.stored() == [] and list((hub.root / "incoming").iterdir()) == []
+    good = _multipart([("token", None, f" {hub.token} ".encode()), ("file", "a.hdf5", clean(6))])
+    page = httpx.post(f"{hub.url}/upload", content=good, headers=headers, timeout=60)
+    assert page.status_code == 200 and 'class="status accepted"' in page.text
+
+
+def test_a_stranger_is_refused_before_sending_the_file(hub: LiveHub) -> None:
+    """The 401 comes as soon as a file part starts without a token: the server does not wait
+    for (or store) the rest of a body that would be far over the limit."""
+    import socket
+    from urllib.parse import urlsplit
+
+    where = urlsplit(hub.url)
+    head = _multipart([("file", "huge.hdf5", b"")]).split(b"\r\n\r\n")[0] + b"\r\n\r\n"
+    with socket.create_connection((where.hostname, where.port), timeout=30) as sock:
+        sock.sendall(b"POST /upload HTTP/1.1\r\nHost: hub\r\nTransfer-Encoding: chunked\r\n"
+                     b"Content-Type: multipart/form-data; boundary=rnboundary\r\n\r\n")
+        sock.sendall(b"%x\r\n%s\r\n" % (len(head), head))
+        sock.sendall(b"%x\r\n%s\r\n" % (65536, b"x" * 65536))  # then the client stalls
+        answer = sock.recv(4096)
+    assert answer.startswith(b"HTTP/1.1 401"), answer[:100]
+    assert hub.stored() == [] and list((hub.root / "incoming").iterdir()) == []
 
 
 DEFECTIVE = [

@@ -16,7 +16,7 @@ from fastapi.responses import JSONResponse, Response
 
 from robonet.hub import browse, pages
 from robonet.hub.exceptions import HubError
-from robonet.hub.receive import authenticate, check_declared_length, form_files, receive_body, receive_files
+from robonet.hub.receive import authenticate, check_declared_length, receive_body, receive_form
 from robonet.hub.service import Hub, HubConfig
 
 # How ``robonet serve --workers N`` hands its config to the worker processes it starts.
@@ -62,8 +62,7 @@ def create_app(config: HubConfig, recover: bool = True) -> FastAPI:
         user = authenticate(hub, request.headers.get("authorization"))
         check_declared_length(request, hub.config.max_upload_bytes)
         if request.headers.get("content-type", "").startswith("multipart/form-data"):
-            async with request.form(max_files=1000) as form:
-                results = await receive_files(hub, form_files(form), user)
+            results = await receive_form(hub, request, user)
             return JSONResponse({"results": [r.to_dict() for r in results]}, status_code=201)
         name = request.headers.get("x-filename") or request.query_params.get("name") or ""
         result = await receive_body(hub, request, name, user)

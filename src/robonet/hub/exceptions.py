@@ -17,6 +17,10 @@ class Unauthorized(HubError):
     status = 401
 
 
+class BadForm(HubError):
+    """A multipart upload the hub cannot take apart (no boundary, truncated, too many parts)."""
+
+
 class TooLarge(HubError):
     """The upload is over the hub's size limit."""
 

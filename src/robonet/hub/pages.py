@@ -16,7 +16,7 @@ from robonet.format.hdf5 import TrajectoryFile
 from robonet.hub import browse
 from robonet.hub.exceptions import HubError
 from robonet.hub.plots import svg_lines
-from robonet.hub.receive import authenticate, check_declared_length, form_files, receive_files
+from robonet.hub.receive import check_declared_length, receive_form
 from robonet.hub.service import Hub
 from robonet.hub.templates import render
 
@@ -100,10 +100,7 @@ def router(hub: Hub) -> APIRouter:
     @r.post("/upload", response_class=HTMLResponse)
     async def upload_form(request: Request) -> str:
         check_declared_length(request, hub.config.max_upload_bytes)
-        async with request.form(max_files=1000) as form:
-            token = form.get("token")
-            user = authenticate(hub, token if isinstance(token, str) else None)
-            results = await receive_files(hub, form_files(form), user)
+        results = await receive_form(hub, request, None)
         return render("upload.html", error=None, results=[r.to_dict() for r in results],
                       recent=hub.recent_uploads())
 

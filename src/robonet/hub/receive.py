@@ -8,17 +8,23 @@ limit while streaming is dropped with its incoming file.
 from __future__ import annotations
 
 import hashlib
+from collections.abc import AsyncIterator
+from contextlib import ExitStack
 from pathlib import Path
+from typing import BinaryIO
 
+from python_multipart import MultipartParser
+from python_multipart.exceptions import MultipartParseError
+from python_multipart.multipart import parse_options_header
 from starlette.concurrency import run_in_threadpool
-from starlette.datastructures import FormData, UploadFile
 from starlette.requests import Request
 
 from robonet.hub import db
-from robonet.hub.exceptions import TooLarge, Unauthorized
+from robonet.hub.exceptions import BadForm, TooLarge, Unauthorized
 from robonet.hub.service import Hub, IngestResult
 
-_CHUNK = 1 << 20
+MAX_FILES = 1000  # file parts in one multipart upload
+MAX_FIELD = 4096  # bytes of a form field that is not a file (the token)
 
 
 def authenticate(hub: Hub, token: str | None) -> db.User:
@@ -37,40 +43,144 @@ def check_declared_length(request: Request, limit: int) -> None:
         raise TooLarge(f"upload of {declared} bytes is over the limit of {limit}")
 
 
+async def _body(request: Request, limit: int) -> AsyncIterator[bytes]:
+    """The request body as it arrives, cut off past ``limit`` bytes whatever the encoding
+    (a chunked body declares no length)."""
+    received = 0
+    async for chunk in request.stream():
+        received += len(chunk)
+        if received > limit:
+            raise TooLarge(f"upload is over the limit of {limit} bytes")
+        yield chunk
+
+
 async def receive_body(hub: Hub, request: Request, name: str, user: db.User) -> IngestResult:
     """The request body is one trajectory file: stream it in, then ingest it."""
-    limit = hub.config.max_upload_bytes
     with hub.receiving() as (path, digest):
-        received = 0
         with open(path, "wb") as f:
-            async for chunk in request.stream():
-                received += len(chunk)
-                if received > limit:
-                    raise TooLarge(f"upload is over the limit of {limit} bytes")
+            async for chunk in _body(request, hub.config.max_upload_bytes):
                 digest.update(chunk)
                 f.write(chunk)
         return await run_in_threadpool(hub.ingest, path, digest.hexdigest(), name, user.id)
 
 
-async def receive_files(hub: Hub, files: list[UploadFile], user: db.User) -> list[IngestResult]:
-    """Each part of a multipart form is one trajectory file."""
-    results = []
-    for upload in files:
-        with hub.receiving() as (path, digest):
-            await run_in_threadpool(_copy_hashing, upload, path, digest)
-            results.append(await run_in_threadpool(hub.ingest, path, digest.hexdigest(),
-                                                   upload.filename or "", user.id))
-    return results
+async def receive_form(hub: Hub, request: Request, user: db.User | None) -> list[IngestResult]:
+    """Each file part of a multipart body is one trajectory file, streamed to disk as it
+    arrives under the upload limit. Without ``user`` (the web form) a ``token`` field must
+    come before the first file, so that no byte of a file is stored for a stranger."""
+    with _FormStream(hub, user) as form:
+        async for chunk in _body(request, hub.config.max_upload_bytes):
+            await form.feed(request, chunk)
+        form.finish()
+    return form.results
 
 
-def _copy_hashing(upload: UploadFile, path: Path, digest: hashlib._Hash) -> None:
-    upload.file.seek(0)
-    with open(path, "wb") as f:
-        while chunk := upload.file.read(_CHUNK):
-            digest.update(chunk)
-            f.write(chunk)
+class _FormStream:
+    """python-multipart's push parser, driven one network chunk at a time. Its callbacks
+    only record events; they are acted on between chunks, where ingesting may await."""
 
+    def __init__(self, hub: Hub, user: db.User | None):
+        self.hub, self.user, self.results = hub, user, []
+        self._events: list[tuple[str, bytes]] = []
+        self._stack = ExitStack()  # the part being received: its incoming file, removed at the end
+        self._parser: MultipartParser | None = None
+        self._headers: dict[str, bytes] = {}
+        self._field = b""
+        self._value = bytearray()
+        self._part: tuple[str, str | None] | None = None  # (field name, file name or None)
+        self._file: tuple[Path, hashlib._Hash, BinaryIO] | None = None
+        self._files = 0
 
-def form_files(form: FormData) -> list[UploadFile]:
-    return [v for _, v in form.multi_items() if isinstance(v, UploadFile)]
+    def __enter__(self) -> _FormStream:
+        return self
 
+    def __exit__(self, *exc: object) -> None:
+        self._stack.close()
+
+    def _parser_for(self, request: Request) -> MultipartParser:
+        _, options = parse_options_header(request.headers.get("content-type", ""))
+        boundary = options.get(b"boundary")
+        if not boundary:
+            raise BadForm("a multipart upload needs a boundary in its Content-Type")
+        record = self._events.append
+        return MultipartParser(boundary, {
+            "on_part_begin": lambda: record(("begin", b"")),
+            "on_header_field": lambda d, a, b: record(("field", d[a:b])),
+            "on_header_value": lambda d, a, b: record(("value", d[a:b])),
+            "on_header_end": lambda: record(("header", b"")),
+            "on_headers_finished": lambda: record(("headers", b"")),
+            "on_part_data": lambda d, a, b: record(("data", bytes(d[a:b]))),
+            "on_part_end": lambda: record(("end", b"")),
+        })
+
+    async def feed(self, request: Request, chunk: bytes) -> None:
+        if self._parser is None:
+            self._parser = self._parser_for(request)
+        try:
+            self._parser.write(chunk)
+        except MultipartParseError as exc:
+            raise BadForm(f"malformed multipart upload: {exc}") from None
+        events, self._events[:] = list(self._events), []
+        for kind, data in events:
+            await self._on(kind, data)
+
+    async def _on(self, kind: str, data: bytes) -> None:
+        if kind == "begin":
+            self._headers, self._field, self._value = {}, b"", bytearray()
+        elif kind == "field":
+            self._field += data
+        elif kind == "value":
+            self._value += data
+        elif kind == "header":
+            self._headers[self._field.decode("latin-1").lower()] = bytes(self._value)
+            self._field, self._value = b"", bytearray()
+        elif kind == "headers":
+            self._start_part()
+        elif kind == "data":
+            self._part_data(data)
+        elif kind == "end":
+            await self._end_part()
+
+    def _start_part(self) -> None:
+        _, options = parse_options_header(self._headers.get("content-disposition", b""))
+        name = options.get(b"name", b"").decode("utf-8", "replace")
+        filename = options.get(b"filename")
+        self._part = (name, None if filename is None else filename.decode("utf-8", "replace"))
+        if filename is None:
+            return
+        if self.user is None:
+            raise Unauthorized("a valid contributor token is required before the files "
+                               "(robonet hub add-user NAME issues one)")
+        self._files += 1
+        if self._files > MAX_FILES:
+            raise BadForm(f"at most {MAX_FILES} files per upload")
+        path, digest = self._stack.enter_context(self.hub.receiving())
+        self._file = (path, digest, self._stack.enter_context(open(path, "wb")))  # noqa: SIM115 - closed by the stack
+
+    def _part_data(self, data: bytes) -> None:
+        if self._file is not None:
+            _, digest, f = self._file
+            digest.update(data)
+            f.write(data)
+        elif len(self._value) + len(data) > MAX_FIELD:
+            raise BadForm(f"form field {self._part[0]!r} is over {MAX_FIELD} bytes")
+        else:
+            self._value += data
+
+    async def _end_part(self) -> None:
+        name, filename = self._part
+        if self._file is None:
+            if name == "token" and self.user is None:
+                self.user = authenticate(self.hub, self._value.decode("utf-8", "replace"))
+            return
+        path, digest, f = self._file
+        f.close()
+        self._file = None
+        self.results.append(await run_in_threadpool(self.hub.ingest, path, digest.hexdigest(),
+                                                    filename or "", self.user.id))
+        self._stack.close()  # the incoming copy is stored now
+
+    def finish(self) -> None:
+        if self._parser is None or self._file is not None:
+            raise BadForm("the multipart upload ended before its last part did")
+        self._parser.finalize()
