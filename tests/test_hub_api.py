@@ -328,7 +328,22 @@ def test_migrations_build_exactly_the_models_schema(tmp_path: Path, db_url: str 
     db.connect(url)  # a second start finds the schema at head and changes nothing
     with sessions.kw["bind"].connect() as conn:
         assert compare_metadata(MigrationContext.configure(conn), db.Base.metadata) == []
-        assert conn.execute(sqlalchemy.text("SELECT version_num FROM alembic_version")).scalar() == "0001"
+        assert conn.execute(sqlalchemy.text("SELECT version_num FROM alembic_version")).scalar() == "0002"
+
+
+def test_a_hub_of_the_first_schema_is_upgraded_in_place(tmp_path: Path) -> None:
+    """A hub started before admins existed keeps its contributors and their tokens."""
+    from alembic import command
+
+    url = HubConfig(tmp_path).db_url
+    engine = sqlalchemy.create_engine(url)
+    with engine.begin() as conn:
+        command.upgrade(db._alembic(conn), "0001")
+        conn.execute(sqlalchemy.text("INSERT INTO users (name, token_hash, created) VALUES "
+                                     "('old', :h, CURRENT_TIMESTAMP)"), {"h": db.hash_token("rn_old")})
+    sessions = db.connect(url)
+    user = db.user_for_token(sessions, "rn_old")
+    assert user is not None and user.name == "old" and user.admin is False
 
 
 def test_any_fsspec_storage(tmp_path: Path) -> None:

@@ -68,14 +68,24 @@ def test_trajectory_page_plays_stored_video(site: tuple[str, str, dict[str, str]
 def test_upload_page_shows_reports(site: tuple[str, str, dict[str, str]]) -> None:
     url, token, _ = site
     files = [("file", ("frozen.hdf5", planted("frozen_video", 21)))]
-    page = httpx.post(f"{url}/upload", data={"token": token}, files=files, timeout=60)
-    assert page.status_code == 200
-    assert 'class="status quarantined"' in page.text and 'data-check="frozen"' in page.text
-    assert re.search(r'<td class="fail">fail</td>', page.text)
+    with httpx.Client(base_url=url, timeout=60) as browser:  # keeps the form's cookie, as a browser does
+        page = browser.post("/upload", data={"token": token}, files=files)
+        assert page.status_code == 200
+        assert 'class="status quarantined"' in page.text and 'data-check="frozen"' in page.text
+        assert re.search(r'<td class="fail">fail</td>', page.text)
+        sha = re.search(r'href="/trajectories/([0-9a-f]{64})"', page.text).group(1)
+        recent = browser.get("/upload").text
+        assert "frozen.hdf5" in recent and "frozen, robot_visible" in recent
+        assert browser.get(f"/trajectories/{sha}").status_code == 200
     refused = httpx.post(f"{url}/upload", data={"token": "wrong"}, files=files, timeout=60)
     assert refused.status_code == 401 and "valid contributor token" in refused.text
-    recent = httpx.get(f"{url}/upload").text
-    assert "frozen.hdf5" in recent and "frozen, robot_visible" in recent
+    # A quarantined file is its contributor's business: to anyone else it does not exist.
+    assert "frozen.hdf5" not in httpx.get(f"{url}/upload").text
+    for path in (f"/trajectories/{sha}", f"/trajectories/{sha}/cam0.mp4", f"/api/trajectories/{sha}",
+                 f"/api/trajectories/{sha}/file"):
+        assert httpx.get(url + path).status_code == 404, path
+    assert httpx.get(f"{url}/api/trajectories/{sha}/file",
+                     headers={"Authorization": f"Bearer {token}"}).status_code == 200
 
 
 def test_unknown_trajectory_is_404(site: tuple[str, str, dict[str, str]]) -> None:

@@ -10,13 +10,15 @@ Bearer <token>``. Answers: 201 with the verdict and QC report per file (``accept
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+from typing import IO
 
 from fastapi import FastAPI, Query, Request
-from fastapi.responses import JSONResponse, Response
+from fastapi.responses import JSONResponse, Response, StreamingResponse
 
 from robonet.hub import browse, pages
 from robonet.hub.exceptions import HubError
-from robonet.hub.receive import authenticate, check_declared_length, receive_body, receive_form
+from robonet.hub.receive import authenticate, check_declared_length, receive_body, receive_form, viewer
 from robonet.hub.service import Hub, HubConfig
 
 # How ``robonet serve --workers N`` hands its config to the worker processes it starts.
@@ -62,7 +64,7 @@ def create_app(config: HubConfig, recover: bool = True) -> FastAPI:
         user = authenticate(hub, request.headers.get("authorization"))
         check_declared_length(request, hub.config.max_upload_bytes)
         if request.headers.get("content-type", "").startswith("multipart/form-data"):
-            results = await receive_form(hub, request, user)
+            results, _ = await receive_form(hub, request, user)
             return JSONResponse({"results": [r.to_dict() for r in results]}, status_code=201)
         name = request.headers.get("x-filename") or request.query_params.get("name") or ""
         result = await receive_body(hub, request, name, user)
@@ -75,8 +77,8 @@ def create_app(config: HubConfig, recover: bool = True) -> FastAPI:
         return {"matched": len(selected), "trajectories": browse.rows(selected, start, limit)}
 
     @app.get("/api/trajectories/{sha256}")
-    def get_trajectory(sha256: str) -> Response:
-        upload = hub.upload(sha256)
+    def get_trajectory(sha256: str, request: Request) -> Response:
+        upload = hub.visible_upload(sha256, viewer(hub, request))
         if upload is None:
             return JSONResponse({"error": "no such trajectory"}, status_code=404)
         return JSONResponse({"sha256": upload.sha256, "name": upload.name, "status": upload.status,
@@ -84,12 +86,14 @@ def create_app(config: HubConfig, recover: bool = True) -> FastAPI:
                              "contributor": upload.user.name if upload.user else None})
 
     @app.get("/api/trajectories/{sha256}/file")
-    def get_file(sha256: str) -> Response:
-        upload = hub.upload(sha256)
+    def get_file(sha256: str, request: Request) -> Response:
+        upload = hub.visible_upload(sha256, viewer(hub, request))
         if upload is None:
             return JSONResponse({"error": "no such trajectory"}, status_code=404)
-        return Response(hub.storage.read(upload.key), media_type="application/x-hdf5",
-                        headers={"Content-Disposition": f'attachment; filename="{upload.sha256}.hdf5"'})
+        # Streamed a megabyte at a time: concurrent downloads of large files stay small.
+        return StreamingResponse(_chunks(hub.storage.open(upload.key)), media_type="application/x-hdf5",
+                                 headers={"Content-Disposition": f'attachment; filename="{upload.sha256}.hdf5"',
+                                          "Content-Length": str(upload.size)})
 
     @app.get("/api/health")
     def health() -> dict:
@@ -97,6 +101,12 @@ def create_app(config: HubConfig, recover: bool = True) -> FastAPI:
 
     app.include_router(pages.router(hub))
     return app
+
+
+def _chunks(f: IO[bytes], size: int = 1 << 20) -> Iterator[bytes]:
+    with f:
+        while chunk := f.read(size):
+            yield chunk
 
 
 def app_from_env() -> FastAPI:

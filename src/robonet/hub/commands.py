@@ -82,13 +82,56 @@ def _serve(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_user(args: argparse.Namespace) -> int:
+def _sessions(args: argparse.Namespace):  # noqa: ANN202 - a sessionmaker; sqlalchemy is imported lazily
     from robonet.hub import db
     from robonet.hub.service import HubConfig
 
-    token = db.add_user(db.connect(HubConfig(Path(args.data), args.db).db_url), args.name)
+    return db.connect(HubConfig(Path(args.data), args.db).db_url)
+
+
+def _print_token(token: str, name: str) -> None:
     print(token)
-    print(f"token for {args.name} (shown once; the hub keeps only its hash)", file=sys.stderr)
+    print(f"token for {name} (shown once; the hub keeps only its hash)", file=sys.stderr)
+
+
+def _add_user(args: argparse.Namespace) -> int:
+    from robonet.hub import db
+
+    _print_token(db.add_user(_sessions(args), args.name, admin=args.admin), args.name)
+    return 0
+
+
+def _new_token(args: argparse.Namespace) -> int:
+    from robonet.hub import db
+
+    _print_token(db.new_token(_sessions(args), args.name), args.name)
+    print("the previous token no longer works", file=sys.stderr)
+    return 0
+
+
+def _remove_user(args: argparse.Namespace) -> int:
+    from robonet.hub import db
+
+    kept = db.remove_user(_sessions(args), args.name)
+    print(f"removed {args.name}; their {kept} uploads stay, without a contributor")
+    return 0
+
+
+def _hub(args: argparse.Namespace):  # noqa: ANN202 - a Hub; the service is imported lazily
+    from robonet.hub.service import Hub, HubConfig
+
+    return Hub(HubConfig(Path(args.data), args.db, args.storage))
+
+
+def _quarantine(args: argparse.Namespace) -> int:
+    _hub(args).quarantine(args.sha256, "admin", args.reason)
+    print(f"quarantined {args.sha256}: {args.reason}")
+    return 0
+
+
+def _delete(args: argparse.Namespace) -> int:
+    _hub(args).delete(args.sha256)
+    print(f"deleted {args.sha256}")
     return 0
 
 
@@ -107,9 +150,11 @@ def _upload(args: argparse.Namespace) -> int:
     return 1 if counts["failed"] else 0
 
 
-def _add_hub_storage_options(p: argparse.ArgumentParser) -> None:
+def _add_hub_storage_options(p: argparse.ArgumentParser, storage: bool = False) -> None:
     p.add_argument("--data", required=True, help="the hub's folder (SQLite index, incoming files, default storage)")
     p.add_argument("--db", help="database URL instead of <data>/hub.db, e.g. postgresql://user@host/robonet")
+    if storage:
+        p.add_argument("--storage", help="fsspec URL for the trajectory files instead of <data>/files")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -121,8 +166,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_check)
 
     p = subparsers.add_parser("serve", help="run the RoboNet Hub (upload API and web pages)")
-    _add_hub_storage_options(p)
-    p.add_argument("--storage", help="fsspec URL for the trajectory files instead of <data>/files")
+    _add_hub_storage_options(p, storage=True)
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8000)
     p.add_argument("--workers", type=int, default=1, help="uvicorn worker processes")
@@ -134,8 +178,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     hub = subparsers.add_parser("hub", help="administer a hub").add_subparsers(dest="hub_command", required=True)
     p = hub.add_parser("add-user", help="register a contributor and print their upload token")
     p.add_argument("name")
+    p.add_argument("--admin", action="store_true", help="may see every quarantined file")
     _add_hub_storage_options(p)
     p.set_defaults(func=_add_user)
+    p = hub.add_parser("new-token", help="issue a contributor a new token, revoking the old one")
+    p.add_argument("name")
+    _add_hub_storage_options(p)
+    p.set_defaults(func=_new_token)
+    p = hub.add_parser("remove-user", help="remove a contributor and their token (their uploads stay)")
+    p.add_argument("name")
+    _add_hub_storage_options(p)
+    p.set_defaults(func=_remove_user)
+    p = hub.add_parser("quarantine", help="take an accepted file out of the collection")
+    p.add_argument("sha256")
+    p.add_argument("--reason", required=True, help="shown in the file's report")
+    _add_hub_storage_options(p, storage=True)
+    p.set_defaults(func=_quarantine)
+    p = hub.add_parser("delete", help="delete a file and its record for good")
+    p.add_argument("sha256")
+    _add_hub_storage_options(p, storage=True)
+    p.set_defaults(func=_delete)
 
     p = subparsers.add_parser("upload", help="upload a folder of trajectory files to a hub")
     p.add_argument("dir")

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from alembic import command
 from alembic.config import Config
-from sqlalchemy import JSON, DateTime, ForeignKey, Integer, String, create_engine, event, select
+from sqlalchemy import JSON, Boolean, DateTime, ForeignKey, Integer, String, create_engine, event, select, update
 from sqlalchemy.engine import Connection, Engine
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, relationship, sessionmaker
 
@@ -42,6 +42,8 @@ class User(Base):
     # Tokens are 256 random bits, so one SHA-256 is as strong as a slow password hash.
     token_hash: Mapped[str] = mapped_column(String(64), unique=True, index=True)
     created: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=lambda: datetime.now(UTC))
+    # Admins see every quarantined file; a contributor sees only their own.
+    admin: Mapped[bool] = mapped_column(Boolean, default=False, server_default="0")
 
 
 class Upload(Base):
@@ -110,17 +112,46 @@ def _sqlite_pragmas(connection: object, _record: object) -> None:
     cursor.close()
 
 
-def add_user(sessions: sessionmaker[Session], name: str) -> str:
+def _new_token() -> str:
+    return TOKEN_PREFIX + secrets.token_urlsafe(32)
+
+
+def add_user(sessions: sessionmaker[Session], name: str, admin: bool = False) -> str:
     """Register contributor ``name`` and return their token; only its hash is stored.
     :class:`HubError` when the name is empty, too long or taken."""
     if not name.strip() or len(name) > MAX_NAME or not name.isprintable():
         raise HubError(f"user name must be 1-{MAX_NAME} printable characters, got {len(name)}")
-    token = TOKEN_PREFIX + secrets.token_urlsafe(32)
+    token = _new_token()
     with sessions.begin() as session:
         if session.scalar(select(User).where(User.name == name)) is not None:
             raise HubError(f"user {name!r} exists already")
-        session.add(User(name=name, token_hash=hash_token(token)))
+        session.add(User(name=name, token_hash=hash_token(token), admin=admin))
     return token
+
+
+def _user(session: Session, name: str) -> User:
+    user = session.scalar(select(User).where(User.name == name))
+    if user is None:
+        raise HubError(f"no user {name!r}")
+    return user
+
+
+def new_token(sessions: sessionmaker[Session], name: str) -> str:
+    """Issue ``name`` a fresh token; the old one stops working at once."""
+    token = _new_token()
+    with sessions.begin() as session:
+        _user(session, name).token_hash = hash_token(token)
+    return token
+
+
+def remove_user(sessions: sessionmaker[Session], name: str) -> int:
+    """Remove contributor ``name`` (their token with them). Their uploads stay, anonymous;
+    returns how many."""
+    with sessions.begin() as session:
+        user = _user(session, name)
+        kept = session.execute(update(Upload).where(Upload.user_id == user.id).values(user_id=None)).rowcount
+        session.delete(user)
+    return int(kept)
 
 
 def user_for_token(sessions: sessionmaker[Session], token: str) -> User | None:

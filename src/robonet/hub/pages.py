@@ -16,7 +16,7 @@ from robonet.format.hdf5 import TrajectoryFile
 from robonet.hub import browse
 from robonet.hub.exceptions import HubError
 from robonet.hub.plots import svg_lines
-from robonet.hub.receive import check_declared_length, receive_form
+from robonet.hub.receive import TOKEN_COOKIE, authenticate, check_declared_length, receive_form, viewer
 from robonet.hub.service import Hub
 from robonet.hub.templates import render
 
@@ -28,7 +28,7 @@ def _filters(request: Request) -> dict[str, str]:
 
 
 def error_page(hub: Hub, request: Request, exc: HubError, headers: dict[str, str] | None) -> Response:
-    body = render("upload.html", error=str(exc), results=[], recent=hub.recent_uploads())
+    body = render("upload.html", error=str(exc), results=[], recent=hub.recent_uploads(viewer(hub, request)))
     return HTMLResponse(body, status_code=exc.status, headers=headers)
 
 
@@ -62,8 +62,8 @@ def router(hub: Hub) -> APIRouter:
                             background=BackgroundTask(os.unlink, path))
 
     @r.get("/trajectories/{sha256}", response_class=HTMLResponse)
-    def trajectory_page(sha256: str) -> Response:
-        upload = hub.upload(sha256)
+    def trajectory_page(sha256: str, request: Request) -> Response:
+        upload = hub.visible_upload(sha256, viewer(hub, request))
         if upload is None:
             return HTMLResponse("<h1>No such trajectory</h1>", status_code=404)
         context: dict[str, Any] = {"cams": [], "metadata": {}, "actions_svg": "", "states_svg": "", "error": None}
@@ -84,7 +84,7 @@ def router(hub: Hub) -> APIRouter:
 
     @r.get("/trajectories/{sha256}/cam{cam}.mp4")
     def video(sha256: str, cam: int, request: Request) -> Response:
-        upload = hub.upload(sha256)
+        upload = hub.visible_upload(sha256, viewer(hub, request))
         if upload is None:
             return Response(status_code=404)
         with hub.storage.open(upload.key) as f, TrajectoryFile(f) as traj:
@@ -94,15 +94,20 @@ def router(hub: Hub) -> APIRouter:
         return _ranged(data, request.headers.get("range"), "video/mp4")
 
     @r.get("/upload", response_class=HTMLResponse)
-    def upload_page() -> str:
-        return render("upload.html", error=None, results=[], recent=hub.recent_uploads())
+    def upload_page(request: Request) -> str:
+        return render("upload.html", error=None, results=[], recent=hub.recent_uploads(viewer(hub, request)))
 
     @r.post("/upload", response_class=HTMLResponse)
-    async def upload_form(request: Request) -> str:
+    async def upload_form(request: Request) -> Response:
         check_declared_length(request, hub.config.max_upload_bytes)
-        results = await receive_form(hub, request, None)
-        return render("upload.html", error=None, results=[r.to_dict() for r in results],
-                      recent=hub.recent_uploads())
+        results, token = await receive_form(hub, request, None)
+        uploader = authenticate(hub, token)
+        page = HTMLResponse(render("upload.html", error=None, results=[r.to_dict() for r in results],
+                                   recent=hub.recent_uploads(uploader)))
+        # The links to this contributor's quarantined files work in the same browser.
+        page.set_cookie(TOKEN_COOKIE, token or "", httponly=True, samesite="strict",
+                        secure=request.url.scheme == "https", max_age=30 * 24 * 3600)
+        return page
 
     return r
 

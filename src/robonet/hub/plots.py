@@ -9,15 +9,24 @@ import numpy as np
 COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2")
 
 
+MAX_POINTS = 1000  # per line: a page stays small whatever the trajectory's length
+MAX_LINES = len(COLOURS)
+
+
 def svg_lines(values: np.ndarray, labels: list[str], title: str, width: int = 520, height: int = 160) -> str:
     """One panel per column would waste space: all columns share the time axis, each scaled
-    to the panel's height on its own (the legend gives each column's range)."""
+    to the panel's height on its own (the legend gives each column's range). Long series
+    are subsampled to ``MAX_POINTS``; at most ``MAX_LINES`` columns are drawn."""
     values = np.asarray(values, np.float64)
     if values.ndim != 2 or not values.size:
         return f"<p>{escape(title)}: nothing to plot</p>"
-    n, cols = values.shape
+    n = len(values)
+    if n > MAX_POINTS:
+        values = values[np.linspace(0, n - 1, MAX_POINTS).round().astype(int)]
+    values = values[:, :MAX_LINES]
+    cols = values.shape[1]
     pad = 24
-    xs = np.linspace(pad, width - pad, n) if n > 1 else np.full(1, width / 2)
+    xs = np.linspace(pad, width - pad, len(values)) if n > 1 else np.full(1, width / 2)
     lines, legend = [], []
     for col in range(cols):
         y = values[:, col]

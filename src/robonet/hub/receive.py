@@ -27,6 +27,18 @@ MAX_FILES = 1000  # file parts in one multipart upload
 MAX_FIELD = 4096  # bytes of a form field that is not a file (the token)
 
 
+TOKEN_COOKIE = "robonet_token"  # set by the web form, so a contributor's browser sees their quarantined files
+
+
+def viewer(hub: Hub, request: Request) -> db.User | None:
+    """Who is asking, if anyone: a bearer token, or the web form's cookie."""
+    token = request.headers.get("authorization") or request.cookies.get(TOKEN_COOKIE)
+    try:
+        return authenticate(hub, token)
+    except Unauthorized:
+        return None
+
+
 def authenticate(hub: Hub, token: str | None) -> db.User:
     """The contributor owning ``token`` (a bare token or an ``Authorization`` header value)."""
     if token and token.lower().startswith("bearer "):
@@ -64,15 +76,16 @@ async def receive_body(hub: Hub, request: Request, name: str, user: db.User) -> 
         return await run_in_threadpool(hub.ingest, path, digest.hexdigest(), name, user.id)
 
 
-async def receive_form(hub: Hub, request: Request, user: db.User | None) -> list[IngestResult]:
+async def receive_form(hub: Hub, request: Request, user: db.User | None) -> tuple[list[IngestResult], str | None]:
     """Each file part of a multipart body is one trajectory file, streamed to disk as it
     arrives under the upload limit. Without ``user`` (the web form) a ``token`` field must
-    come before the first file, so that no byte of a file is stored for a stranger."""
+    come before the first file, so that no byte of a file is stored for a stranger.
+    Returns the results and the form's token (None when ``user`` was given)."""
     with _FormStream(hub, user) as form:
         async for chunk in _body(request, hub.config.max_upload_bytes):
             await form.feed(request, chunk)
         form.finish()
-    return form.results
+    return form.results, form.token
 
 
 class _FormStream:
@@ -81,6 +94,7 @@ class _FormStream:
 
     def __init__(self, hub: Hub, user: db.User | None):
         self.hub, self.user, self.results = hub, user, []
+        self.token: str | None = None
         self._events: list[tuple[str, bytes]] = []
         self._stack = ExitStack()  # the part being received: its incoming file, removed at the end
         self._parser: MultipartParser | None = None
@@ -171,7 +185,8 @@ class _FormStream:
         name, filename = self._part
         if self._file is None:
             if name == "token" and self.user is None:
-                self.user = authenticate(self.hub, self._value.decode("utf-8", "replace"))
+                self.token = self._value.decode("utf-8", "replace").strip()
+                self.user = authenticate(self.hub, self.token)
             return
         path, digest, f = self._file
         f.close()

@@ -54,6 +54,11 @@ class Storage:
             if self.fs.exists(tmp):
                 self.fs.rm(tmp)
 
+    def move(self, key: str, to: str) -> None:
+        """Rename a stored file (an atomic rename on a local folder)."""
+        self.fs.makedirs(os.path.dirname(self._path(to)), exist_ok=True)
+        self.fs.mv(self._path(key), self._path(to))
+
     def open(self, key: str) -> IO[bytes]:
         return self.fs.open(self._path(key), "rb")
 
