@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import shutil
 
 import numpy as np
 import pytest
@@ -54,6 +55,31 @@ def test_rerun_resumes_without_rewriting(small_lab):
     assert again == paths
     assert all(os.stat(p).st_mtime_ns == before[p] for p in paths if p != paths[1])
     assert os.path.exists(paths[1])
+
+
+def test_rerun_with_other_settings_is_refused(small_lab, tmp_path, capsys):
+    """Files made at another size used to be skipped as done and reported collected."""
+    from robonet.cli import main
+    from robonet.format.exceptions import RoboNetError
+    from robonet.sim.dataset import SETTINGS_FILE
+
+    out, paths = small_lab
+    with pytest.raises(RoboNetError, match=r"image_size=\[96, 128\] \(now \[48, 64\]\)"):
+        collect_dataset(out, robots=["panda", "widowx"], n_per_robot=2, seed=3, cams=2, steps=10,
+                        image_size=(48, 64))
+    assert main(["collect", "--out", str(out), "--robot", "panda", "--n", "2", "--seed", "4", "--steps", "10",
+                 "--cams", "2"]) == 2
+    assert "collected with other settings: seed=3 (now 4)" in capsys.readouterr().err
+    # More trajectories with the same settings extend it; a folder from before settings were
+    # recorded is checked by its files' frame size.
+    more = collect_dataset(out, robots=["panda", "widowx"], n_per_robot=3, seed=3, cams=2, steps=10)
+    assert more[:2] == paths[:2] and len(more) == 6
+    legacy = tmp_path / "legacy"
+    legacy.mkdir()
+    shutil.copyfile(paths[0], legacy / os.path.basename(paths[0]))
+    with pytest.raises(RoboNetError, match="holds 96x128 frames"):
+        collect_dataset(legacy, robots=["panda"], n_per_robot=2, seed=3, cams=2, steps=10, image_size=(48, 64))
+    assert not (legacy / SETTINGS_FILE).exists()
 
 
 def test_same_seed_same_files_whatever_the_worker_count(small_lab, tmp_path):

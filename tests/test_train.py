@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 import torch
 
+from robonet.catalog.catalog import Catalog
 from robonet.format.exceptions import RoboNetError
 from robonet.synthetic import SyntheticConfig, write_dataset
 from robonet.train import TrainConfig, checkpoint, train
@@ -85,6 +86,13 @@ def test_evaluate_reports_per_step_metrics_against_copy_last(collection, tmp_pat
     assert saved["mean"] == result["mean"]
     assert (tmp_path / "run" / "eval_train.gif").exists()
     assert "not computed" in result["lpips"]
+    # A split with nothing in it is an error, never the train split relabelled as test.
+    from robonet.data.splits import split_of
+
+    cat = Catalog.build(collection, progress=False)
+    sha = next(s for s in cat["sha256"] if split_of(s) == "train")
+    with pytest.raises(RoboNetError, match=r"the test split is empty \(1 trajectories, 1 train, 0 val, 0 test\)"):
+        evaluate(path, split="test", where=f"sha256 == '{sha}'")
 
 
 def test_metrics_on_known_images():

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from robonet.catalog.catalog import Catalog
 from robonet.catalog.commands import print_summary
+from robonet.format.exceptions import RoboNetError
 from robonet.format.hdf5 import TrajectoryFile
 from robonet.media import save_frames
 
@@ -26,6 +27,7 @@ def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> No
     from robonet.control.benchmark import push_planner
     from robonet.control.episode import run_push_episode
     from robonet.control.pushing import PushTask
+    from robonet.data.splits import split
     from robonet.models.shipped import card, card_camera, pretrained_path
     from robonet.sim import collect_dataset
     from robonet.train import TrainConfig, train
@@ -51,10 +53,14 @@ def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> No
                          val_every=max(train_steps // 4, 1), checkpoint_every=train_steps, gif_every=train_steps,
                          cache=True, schedule_k=30.0, seed=seed)
     ckpt = train(config)
-    print("[4/5] evaluating on the held-out split")
-    result = evaluate(ckpt, split="test", out=out)
+    # A small collection can leave the test split empty; then the other held-out split, named.
+    held_out = next((name for name in ("test", "val") if len(split(cat, seed=seed)[name])), None)
+    if held_out is None:
+        raise RoboNetError(f"{data}: no held-out trajectory among {len(cat)}; collect more (--n-per-robot)")
+    print(f"[4/5] evaluating on the held-out {held_out} split")
+    result = evaluate(ckpt, split=held_out, out=out)
     print(format_table(result))
-    print(f"wrote {out / 'eval_test.gif'} (ground truth | prediction) and {out / 'eval_test.json'}")
+    print(f"wrote {out / f'eval_{held_out}.gif'} (ground truth | prediction) and {out / f'eval_{held_out}.json'}")
     # A few hundred steps of tiny cannot push: the planner uses the model that ships, trained by
     # benchmarks/bench_train.py (its card says on what), and the camera that model was trained with.
     info = card(PUSH_MODEL)

@@ -2,17 +2,21 @@
 
 from __future__ import annotations
 
+import json
 import multiprocessing
 import os
 import zlib
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
+from robonet.atomic import atomic_path
 from robonet.collect import PolicyConfig, RecordConfig, record_file
+from robonet.format.exceptions import RoboNetError
+from robonet.format.hdf5 import TrajectoryFile
 from robonet.parallel import unguarded_script_safe
 from robonet.sim.env import SimConfig, SimRobot
 from robonet.sim.randomize import SceneRandomization
@@ -120,6 +124,39 @@ def run_jobs(config: CollectConfig, jobs: Sequence[Job], workers: int = 1) -> It
         yield from pool.imap(jobs)
 
 
+SETTINGS_FILE = "collect.json"  # what a folder's files were made with, so a rerun resumes only like with like
+
+
+def _settings(config: CollectConfig) -> dict:
+    """What shapes each file; more robots or trajectories per robot extend a collection."""
+    settings = asdict(config)
+    del settings["robots"], settings["n_per_robot"]
+    return json.loads(json.dumps(settings))
+
+
+def check_settings(config: CollectConfig, out_dir: str | os.PathLike) -> None:
+    """Refuse to resume a folder collected with other settings (its files would be skipped as
+    done and reported collected); record the settings of a new one."""
+    out, now = Path(out_dir), _settings(config)
+    recorded = out / SETTINGS_FILE
+    if recorded.exists():
+        before = json.loads(recorded.read_text()) if recorded.stat().st_size < 1 << 20 else {}
+        changed = [f"{k}={before.get(k)} (now {now[k]})" for k in now if before.get(k) != now[k]]
+        if changed:
+            raise RoboNetError(f"{out}: collected with other settings: {'; '.join(c[:160] for c in changed)}; "
+                               "collect into another folder")
+        return
+    earlier = sorted(out.glob("sim_*_traj*.hdf5"))
+    if earlier:  # a folder from before settings were recorded: its frame size at least must agree
+        with TrajectoryFile(earlier[0]) as f:
+            size = f.frame_shape(0)[:2]
+        if size != tuple(config.image_size):
+            raise RoboNetError(f"{out}: holds {size[0]}x{size[1]} frames ({earlier[0].name}), now "
+                               f"{config.image_size[0]}x{config.image_size[1]}; collect into another folder")
+    with atomic_path(recorded) as tmp:
+        Path(tmp).write_text(json.dumps(now, indent=1) + "\n")
+
+
 def pending(jobs: Sequence[Job]) -> list[Job]:
     """Jobs whose file does not exist yet (files appear only when complete)."""
     return [job for job in jobs if not os.path.exists(job.path)]
@@ -136,7 +173,8 @@ def collect_dataset(out_dir: str | os.PathLike, robots: Sequence[str] = ("panda"
     ``cams`` is a count or a (min, max) range per trajectory; ``cameras`` is "named" (the
     120 fixed viewpoints) or "random" (a whole ``randomization``, when given, replaces both);
     ``policy`` defaults to Gaussian exploration with
-    autograsp. Files already there are kept (a rerun resumes); the same arguments always
+    autograsp. Files already there are kept (a rerun resumes, with more robots or trajectories
+    if asked; other settings are refused, see ``SETTINGS_FILE``); the same arguments always
     give the same trajectories, whatever ``workers`` is.
     """
     n_cams = (cams, cams) if isinstance(cams, int) else tuple(cams)
@@ -146,6 +184,7 @@ def collect_dataset(out_dir: str | os.PathLike, robots: Sequence[str] = ("panda"
                            steps=steps, image_size=image_size, policy=policy or PolicyConfig(),
                            randomization=randomization)
     jobs = config.jobs(out_dir)
+    check_settings(config, out_dir)
     todo = pending(jobs)
     with tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit="traj", desc="collect",
               disable=not progress) as bar:

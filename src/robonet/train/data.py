@@ -27,9 +27,10 @@ def selection(cfg: TrainConfig, progress: bool = True) -> Catalog:
 
 
 def datasets(cfg: TrainConfig, names: tuple[str, ...] = ("train", "val"),
-             progress: bool = True) -> dict[str, RoboNetDataset]:
+             progress: bool = True, fallback: bool = True) -> dict[str, RoboNetDataset]:
     """The run's datasets by split name. An empty split (a small collection) is reported, not hidden:
-    it falls back to the train split with a warning."""
+    it falls back to the train split with a warning, or with ``fallback=False`` (a metric that
+    names its split) raises :class:`RoboNetError`."""
     cat = selection(cfg, progress)
     parts = split(cat, seed=cfg.seed)
     cache = None
@@ -40,6 +41,10 @@ def datasets(cfg: TrainConfig, names: tuple[str, ...] = ("train", "val"),
     for offset, name in enumerate(names):
         part = parts[name]
         if not len(part):
+            if not fallback:
+                raise RoboNetError(f"{cfg.data}: the {name} split is empty ({len(cat)} trajectories, "
+                                   + ", ".join(f"{len(v)} {k}" for k, v in parts.items())
+                                   + "); evaluate another split with --split")
             print(f"warning: the {name} split of {cfg.data} is empty ({len(cat)} trajectories); using train")
             part = parts["train"] if len(parts["train"]) else cat
         out[name] = RoboNetDataset(part, loader_config(cfg, offset), cache=cache)

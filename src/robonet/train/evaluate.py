@@ -40,9 +40,7 @@ def evaluate(ckpt: str | os.PathLike, data: str | None = None, split: str = "tes
     if where is not None:
         cfg.where = where
     cfg.cache = False
-    dataset = datasets(cfg, names=(split,))[split]
-    if not len(dataset):
-        raise RoboNetError(f"{cfg.data}: the {split} split is empty")
+    dataset = datasets(cfg, names=(split,), fallback=False)[split]
     n = model.config.context_frames
     sums: dict[str, torch.Tensor] = {}
     count = 0
