@@ -8,6 +8,7 @@ import pytest
 
 import robonet
 from robonet.catalog import Catalog
+from robonet.hub.hostile import ATTACKS, hostile_bytes
 
 
 def _truncated(folder):
@@ -51,58 +52,17 @@ def _wrong_T(folder):
     return path, "camera 1: attribute T=20 but env/state has 31 steps"
 
 
-def _replace(h5: h5py.File, name: str, **dataset: object) -> None:
-    del h5[name]
-    h5.create_dataset(name, **dataset)
+def _attack(name):
+    """A reader attack of ``robonet.hub.hostile`` on a real sample."""
+    def breaker(folder):
+        path = folder / f"{name}.hdf5"
+        path.write_bytes(hostile_bytes(name, (folder / "stanford_fetch_traj464.hdf5").read_bytes()))
+        return path, ATTACKS[name].problem
+    breaker.__name__ = name
+    return breaker
 
 
-def _unstored_actions(folder):
-    """28 KB on disk, 1.6 GB declared: a dataset with no data written (fill value only)."""
-    path = _copy_of(folder, "unstored_actions.hdf5", "stanford_fetch_traj464.hdf5")
-    with h5py.File(path, "r+") as h5:
-        _replace(h5, "policy/actions", shape=(14, 2), dtype="f4")
-        _replace(h5, "env/state", shape=(15, 4 * 10**7), dtype="f4")
-    return path, "env/state declares"
-
-
-def _too_many_steps(folder):
-    path = _copy_of(folder, "too_many_steps.hdf5", "stanford_fetch_traj464.hdf5")
-    with h5py.File(path, "r+") as h5:
-        _replace(h5, "env/state", shape=(5 * 10**7, 5), dtype="f8")
-        _replace(h5, "policy/actions", shape=(5 * 10**7 - 1, 2), dtype="f4")
-    return path, "env/state declares 50000000 steps"
-
-
-def _huge_frame_shape(folder):
-    path = _copy_of(folder, "huge_frame_shape.hdf5", "stanford_fetch_traj464.hdf5")
-    with h5py.File(path, "r+") as h5:
-        h5["env/cam0_video/frames"].attrs["shape"] = np.array([200000, 64, 3])
-    return path, "camera 0: attribute 'shape' (200000, 64, 3) is not (H, W, 3)"
-
-
-def _text_frame_shape(folder):
-    path = _copy_of(folder, "text_frame_shape.hdf5", "stanford_fetch_traj464.hdf5")
-    with h5py.File(path, "r+") as h5:
-        h5["env/cam0_video/frames"].attrs["shape"] = "abc"
-    return path, "camera 0: attribute 'shape' is 'abc'"
-
-
-def _big_misc(folder):
-    path = _copy_of(folder, "big_misc.hdf5", "stanford_fetch_traj464.hdf5")
-    with h5py.File(path, "r+") as h5:
-        h5.require_group("misc").create_dataset("blob", data=np.zeros(3 * 2**20, np.uint8), compression="gzip")
-    return path, "misc/blob declares 3.0 MB"
-
-
-def _actions_disagree_with_T(folder):
-    path = _copy_of(folder, "actions_vs_T.hdf5", "stanford_fetch_traj464.hdf5")
-    with h5py.File(path, "r+") as h5:
-        _replace(h5, "policy/actions", data=np.zeros((9, 2), np.float32))
-    return path, "policy/actions has 9 rows; env/state has T=15"
-
-
-HOSTILE = [_unstored_actions, _too_many_steps, _huge_frame_shape, _text_frame_shape, _big_misc,
-           _actions_disagree_with_T]
+HOSTILE = [_attack(name) for name, attack in ATTACKS.items() if attack.stopped_by == "read"]
 BREAKERS = [_truncated, _random_bytes, _missing_state, _garbage_mp4, _wrong_T, *HOSTILE]
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import shutil
+from pathlib import Path
 
 import fsspec
 import numpy as np
@@ -119,3 +120,49 @@ def test_empty_folder_builds_twice(tmp_path):
     assert len(again) == 0 and again.stats.read == 0
     write_dataset(tmp_path, 2, progress=False)
     assert Catalog.build(tmp_path, progress=False).stats.read == 2
+
+
+def test_a_read_only_collection_is_indexed_in_the_user_cache(samples):
+    """A shared collection this user cannot write: the catalog, its tags and the frame cache
+    go to a folder of its own in the user's cache, or to ROBONET_INDEX_DIR. Root writes
+    anywhere, so as root the child runs without the capabilities that let it ignore file
+    permissions (setpriv): the permissions are real."""
+    import subprocess
+    import sys
+    import tempfile
+
+    base = Path(tempfile.mkdtemp(prefix="robonet-ro-"))  # not under pytest's private (0700) tmp
+    try:
+        data, home = base / "shared", base / "home"
+        data.mkdir()
+        home.mkdir()
+        for path in samples:
+            shutil.copyfile(path, data / path.name)
+        base.chmod(0o755)
+        data.chmod(0o555)
+        unprivileged = (["setpriv", "--bounding-set=-dac_override,-dac_read_search"]
+                        if os.geteuid() == 0 else [])
+        script = ("import sys\nfrom robonet.catalog import Catalog\nfrom robonet.data.cache import FrameCache\n"
+                  "cat = Catalog.build(sys.argv[1], progress=False).tag(quality='ok')\n"
+                  "cache = FrameCache.build(cat, (24, 32), progress=False)\n"
+                  "print(len(Catalog.load(sys.argv[1])), set(Catalog.load(sys.argv[1]).frame['quality']), "
+                  "cache.directory)\n")
+        env = {k: v for k, v in os.environ.items() if k not in ("XDG_CACHE_HOME", "ROBONET_INDEX_DIR")}
+        out = subprocess.run([*unprivileged, sys.executable, "-c", script, str(data)], capture_output=True,
+                             text=True, env={**env, "HOME": str(home)}, timeout=300)
+        assert out.returncode == 0, out.stderr
+        count, tags, where = out.stdout.split(maxsplit=2)
+        assert count == "6" and "ok" in tags
+        [index] = (home / ".cache" / "robonet" / "index").iterdir()
+        assert index.name.startswith("shared-") and where.strip().startswith(str(index))
+        assert not (data / ".robonet").exists()
+        chosen = base / "indexes"
+        chosen.mkdir()
+        again = subprocess.run([*unprivileged, sys.executable, "-c", script, str(data)], capture_output=True,
+                               text=True, env={**env, "HOME": str(home), "ROBONET_INDEX_DIR": str(chosen)},
+                               timeout=300)
+        assert again.returncode == 0, again.stderr
+        assert [p.name for p in chosen.iterdir()] == [index.name]
+    finally:
+        (base / "shared").chmod(0o755)
+        shutil.rmtree(base, ignore_errors=True)

@@ -13,6 +13,7 @@ import pytest
 from robonet.cli import main
 from robonet.hub.checks import CHECK_NAMES, CheckConfig, check_bytes, check_file
 from robonet.hub.defects import DEFECTS, file_bytes, planted
+from robonet.hub.hostile import ATTACKS, hostile_bytes
 from robonet.synthetic import SyntheticConfig, make_trajectory
 
 
@@ -130,3 +131,17 @@ def test_a_file_cannot_choose_its_own_hash_or_path(tmp_path: Path, samples: list
     with pytest.raises(ValueError, match="not a sha256"):
         Storage.key(COLLECTION, "../../../../etc/passwd")
     assert Storage.key(COLLECTION, "ab" * 32).endswith("ab" * 32 + ".hdf5")
+
+
+@pytest.mark.parametrize("attack", [n for n, a in ATTACKS.items() if a.stopped_by == "qc"])
+def test_hub_attacks_are_readable_but_refused_by_the_checks(samples: list[Path], attack: str) -> None:
+    """The attacks of robonet.hub.hostile that a reader may open: the checks must refuse each."""
+    import io
+
+    import robonet
+
+    data = hostile_bytes(attack, samples[0].read_bytes())
+    robonet.read(io.BytesIO(data))
+    report = check_bytes(data, attack)
+    details = " ".join(c.detail for c in report.checks if c.verdict == "fail")
+    assert not report.passed and ATTACKS[attack].problem in details, details

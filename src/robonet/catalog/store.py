@@ -1,13 +1,19 @@
-"""Where a catalog lives beside its data: Parquet files in ``<root>/.robonet/``.
+"""Where a catalog lives: Parquet files in the collection's index folder.
 
-Writes are atomic (temporary file, then rename) on local paths and on fsspec URLs.
+The index folder is ``<root>/.robonet/`` beside the data, unless ``ROBONET_INDEX_DIR`` names
+a folder for all indexes, or the collection is a local folder this user cannot write (a
+shared, read-only collection): then a folder of its own under the user's cache
+(``$XDG_CACHE_HOME/robonet/index``, by default ``~/.cache/robonet/index``). Writes are
+atomic (temporary file, then rename) on local paths and on fsspec URLs.
 """
 
 from __future__ import annotations
 
+import hashlib
 import io
 import os
 from datetime import datetime
+from pathlib import Path
 
 import fsspec
 import numpy as np
@@ -18,10 +24,35 @@ import pyarrow.parquet as pq
 from robonet.format.exceptions import RoboNetError
 
 STORE_DIR = ".robonet"
+INDEX_ENV = "ROBONET_INDEX_DIR"
+
+
+def user_cache_dir() -> Path:
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "robonet"
+
+
+def _away(base: Path, root: str) -> str:
+    """A collection's own folder under ``base``: its name, then a hash of where it is."""
+    where = root if "://" in root else os.path.abspath(root)
+    name = os.path.basename(where.rstrip("/")) or "root"
+    return str(base / f"{name}-{hashlib.sha256(where.encode()).hexdigest()[:12]}")
+
+
+def index_dir(root: str) -> str:
+    """The folder holding ``root``'s catalog, tags, statistics and frame caches."""
+    root = os.fspath(root)
+    if os.environ.get(INDEX_ENV):
+        return _away(Path(os.environ[INDEX_ENV]), root)
+    beside = f"{root.rstrip('/')}/{STORE_DIR}"
+    if "://" in root:
+        return beside
+    here = Path(beside)
+    writable = os.access(here, os.W_OK) if here.exists() else os.access(root, os.W_OK) or not os.path.exists(root)
+    return beside if writable else _away(user_cache_dir() / "index", root)
 
 
 def store_path(root: str, name: str) -> str:
-    return f"{root.rstrip('/')}/{STORE_DIR}/{name}"
+    return f"{index_dir(root)}/{name}"
 
 
 def _arrow_safe(frame: pd.DataFrame) -> pd.DataFrame:

@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from robonet.catalog.catalog import Catalog
+from robonet.catalog.store import index_dir, user_cache_dir
 from robonet.format.hdf5 import TrajectoryFile, is_url
 from robonet.parallel import map_progress
 
@@ -28,12 +29,12 @@ INFO = "info.json"
 
 
 def default_cache_dir(root: str, img_size: tuple[int, int]) -> Path:
-    """``<root>/.robonet/cache-HxW`` for local collections; a user cache dir for URLs."""
+    """``cache-HxW`` in the collection's index folder (``robonet.catalog.store.index_dir``);
+    a user cache dir for URLs, whose frames are decoded to local disk."""
     name = f"cache-{img_size[0]}x{img_size[1]}"
     if is_url(root):
-        base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "robonet"
-        return base / root.replace("://", "_").replace("/", "_") / name
-    return Path(root) / ".robonet" / name
+        return user_cache_dir() / root.replace("://", "_").replace("/", "_") / name
+    return Path(index_dir(root)) / name
 
 
 def _fill(job: tuple[str, str, list[tuple[int, int, int]], tuple[int, int]]):
