@@ -124,3 +124,31 @@ def test_push_data_is_recorded_from_task_starts_and_resumes(tmp_path):
     fixed = collect_push_data(tmp_path / "one-camera", ["panda"], 2, steps=2, workers=1, progress=False,
                               cameras=("sim055",))
     assert [read(p).metadata["camera_configuration"] for p in fixed] == ["sim055", "sim055"]
+
+
+def test_the_close_camera_frames_every_robots_workspace_with_more_pixels():
+    """workspace-close is placed, not drawn: tasks and collections never pick it by chance.
+    It sees each robot's whole pushing workspace, and a task's 12 cm push spans at least
+    8 px at 48x64, about twice what sim055 (the earlier training camera) gives."""
+    from robonet.control.oracle import pixel_rc
+    from robonet.sim.cameras import DRAWN_CAMERAS, NAMED_CAMERAS, PLACED_CAMERAS
+    from robonet.sim.randomize import SceneRandomization
+
+    assert set(PLACED_CAMERAS) <= set(NAMED_CAMERAS) and not set(PLACED_CAMERAS) & set(DRAWN_CAMERAS)
+    rng = np.random.default_rng(0)
+    drawn = {c.name for _ in range(200) for c in SceneRandomization()._cameras(rng)}
+    assert drawn <= set(DRAWN_CAMERAS)
+    for robot in ("sawyer", "panda", "widowx"):
+        close = PushScene(PushTask(robot, 0, camera="workspace-close"))
+        far = PushScene(PushTask(robot, 0, camera="sim055"))
+        own = PushScene(PushTask(robot, 0))
+        assert own.camera_name in DRAWN_CAMERAS
+        own.close()
+        low, high = close.robot.bounds.low, close.robot.bounds.high
+        corners = np.array([[x, y, low[2]] for x in (low[0], high[0]) for y in (low[1], high[1])])
+        rc = pixel_rc(close.matrix, corners)
+        assert np.all(rc >= 0) and np.all(rc < [48, 64]), (robot, rc)
+        push = [np.linalg.norm(s.goal_pixel() - s.object_pixel()) for s in (close, far)]
+        assert push[0] > 8 and push[0] > 1.8 * push[1], (robot, push)
+        close.close()
+        far.close()

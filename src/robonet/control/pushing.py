@@ -19,7 +19,7 @@ import torch.nn.functional as F
 from robonet.collect import GRIPPER_OPEN
 from robonet.control.oracle import pixel_rc
 from robonet.sim.annotate import camera_matrix
-from robonet.sim.cameras import NAMED_CAMERAS
+from robonet.sim.cameras import DRAWN_CAMERAS
 from robonet.sim.env import SimConfig, SimRobot
 from robonet.sim.randomize import SceneRandomization
 from robonet.sim.scene import Scene
@@ -58,7 +58,7 @@ def push_tasks(robots: Sequence[str], per_robot: int, seed: int = 0, **kwargs: f
 
 
 def task_camera(rng: np.random.Generator) -> str:
-    names = sorted(n for n, c in NAMED_CAMERAS.items() if c.elevation >= MIN_ELEVATION)
+    names = sorted(n for n, c in DRAWN_CAMERAS.items() if c.elevation >= MIN_ELEVATION)
     return str(rng.choice(names))
 
 

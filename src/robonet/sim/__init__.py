@@ -10,7 +10,8 @@ from robonet.lazy import lazy_exports
 from robonet.sim import _gl  # noqa: F401
 
 _EXPORTS = {
-    "NAMED_CAMERAS": "cameras", "CameraConfig": "cameras", "random_camera": "cameras",
+    "NAMED_CAMERAS": "cameras", "DRAWN_CAMERAS": "cameras", "PLACED_CAMERAS": "cameras",
+    "CameraConfig": "cameras", "random_camera": "cameras",
     "CollectConfig": "dataset", "collect_dataset": "dataset",
     "SimConfig": "env", "SimRobot": "env", "SimState": "env",
     "SimError": "exceptions",

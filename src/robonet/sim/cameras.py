@@ -1,7 +1,8 @@
-"""Camera viewpoints around the workspace: a seeded named set and free random ones.
+"""Camera viewpoints around the workspace: a seeded named set, placed views and free random ones.
 
-RoboNet had 113 distinct viewpoints; ``NAMED_CAMERAS`` holds 120 fixed ones, drawn once
+RoboNet had 113 distinct viewpoints; ``DRAWN_CAMERAS`` holds 120 fixed ones, drawn once
 from a fixed seed so that a name means the same viewpoint in every run and release.
+``PLACED_CAMERAS`` are views set by hand for a purpose; ``NAMED_CAMERAS`` holds both.
 """
 
 from __future__ import annotations
@@ -72,4 +73,15 @@ def _named() -> dict[str, CameraConfig]:
     return {c.name: c for c in cameras}
 
 
-NAMED_CAMERAS: dict[str, CameraConfig] = _named()
+DRAWN_CAMERAS: dict[str, CameraConfig] = _named()
+
+# The drawn views see the whole table from about a metre, so at a video model's 48x64 an
+# object is 2-4 px wide and a 12 cm push moves it ~5 px. This one frames the workspace
+# (+-0.2 m) from the front right, above the gripper's reach: objects and pushes get about
+# twice the pixels, and the arm's hand still leaves the table in front of it in view.
+PLACED_CAMERAS: dict[str, CameraConfig] = {
+    "workspace-close": CameraConfig("workspace-close", azimuth=-35.0, elevation=50.0, distance=0.8,
+                                    lookat=(0.0, 0.0, 0.02), fovy=38.0),
+}
+
+NAMED_CAMERAS: dict[str, CameraConfig] = {**DRAWN_CAMERAS, **PLACED_CAMERAS}

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from robonet.sim.cameras import NAMED_CAMERAS, CameraConfig, random_camera
+from robonet.sim.cameras import DRAWN_CAMERAS, NAMED_CAMERAS, CameraConfig, random_camera
 from robonet.sim.scene import MAX_CAMERAS, MAX_OBJECTS, N_LIGHTS, N_SURFACES, Scene
 
 SHAPES = {
@@ -78,7 +78,7 @@ class SceneSample:
 class SceneRandomization:
     """What varies between episodes and how much.
 
-    ``cameras``: "named" draws from the 120 named viewpoints, "random" makes free ones,
+    ``cameras``: "named" draws from the 120 drawn named viewpoints, "random" makes free ones,
     or a tuple of names fixes the rig.
     """
 
@@ -118,8 +118,8 @@ class SceneRandomization:
         n = min(int(rng.integers(self.n_cams[0], self.n_cams[1] + 1)), MAX_CAMERAS)
         if self.cameras == "random":
             return tuple(random_camera(rng) for _ in range(n))
-        names = rng.choice(sorted(NAMED_CAMERAS), size=n, replace=False)
-        return tuple(NAMED_CAMERAS[str(name)] for name in names)
+        names = rng.choice(sorted(DRAWN_CAMERAS), size=n, replace=False)
+        return tuple(DRAWN_CAMERAS[str(name)] for name in names)
 
 
 def _objects(rng: np.random.Generator, n: int, low: np.ndarray,
