@@ -37,7 +37,7 @@ demo: demo-deps $(STAMP)
 	$(VENV)/bin/robonet demo --out demo_out
 
 test: system-deps $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto
 
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"

@@ -10,6 +10,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import time
 import uuid
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -259,6 +260,28 @@ def test_a_stranger_is_refused_before_sending_the_file(hub: LiveHub) -> None:
         answer = sock.recv(4096)
     assert answer.startswith(b"HTTP/1.1 401"), answer[:100]
     assert hub.stored() == [] and list((hub.root / "incoming").iterdir()) == []
+
+
+def test_slow_clients_are_cut_off(hub: LiveHub, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Headers that never finish close the connection; a body that stops gets a 408."""
+    import socket
+    from urllib.parse import urlsplit
+
+    from robonet.hub import timeouts
+
+    monkeypatch.setattr(timeouts.TimedH11Protocol, "header_timeout_s", 0.5)
+    monkeypatch.setattr(timeouts, "BODY_IDLE_TIMEOUT_S", 0.5)
+    where = urlsplit(hub.url)
+    with socket.create_connection((where.hostname, where.port), timeout=10) as sock:
+        sock.sendall(b"POST /api/trajectories HTTP/1.1\r\nHost: hub\r\n")  # and nothing more
+        started = time.monotonic()
+        assert sock.recv(1024) == b""  # closed by the hub
+        assert time.monotonic() - started < 5
+    with socket.create_connection((where.hostname, where.port), timeout=10) as sock:
+        sock.sendall(f"POST /api/trajectories HTTP/1.1\r\nHost: hub\r\nAuthorization: Bearer {hub.token}\r\n"
+                     "Content-Length: 100000\r\n\r\n".encode() + b"x" * 10)
+        assert sock.recv(4096).startswith(b"HTTP/1.1 408")
+    assert hub.rows() == [] and list((hub.root / "incoming").iterdir()) == []
 
 
 DEFECTIVE = [

@@ -62,17 +62,44 @@ def test_upload_command_sends_a_folder(tmp_path: Path, capsys: pytest.CaptureFix
         assert "4 accepted, 1 quarantined" in out and "failed frame_size" in out
         assert main(["upload", str(data), "--hub", url, "--token", token, "--quiet"]) == 0
         assert "5 duplicate" in capsys.readouterr().out
-        assert main(["upload", str(data), "--hub", url, "--token", "rn_wrong", "--quiet"]) == 1
-        assert "refused it (401" in capsys.readouterr().out
 
 
 def test_upload_retries_then_reports_undelivered(tmp_path: Path) -> None:
+    """A hub that knows the token but keeps failing uploads (503): each file is retried with
+    back-off, then reported undelivered."""
+    from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+    posts = []
+
+    class Overloaded(BaseHTTPRequestHandler):
+        def do_GET(self) -> None:  # noqa: N802 - the http.server API
+            body = b'{"name": "x", "admin": false}'
+            self.send_response(200)
+            self.send_header("Content-Length", str(len(body)))
+            self.end_headers()
+            self.wfile.write(body)
+
+        def do_POST(self) -> None:  # noqa: N802
+            self.rfile.read(int(self.headers["Content-Length"]))
+            posts.append(time.monotonic())
+            self.send_response(503)
+            self.send_header("Content-Length", "0")
+            self.end_headers()
+
+        def log_message(self, *args: object) -> None:
+            pass
+
     (tmp_path / "a.hdf5").write_bytes(file_bytes(make_trajectory(0)))
-    config = UploadConfig(f"http://127.0.0.1:{free_port()}", "rn_x", retries=2, backoff_s=0.01, timeout_s=2)
-    started = time.monotonic()
-    [result] = upload_dir(tmp_path, config, progress=False)
-    assert result["status"] == "failed" and "gave up after 3 tries" in result["error"]
-    assert time.monotonic() - started >= 0.03  # it waited between tries
+    server = ThreadingHTTPServer(("127.0.0.1", 0), Overloaded)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        config = UploadConfig(f"http://127.0.0.1:{server.server_port}", "rn_x", retries=2, backoff_s=0.01,
+                              timeout_s=5)
+        [result] = upload_dir(tmp_path, config, progress=False)
+    finally:
+        server.shutdown()
+    assert result["status"] == "failed" and "gave up after 3 tries (hub answered 503)" in result["error"]
+    assert len(posts) == 3 and posts[2] - posts[1] >= 0.02  # it waited longer before each retry
 
 
 def test_upload_retries_until_the_hub_is_up(tmp_path: Path) -> None:
@@ -184,3 +211,30 @@ def test_killed_mid_upload_leaves_hub_consistent(tmp_path: Path) -> None:
         server.send_signal(signal.SIGTERM)
         server.wait(10)
     assert os.path.exists(orphan_path)
+
+
+def test_upload_and_serve_user_errors_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A URL without scheme, a hub that is not there, a wrong token and `serve --data FILE`
+    each stop at once with one line; a token pasted with a trailing space or newline works."""
+    data = tmp_path / "mine"
+    write_dataset(data, 1, progress=False)
+    config = HubConfig(tmp_path / "hub")
+    token = db.add_user(db.connect(config.db_url), "fay")
+    with running(config) as url:
+        cases = {
+            url.removeprefix("http://"): "is not a hub URL (e.g. http://127.0.0.1:8000)",
+            f"http://127.0.0.1:{free_port()}": "cannot reach the hub at",
+        }
+        for hub, message in cases.items():
+            assert main(["upload", str(data), "--hub", hub, "--token", token, "--quiet"]) == 2
+            err = capsys.readouterr().err.strip()
+            assert message in err and len(err.splitlines()) == 1, err
+        assert main(["upload", str(data), "--hub", url, "--token", "rn_wrong", "--quiet"]) == 2
+        assert "refused the token" in capsys.readouterr().err
+        assert main(["upload", str(data), "--hub", url, "--token", f" {token}\n", "--quiet"]) == 0
+        assert "1 accepted" in capsys.readouterr().out
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    for args in (["serve", "--data", str(afile)], ["hub", "add-user", "x", "--data", str(afile)]):
+        assert main(args) == 2
+        assert capsys.readouterr().err.strip().endswith("a file, not the hub's data folder")

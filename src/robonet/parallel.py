@@ -10,7 +10,7 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import TypeVar
 
-from tqdm.auto import tqdm
+from robonet.progress import progress_bar
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -49,7 +49,7 @@ def map_progress(fn: Callable[[T], R], items: Sequence[T], workers: int | None =
     process that holds open HDF5 files or torch's thread pool can hang.
     """
     workers = workers or min(os.cpu_count() or 1, 8)
-    bar = tqdm(total=len(items), desc=desc, unit=unit, disable=not progress or not items)
+    bar = progress_bar(total=len(items), desc=desc, unit=unit, disable=not progress or not items)
     try:
         if workers > 1 and len(items) >= min_items:
             context = multiprocessing.get_context("forkserver")

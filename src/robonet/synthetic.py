@@ -13,10 +13,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from tqdm.auto import tqdm
 
 from robonet.format.hdf5 import write
 from robonet.format.trajectory import Trajectory
+from robonet.progress import progress_bar
 
 ROBOTS = ("sawyer", "franka", "kuka", "widowx", "baxter")
 LOW = np.array([-0.2, -0.25, 0.0, -np.pi, -1.0])
@@ -150,7 +150,7 @@ def write_dataset(
     """Write ``n`` trajectories, robots taken in turn, as ``<out_dir>/<robot>/traj<i>.hdf5``."""
     out = Path(out_dir)
     paths = []
-    for i in tqdm(range(n), desc="synthetic", unit="traj", disable=not progress):
+    for i in progress_bar(range(n), desc="synthetic", unit="traj", disable=not progress):
         robot = robots[i % len(robots)]
         path = out / robot / f"traj{seed + i}.hdf5"
         write(make_trajectory(seed + i, robot, config), path)

@@ -22,10 +22,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import torch
-from tqdm.auto import tqdm
 
 from robonet.collect.robot import GRIPPER_OPEN
 from robonet.models.inverse import InverseModel
+from robonet.progress import progress_bar
 from robonet.sim import SceneRandomization, SimConfig, SimRobot, collect_dataset
 from robonet.sim.randomize import SceneSample, _objects
 
@@ -250,7 +250,7 @@ def run_episode(sim: SimRobot, task: ReachTask, policy: Policy, config: ReachCon
 def run_episodes(lab: Lab, tasks: Sequence[ReachTask], policy: Policy, progress: bool = True,
                  desc: str | None = None) -> list[Episode]:
     return [run_episode(lab.robot(task), task, policy, lab.config)
-            for task in tqdm(tasks, desc=desc or policy.name, unit="episode", disable=not progress)]
+            for task in progress_bar(tasks, desc=desc or policy.name, unit="episode", disable=not progress)]
 
 
 def summarise(episodes: Sequence[Episode]) -> dict[str, float]:

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from robonet.atomic import remove_stale, temp_prefix
 from robonet.catalog.catalog import Catalog
 from robonet.catalog.store import index_dir, user_cache_dir
 from robonet.format.hdf5 import TrajectoryFile, is_url
@@ -123,7 +124,8 @@ class FrameCache:
                 offset += int(img_T)
             jobs.append((path, file_runs))
         directory.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
+        remove_stale(directory.parent)  # the half-built caches of killed builds
+        tmp = Path(tempfile.mkdtemp(prefix=temp_prefix(directory.name), dir=directory.parent))
         try:
             frames_path = str(tmp / FRAMES)
             mm = np.lib.format.open_memmap(frames_path, mode="w+", dtype=np.uint8, shape=(offset, *img_size, 3))

@@ -54,7 +54,7 @@ def create_app(config: HubConfig, recover: bool = True) -> FastAPI:
     @app.exception_handler(HubError)
     async def hub_error(request: Request, exc: HubError) -> Response:
         # Closing the connection: the client may still be sending a body we will not read.
-        headers = {"Connection": "close"} if exc.status in (401, 413) else None
+        headers = {"Connection": "close"} if exc.status in (401, 408, 413) else None
         if request.url.path.startswith("/api/"):
             return JSONResponse({"error": str(exc)}, status_code=exc.status, headers=headers)
         return pages.error_page(hub, request, exc, headers)
@@ -94,6 +94,11 @@ def create_app(config: HubConfig, recover: bool = True) -> FastAPI:
         return StreamingResponse(_chunks(hub.storage.open(upload.key)), media_type="application/x-hdf5",
                                  headers={"Content-Disposition": f'attachment; filename="{upload.sha256}.hdf5"',
                                           "Content-Length": str(upload.size)})
+
+    @app.get("/api/whoami")
+    def whoami(request: Request) -> dict:
+        user = authenticate(hub, request.headers.get("authorization"))
+        return {"name": user.name, "admin": user.admin}
 
     @app.get("/api/health")
     def health() -> dict:

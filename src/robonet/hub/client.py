@@ -15,10 +15,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import httpx
-from tqdm.auto import tqdm
 
 from robonet.format.hdf5 import iter_files
-from robonet.hub.exceptions import UploadFailed
+from robonet.hub.exceptions import HubError, UploadFailed
+from robonet.progress import progress_bar
 
 
 @dataclass
@@ -29,6 +29,39 @@ class UploadConfig:
     backoff_s: float = 0.5
     workers: int = 2
     timeout_s: float = 300.0
+
+    def __post_init__(self) -> None:
+        url = httpx.URL(self.hub) if "://" in self.hub else None
+        if url is None or url.scheme not in ("http", "https") or not url.host:
+            raise HubError(f"{self.hub!r} is not a hub URL (e.g. http://127.0.0.1:8000)")
+        self.token = self.token.strip()  # a token pasted with its newline or a space
+        if not self.token:
+            raise HubError("the token is empty (robonet hub add-user NAME issues one)")
+
+
+def preflight(client: httpx.Client, config: UploadConfig) -> str:
+    """The contributor the hub knows the token as, asked before any file is sent (retried
+    like an upload, so a hub that is still starting is waited for); :class:`HubError` when
+    the hub cannot be reached or refuses the token."""
+    url = config.hub.rstrip("/") + "/api/whoami"
+    problem = ""
+    for attempt in range(config.retries + 1):
+        if attempt:
+            time.sleep(config.backoff_s * 2 ** (attempt - 1))
+        try:
+            response = client.get(url, headers={"Authorization": f"Bearer {config.token}"})
+        except httpx.TransportError as exc:
+            problem = f"{type(exc).__name__}: {exc}"
+            continue
+        if response.status_code >= 500:
+            problem = f"it answered {response.status_code}"
+            continue
+        if response.status_code == 401:
+            raise HubError(f"the hub at {config.hub} refused the token (robonet hub new-token NAME issues a new one)")
+        if response.status_code != 200:
+            raise HubError(f"{config.hub} answered {response.status_code}: is it a RoboNet hub?")
+        return str(response.json()["name"])
+    raise HubError(f"cannot reach the hub at {config.hub} after {config.retries + 1} tries ({problem})")
 
 
 def upload_file(client: httpx.Client, path: str, name: str, config: UploadConfig) -> dict[str, Any]:
@@ -67,13 +100,14 @@ def _error(response: httpx.Response) -> str:
 def upload_dir(root: str | os.PathLike, config: UploadConfig, progress: bool = True) -> list[dict[str, Any]]:
     """Upload every ``.hdf5``/``.h5`` file below ``root``; one result per file, in file order.
 
-    A file that could not be delivered has ``status`` ``failed`` and an ``error``.
+    A file that could not be delivered has ``status`` ``failed`` and an ``error``. A hub that
+    cannot be reached or refuses the token stops it before any file is sent (:class:`HubError`).
     """
     root = os.fspath(root)
     paths = list(iter_files(root))
     results: list[dict[str, Any]] = [{} for _ in paths]
     counts: Counter[str] = Counter()
-    bar = tqdm(total=len(paths), desc="upload", unit="file", disable=not progress)
+    bar = progress_bar(total=len(paths), desc="upload", unit="file", disable=not progress)
 
     def one(i: int) -> None:
         name = os.path.relpath(paths[i], root)
@@ -86,6 +120,7 @@ def upload_dir(root: str | os.PathLike, config: UploadConfig, progress: bool = T
         bar.update()
 
     with httpx.Client(timeout=config.timeout_s) as client, ThreadPoolExecutor(config.workers) as pool:
+        preflight(client, config)
         list(pool.map(one, range(len(paths))))
     bar.close()
     return results

@@ -70,15 +70,17 @@ def _serve(args: argparse.Namespace) -> int:
 
     from robonet.hub import app as hub_app
     from robonet.hub.service import Hub, HubConfig
+    from robonet.hub.timeouts import TimedH11Protocol
 
     config = HubConfig(Path(args.data), args.db, args.storage, int(args.max_upload_mb * 2**20), _check_config(args))
     if args.workers > 1:
         Hub(config).recover()
         os.environ[hub_app.ENV_CONFIG] = config.to_json()
         uvicorn.run("robonet.hub.app:app_from_env", factory=True, host=args.host, port=args.port,
-                    workers=args.workers, log_level=args.log_level)
+                    workers=args.workers, log_level=args.log_level, http=TimedH11Protocol)
     else:
-        uvicorn.run(hub_app.create_app(config), host=args.host, port=args.port, log_level=args.log_level)
+        uvicorn.run(hub_app.create_app(config), host=args.host, port=args.port, log_level=args.log_level,
+                    http=TimedH11Protocol)
     return 0
 
 

@@ -21,6 +21,12 @@ class BadForm(HubError):
     """A multipart upload the hub cannot take apart (no boundary, truncated, too many parts)."""
 
 
+class RequestTimeout(HubError):
+    """The client stopped sending its request."""
+
+    status = 408
+
+
 class TooLarge(HubError):
     """The upload is over the hub's size limit."""
 

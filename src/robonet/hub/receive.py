@@ -7,6 +7,7 @@ limit while streaming is dropped with its incoming file.
 
 from __future__ import annotations
 
+import asyncio
 import hashlib
 from collections.abc import AsyncIterator
 from contextlib import ExitStack
@@ -19,8 +20,8 @@ from python_multipart.multipart import parse_options_header
 from starlette.concurrency import run_in_threadpool
 from starlette.requests import Request
 
-from robonet.hub import db
-from robonet.hub.exceptions import BadForm, TooLarge, Unauthorized
+from robonet.hub import db, timeouts
+from robonet.hub.exceptions import BadForm, RequestTimeout, TooLarge, Unauthorized
 from robonet.hub.service import Hub, IngestResult
 
 MAX_FILES = 1000  # file parts in one multipart upload
@@ -57,9 +58,16 @@ def check_declared_length(request: Request, limit: int) -> None:
 
 async def _body(request: Request, limit: int) -> AsyncIterator[bytes]:
     """The request body as it arrives, cut off past ``limit`` bytes whatever the encoding
-    (a chunked body declares no length)."""
+    (a chunked body declares no length), or when nothing arrives for ``BODY_IDLE_TIMEOUT_S``."""
     received = 0
-    async for chunk in request.stream():
+    chunks = request.stream().__aiter__()
+    while True:
+        try:
+            chunk = await asyncio.wait_for(anext(chunks), timeouts.BODY_IDLE_TIMEOUT_S)
+        except StopAsyncIteration:
+            return
+        except TimeoutError:
+            raise RequestTimeout(f"the upload sent nothing for {timeouts.BODY_IDLE_TIMEOUT_S:g} s") from None
         received += len(chunk)
         if received > limit:
             raise TooLarge(f"upload is over the limit of {limit} bytes")

@@ -14,6 +14,7 @@ import uvicorn
 
 from robonet.hub.app import create_app
 from robonet.hub.service import HubConfig
+from robonet.hub.timeouts import TimedH11Protocol
 
 
 def free_port() -> int:
@@ -42,7 +43,7 @@ def running(config: HubConfig, port: int | None = None) -> Iterator[str]:
     the hub's base URL."""
     port = port or free_port()
     server = uvicorn.Server(uvicorn.Config(create_app(config), host="127.0.0.1", port=port, log_level="warning",
-                                           timeout_graceful_shutdown=1))
+                                           timeout_graceful_shutdown=1, http=TimedH11Protocol))
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
     url = f"http://127.0.0.1:{port}"

@@ -51,6 +51,10 @@ class HubConfig:
     max_upload_bytes: int = 256 * 2**20
     checks: CheckConfig = field(default_factory=CheckConfig)
 
+    def __post_init__(self) -> None:
+        if Path(self.data).exists() and not Path(self.data).is_dir():
+            raise HubError(f"{self.data}: a file, not the hub's data folder")
+
     def to_json(self) -> str:
         return json.dumps({**asdict(self), "data": str(self.data)})
 

@@ -11,13 +11,13 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
-from robonet.atomic import atomic_path
+from robonet.atomic import atomic_path, remove_stale
 from robonet.collect import PolicyConfig, RecordConfig, record_file
 from robonet.format.exceptions import RoboNetError
 from robonet.format.hdf5 import TrajectoryFile
 from robonet.parallel import unguarded_script_safe
+from robonet.progress import progress_bar
 from robonet.sim.env import SimConfig, SimRobot
 from robonet.sim.randomize import SceneRandomization
 from robonet.sim.robots import ROBOTS, robot_spec
@@ -184,9 +184,10 @@ def collect_dataset(out_dir: str | os.PathLike, robots: Sequence[str] = ("panda"
                            steps=steps, image_size=image_size, policy=policy or PolicyConfig(),
                            randomization=randomization)
     jobs = config.jobs(out_dir)
+    remove_stale(out_dir)  # files that killed writers left half-written (never named *.hdf5)
     check_settings(config, out_dir)
     todo = pending(jobs)
-    with tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit="traj", desc="collect",
+    with progress_bar(total=len(jobs), initial=len(jobs) - len(todo), unit="traj", desc="collect",
               disable=not progress) as bar:
         for _ in run_jobs(config, todo, workers):
             bar.update()

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import torch
 from torch.utils.data import DataLoader
-from tqdm.auto import tqdm
 
 from robonet.format.exceptions import RoboNetError
 from robonet.media import save_gif
 from robonet.models.precision import autocast
+from robonet.progress import progress_bar
 from robonet.train import checkpoint
 from robonet.train.config import TrainConfig
 from robonet.train.data import datasets
@@ -45,7 +45,7 @@ def evaluate(ckpt: str | os.PathLike, data: str | None = None, split: str = "tes
     sums: dict[str, torch.Tensor] = {}
     count = 0
     loader = DataLoader(dataset, batch_size=batch_size, shuffle=False)
-    for i, batch in enumerate(tqdm(loader, desc=f"evaluate {split}", unit="batch")):
+    for i, batch in enumerate(progress_bar(loader, desc=f"evaluate {split}", unit="batch")):
         if max_batches is not None and i >= max_batches:
             break
         frames, actions, states = clip_tensors(batch, torch.device("cpu"))

@@ -18,13 +18,13 @@ from pathlib import Path
 import torch
 from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data import DataLoader
-from tqdm.auto import tqdm
 
 from robonet.data.sampler import BalancedSampler
 from robonet.format.exceptions import RoboNetError
 from robonet.media import save_gif
 from robonet.models import precision
 from robonet.models.precision import to_channels_last
+from robonet.progress import progress_bar
 from robonet.train import checkpoint, distributed
 from robonet.train.config import TrainConfig
 from robonet.train.data import datasets
@@ -118,7 +118,7 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
     loader = DataLoader(train_set, batch_size=cfg.batch_size, sampler=sampler, num_workers=cfg.num_workers,
                         drop_last=True, persistent_workers=False)
     # A budgeted run has no known step count: its bar counts steps without a total.
-    bar = tqdm(total=cfg.steps if budget is None else None, initial=start, desc="train", unit="step",
+    bar = progress_bar(total=cfg.steps if budget is None else None, initial=start, desc="train", unit="step",
                disable=not world.main)
     step, began = start, time.time() - spent
     for batch in loader:

@@ -1,0 +1,65 @@
+"""The built wheel works on its own: installed into a folder of its own (not the editable
+checkout), its console command, the hub (migrations shipped as package data), the reader
+and the shipped model all run from it."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import httpx
+import pytest
+
+from robonet.hub.server import free_port, wait_ready
+
+ROOT = Path(__file__).resolve().parents[1]
+_NOT_SOURCE = shutil.ignore_patterns(".venv", ".git", "build", "dist", "*.egg-info", "__pycache__", "runs",
+                                     "demo_out", "benchmarks", "docs", "tests")
+
+
+@pytest.mark.slow
+def test_the_wheel_installs_and_runs_without_the_checkout(tmp_path: Path, samples: list[Path]) -> None:
+    source = tmp_path / "source"
+    shutil.copytree(ROOT, source, ignore=_NOT_SOURCE)
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
+                    "-w", str(tmp_path / "dist"), str(source)], check=True, capture_output=True)
+    [wheel] = (tmp_path / "dist").glob("robonet-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for needed in ("robonet/hub/migrations/env.py", "robonet/hub/migrations/versions/0001_initial.py",
+                   "robonet/hub/migrations/versions/0002_admins.py", "robonet/models/weights/push-base.pt"):
+        assert needed in names, needed
+
+    site = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(site), str(wheel)],
+                   check=True, capture_output=True)
+    env = {**os.environ, "PYTHONPATH": str(site)}
+    robonet = [str(site / "bin" / "robonet")]
+
+    def run(*args: str) -> str:
+        out = subprocess.run(list(args), capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300)
+        assert out.returncode == 0, out.stderr
+        return out.stdout
+
+    where = run(sys.executable, "-c", "import robonet; print(robonet.__file__)")
+    assert where.strip().startswith(str(site)), where
+    assert "serve" in run(*robonet, "--help")
+    script = ("import sys, robonet\n"
+              "from robonet.models import pretrained\n"
+              "t = robonet.read(sys.argv[1])\n"
+              "model = pretrained('push-base')\n"
+              "print(t.images[0].shape, type(model).__name__)\n")
+    assert "VideoPredictor" in run(sys.executable, "-c", script, str(samples[0]))
+
+    port = free_port()
+    server = subprocess.Popen([*robonet, "serve", "--data", str(tmp_path / "hub"), "--port", str(port),
+                               "--log-level", "warning"], env=env, cwd=tmp_path)
+    try:
+        wait_ready(f"http://127.0.0.1:{port}", timeout_s=60)
+        assert httpx.get(f"http://127.0.0.1:{port}/api/health").json()["ok"] is True
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
