@@ -62,6 +62,37 @@ def replay(task, predictor, steps: int) -> dict[str, float]:
         scene.close()
 
 
+def retreat(task, predictor, steps: int, speed: float = 0.03) -> dict[str, float]:
+    """The tool moves straight away from the object, which stays: any motion the model gives
+    the object's pixel is drag (a model whose flows follow the tool without contact predicts
+    pulls that do not happen, which a planner then exploits)."""
+    scene = PushScene(task)
+    try:
+        tracked = [scene.body, int(scene.robot.scene.tool_body)]
+
+        def pixels() -> np.ndarray:
+            return pixel_rc(scene.matrix, scene.robot.data.xpos[tracked])
+
+        raw_first, raw_second, still = start_still(scene)
+        first, second = scene.planner_frame(raw_first), scene.planner_frame(raw_second)
+        start = pixels()
+        away = scene.robot.data.xpos[tracked[1]][:2] - scene.object_position()[:2]
+        away = speed * away / max(float(np.linalg.norm(away)), 1e-6)
+        actions = [step_autograsp(scene.robot, np.array([*away, 0.0, 0.0]), t)[:4] for t in range(1, steps + 1)]
+        true = pixels()
+        out = predictor.predict(torch.stack([first, second])[None], torch.tensor(still[:4])[None, None].float(),
+                                torch.tensor(np.stack(actions))[None].float(),
+                                pixel_maps=point_maps(torch.from_numpy(start), scene.plan_size)[None])
+        predicted = expected_pixels(out.maps[0, -1]).numpy()
+        return {"task": task.name,
+                "retreat_object_true_px": float(np.linalg.norm(true[0] - start[0])),
+                "retreat_object_model_px": float(np.linalg.norm(predicted[0] - start[0])),
+                "retreat_tool_true_px": float(np.linalg.norm(true[1] - start[1])),
+                "retreat_tool_model_px": float(np.linalg.norm(predicted[1] - start[1]))}
+    finally:
+        scene.close()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ckpt", default=str(DEFAULT_CKPT))
@@ -76,14 +107,20 @@ def main() -> None:
     args.camera = camera_of(args.ckpt, args.camera)
     tasks = push_tasks(args.robots.split(","), args.tasks, camera=args.camera)
     rows = [replay(task, predictor, args.steps) for task in tasks]
+    retreats = [retreat(task, predictor, args.steps // 2) for task in tasks]
     keys = [k for k in rows[0] if k != "task"]
+    back_keys = [k for k in retreats[0] if k != "task"]
     mean = {k: float(np.mean([r[k] for r in rows])) for k in keys}
+    mean |= {k: float(np.mean([r[k] for r in retreats])) for k in back_keys}
     # 1.0 is what a model that moves nothing scores; 0 is perfect transport.
     summary = {"object_error_ratio": mean["object_error_px"] / mean["object_true_px"],
                "tool_error_ratio": mean["tool_error_px"] / mean["tool_true_px"],
                **{f"mean_{k}": v for k, v in mean.items()}}
     table = markdown_table(["task", *keys], [[r["task"], *(r[k] for k in keys)] for r in rows]
                            + [["mean", *(summary[f"mean_{k}"] for k in keys)]])
+    table += "\n\nThe tool retreating from the object (it should stay):\n\n" + markdown_table(
+        ["task", *back_keys], [[r["task"], *(r[k] for k in back_keys)] for r in retreats]
+        + [["mean", *(summary[f"mean_{k}"] for k in back_keys)]])
     print(table)
     filmed = f"camera {args.camera}" if args.camera else "each task its own camera"
     notes = (f"Model: {args.ckpt}; {filmed}. Pixels at the model's 48x64 frames, after {args.steps} oracle-planned "
@@ -91,7 +128,7 @@ def main() -> None:
              "actions replayed open-loop; *_true_px is how far the point really moved, *_model_px how far the "
              "model's transported map moved it, *_error_px the distance between the two; the error ratios are "
              "mean error over mean true displacement (1.0 for a model that moves nothing).")
-    write_results("transport", summary, {"tasks": rows}, table, notes)
+    write_results("transport", summary, {"tasks": rows, "retreats": retreats}, table, notes)
 
 
 if __name__ == "__main__":
