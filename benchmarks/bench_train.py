@@ -58,6 +58,11 @@ def main() -> None:
     parser.add_argument("--robots", default=",".join(ROBOTS))
     parser.add_argument("--cameras", default="", help="named cameras instead of the tasks' own (e.g. sim055)")
     parser.add_argument("--model", default=PUSH_RECIPE.model)
+    parser.add_argument("--init-from", default=None, metavar="CKPT",
+                        help="start from this checkpoint's weights (a second stage of training)")
+    parser.add_argument("--lr", type=float, default=PUSH_RECIPE.lr, help="peak learning rate (annealed to 0)")
+    parser.add_argument("--object-track-weight", type=float, default=PUSH_RECIPE.object_track_weight,
+                        help="the objects' designated pixels against the tool's in the track loss")
     parser.add_argument("--ship", default=None, metavar="NAME",
                         help="also write the model into the package as robonet.models.pretrained(NAME)")
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
@@ -76,8 +81,12 @@ def main() -> None:
     cat = Catalog.build(data)
     FrameCache.build(cat, PUSH_RECIPE.img_size)
     run = f"push-{args.model}" + ("" if tag == "all" else f"-{tag}")
+    if args.object_track_weight != PUSH_RECIPE.object_track_weight:
+        run += f"-obj{args.object_track_weight:g}"
+    if args.init_from:
+        run += "-from-" + Path(args.init_from).parent.name
     cfg = dataclasses.replace(PUSH_RECIPE, data=str(data), out=str(out / run), model=args.model,
-                              budget_minutes=args.minutes)
+                              budget_minutes=args.minutes, object_track_weight=args.object_track_weight, lr=args.lr)
     t1 = time.time()
     if args.eval_only:
         ckpt = Path(cfg.out) / "last.pt"
@@ -85,7 +94,7 @@ def main() -> None:
             raise SystemExit(f"{ckpt}: no run to score")
         cfg = TrainConfig.from_dict(torch.load(ckpt, weights_only=False, map_location="cpu")["train_config"])
     else:
-        ckpt = train(cfg)  # resumes from its last.pt when it is there
+        ckpt = train(cfg, init_from=args.init_from)  # resumes from its last.pt when it is there
     session_s = time.time() - t1
     state = torch.load(ckpt, weights_only=False, map_location="cpu")
     done, spent = int(state["step"]), float(state["extra"].get("seconds", 0.0))

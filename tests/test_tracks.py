@@ -101,3 +101,13 @@ def test_track_loss_moves_the_flow_heads_toward_the_true_motion():
     assert losses[-1] < 0.5 * losses[0], losses
     moved = expected_pixels(out.maps[:, -1].detach()) - start
     assert torch.all((moved * torch.tensor([0.8, -0.6])).sum(-1) > 0)  # in the true direction
+
+
+def test_track_loss_weighs_points_against_each_other():
+    maps = point_maps(torch.tensor([[[5.0, 5.0], [10.0, 10.0]]]), (24, 32))[:, None]  # (1, 1, 2, H, W)
+    tracks = torch.tensor([[[[5.0, 8.0], [10.0, 11.0]]]])  # the tool 3 px off, the object 1 px off
+    valid = torch.ones(1, 1, 2, dtype=torch.bool)
+    assert track_loss(maps, tracks, valid).item() == pytest.approx(2.0, abs=0.01)
+    assert track_loss(maps, tracks, valid, torch.tensor([1.0, 3.0])).item() == pytest.approx(1.5, abs=0.01)
+    assert track_loss(maps, tracks, valid, torch.tensor([1.0, 0.0])).item() == pytest.approx(3.0, abs=0.01)
+    assert track_loss(maps, tracks, torch.zeros_like(valid)).item() == 0.0

@@ -48,14 +48,16 @@ def _blur(x: Tensor) -> Tensor:
 LOSSES = {"l1": l1_loss, "l2": l2_loss, "pyramid_l1": pyramid_l1}
 
 
-def track_loss(maps: Tensor, tracks: Tensor, valid: Tensor) -> Tensor:
+def track_loss(maps: Tensor, tracks: Tensor, valid: Tensor, point_weights: Tensor | None = None) -> Tensor:
     """Mean distance (pixels) between transported maps' expected positions and true tracks.
 
     ``maps`` (B, T, M, H, W) as the predictor transports them; ``tracks`` (B, T, M, 2) true
-    (row, col); ``valid`` (B, T, M) marks the points that count (zero when none does). The
-    distance is smoothed at zero (``sqrt(d^2 + 0.01)``) so a perfect track has a gradient.
+    (row, col); ``valid`` (B, T, M) marks the points that count (zero when none does);
+    ``point_weights`` (M,) weighs the points against each other (the mean is over the
+    weights). The distance is smoothed at zero (``sqrt(d^2 + 0.01)``) so a perfect track has
+    a gradient.
     """
     error = expected_pixels(maps.float()) - tracks.float()
     distance = (error.square().sum(-1) + 0.01).sqrt()
-    weight = valid.float()
-    return (distance * weight).sum() / weight.sum().clamp_min(1.0)
+    weight = valid.float() if point_weights is None else valid.float() * point_weights.to(distance)
+    return (distance * weight).sum() / weight.sum().clamp_min(1e-6)

@@ -21,6 +21,8 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--loss", choices=sorted(LOSSES), default=defaults.loss)
     p.add_argument("--track-weight", type=float, default=defaults.track_weight,
                    help="weight per pixel of designated-pixel error, on files with simulator tracks")
+    p.add_argument("--object-track-weight", type=float, default=defaults.object_track_weight,
+                   help="the objects' points against the tool's in that error")
     p.add_argument("--precision", choices=["auto", "bf16", "fp32"], default=defaults.precision,
                    help="auto: bf16 where the CPU has native bf16 (AMX, AVX-512 BF16), else fp32")
     p.add_argument("--load-t", type=int, default=defaults.load_T, dest="load_T")

@@ -19,7 +19,8 @@ class TrainConfig:
     over the wall-clock budget (its drop at 40% of it), and the run stops when the budget is
     spent (``steps`` is then only an upper bound). ``track_weight`` > 0 adds, per pixel of
     error, the distance between where the model carries the tool's and objects' designated
-    pixels and where they went, on files that carry pixel tracks (:mod:`robonet.data.tracks`).
+    pixels and where they went, on files that carry pixel tracks (:mod:`robonet.data.tracks`);
+    ``object_track_weight`` weighs the objects' points against the tool's.
     """
 
     data: str = ""
@@ -37,6 +38,7 @@ class TrainConfig:
     grad_clip: float = 1.0
     loss: str = "l1"
     track_weight: float = 0.0
+    object_track_weight: float = 1.0
     schedule_k: float = 900.0
     precision: str = "auto"
     channels_last: bool = True
@@ -53,8 +55,8 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.loss not in LOSSES:
             raise ValueError(f"loss must be one of {sorted(LOSSES)}, got {self.loss!r}")
-        if self.track_weight < 0:
-            raise ValueError(f"track_weight must be >= 0, got {self.track_weight}")
+        if self.track_weight < 0 or self.object_track_weight < 0:
+            raise ValueError(f"track weights must be >= 0, got {self.track_weight}, {self.object_track_weight}")
         if self.steps < 1 or self.batch_size < 1:
             raise ValueError("steps and batch_size must be positive")
         self.img_size = tuple(self.img_size)  # type: ignore[assignment]

@@ -116,9 +116,12 @@ class VideoTask(Task):
         loss = LOSSES[cfg.loss](rollout.frames.float(), frames[:, n:])
         scalars = {"ground_truth_prob": prob}
         if tracked is not None:
-            track = track_loss(rollout.maps, tracked.future, tracked.valid)
+            # robonet.data.tracks: the tool first, then the objects
+            weights = torch.full((tracked.valid.shape[-1],), cfg.object_track_weight, device=device)
+            weights[0] = 1.0
+            track = track_loss(rollout.maps, tracked.future, tracked.valid, weights)
             loss = loss + cfg.track_weight * track
-            scalars["track_px"] = float(track)
+            scalars["track_px"] = float(track.detach())
         return loss, scalars
 
     @torch.no_grad()
