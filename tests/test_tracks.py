@@ -111,3 +111,20 @@ def test_track_loss_weighs_points_against_each_other():
     assert track_loss(maps, tracks, valid, torch.tensor([1.0, 3.0])).item() == pytest.approx(1.5, abs=0.01)
     assert track_loss(maps, tracks, valid, torch.tensor([1.0, 0.0])).item() == pytest.approx(3.0, abs=0.01)
     assert track_loss(maps, tracks, torch.zeros_like(valid)).item() == 0.0
+
+
+def test_maps_own_masks_start_as_the_frames_and_learn_only_from_tracks():
+    from robonet.models.predictor import with_map_masks
+
+    torch.manual_seed(0)
+    old = build(get_config("tiny").replace(image_size=(24, 32), map_masks=False))
+    new = with_map_masks(old)
+    frames, actions = torch.rand(2, 4, 3, 24, 32), torch.randn(2, 3, 4) * 0.03
+    start = torch.tensor([[[10.3, 12.6]], [[8.2, 20.4]]])
+    a = old(frames, actions, pixel_maps=point_maps(start, (24, 32)))
+    b = new(frames, actions, pixel_maps=point_maps(start, (24, 32)))
+    assert torch.equal(a.frames, b.frames) and torch.equal(a.maps, b.maps)
+    b.frames.abs().mean().backward(retain_graph=True)
+    assert new.map_mask_head.weight.grad is None or not new.map_mask_head.weight.grad.any()
+    track_loss(b.maps, start[:, None].expand(2, 2, 1, 2) + 1.0, torch.ones(2, 2, 1, dtype=torch.bool)).backward()
+    assert new.map_mask_head.weight.grad.abs().sum() > 0

@@ -17,6 +17,13 @@ LOG_INTERVAL_S = 30.0
 
 
 class _LogLines(tqdm):
+    def set_postfix(self, ordered_dict: Any = None, refresh: bool = True, **kwargs: Any) -> None:
+        # Shown with the next periodic line, not as a line of its own at every step.
+        super().set_postfix(ordered_dict, refresh=False, **kwargs)
+
+    def set_description(self, desc: str | None = None, refresh: bool = True) -> None:
+        super().set_description(desc, refresh=False)
+
     @staticmethod
     def status_printer(file):  # noqa: ANN001, ANN205 - tqdm's own hook
         def print_status(s: str) -> None:

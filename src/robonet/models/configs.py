@@ -42,6 +42,12 @@ class PredictorConfig:
     input channels learns slowly (with additive conditioning the flows stayed under 0.05 px
     in the lab). The two signs let a response be one-sided, as contact is: a push towards an
     object moves it, the same motion away leaves it.
+    ``map_masks`` gives designated-pixel maps compositing masks of their own: the frame's
+    mask logits plus a correction from a head that starts at zero (so the maps first move as
+    the image does) and learns only from the track loss. With one mask for both, a pixel the
+    arm moves over must come from the warped frame in the image, so the object's mass under
+    it went with the arm; and where the tool pulls away 1-2 px from an object, the mask that
+    moves the tool's edge dragged the object's pixel too (docs/models.md).
     """
 
     name: str
@@ -61,6 +67,7 @@ class PredictorConfig:
     action_scale: tuple[float, ...] = ACTION_STD
     static_source: bool = True
     action_flow: bool = True
+    map_masks: bool = True
 
     def __post_init__(self) -> None:
         if self.context_frames < 1:
@@ -86,7 +93,7 @@ class PredictorConfig:
 
 # Fields added after the first checkpoints were written, with the values those had.
 LEGACY_DEFAULTS: dict[str, object] = {"flow_scales": (2,), "action_scale": (), "static_source": False,
-                                      "action_flow": False}
+                                      "action_flow": False, "map_masks": False}
 
 _REGISTRY: dict[str, PredictorConfig] = {}
 

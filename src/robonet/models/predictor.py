@@ -12,6 +12,7 @@ the same warps, kernels and masks (with nothing in the generated slot) and are r
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import torch
@@ -50,6 +51,7 @@ class _Transforms:
     grids: Tensor  # (B, F, H, W, 2) sampling grids of the warped sources
     kernels: Tensor | None  # (B, K, k, k) CDNA kernels
     masks: Tensor  # (B, S, H, W), summing to one over S
+    map_masks: Tensor | None  # the maps' own (config.map_masks), else the frame's apply
     generated: Tensor  # (B, C, H, W)
     state_delta: Tensor | None  # (B, state_dim)
 
@@ -97,6 +99,12 @@ class VideoPredictor(nn.Module):
             self.pixel_head.bias[config.image_channels].fill_(_PREVIOUS_FRAME_LOGIT)
             if config.static_source:  # the unwarped previous frame, right after the warped sources
                 self.pixel_head.bias[config.image_channels + self.num_flows].fill_(_PREVIOUS_FRAME_LOGIT)
+        self.map_mask_head = None
+        if config.map_masks:
+            self.map_mask_head = nn.Conv2d(config.head_channels + config.image_channels, config.num_sources, 3,
+                                           padding=1)
+            nn.init.zeros_(self.map_mask_head.weight)  # the maps start with the frame's masks
+            nn.init.zeros_(self.map_mask_head.bias)
         self.cdna_head = (
             nn.Linear(chans[-1], config.num_cdna * config.cdna_kernel_size**2)
             if config.num_cdna else None
@@ -284,8 +292,9 @@ class VideoPredictor(nn.Module):
         tf = self._transforms(levels, frame, cond)
         predicted = self._render(tf, frame, context, tf.generated, "border")
         if maps is not None:
+            moved = tf if tf.map_masks is None else dataclasses.replace(tf, masks=tf.map_masks)
             maps = normalize_maps(
-                self._render(tf, maps, context_maps, torch.zeros_like(maps), "zeros")
+                self._render(moved, maps, context_maps, torch.zeros_like(maps), "zeros")
             )
         return predicted, maps, tf.state_delta, lstm
 
@@ -333,7 +342,11 @@ class VideoPredictor(nn.Module):
         flows = self._flow(levels, (h, w), cond[:, : self.config.action_dim])
         grids = flow_to_grid(flows.unflatten(1, (self.num_flows, 2)).flatten(0, 1))
         pixel = resize(F.leaky_relu(self.pixel_features(features), 0.2), (h, w))
-        out = self.pixel_head(torch.cat([pixel, frame.to(pixel.dtype)], dim=1)).float()
+        head_in = torch.cat([pixel, frame.to(pixel.dtype)], dim=1)
+        out = self.pixel_head(head_in).float()
+        map_masks = None
+        if self.map_mask_head is not None:
+            map_masks = (out[:, c:] + self.map_mask_head(head_in).float()).softmax(dim=1)
         pooled = bottleneck.float().mean(dim=(-2, -1))
         kernels = None
         if self.cdna_head is not None:
@@ -347,6 +360,7 @@ class VideoPredictor(nn.Module):
             grids=grids.view(b, self.num_flows, h, w, 2),
             kernels=kernels,
             masks=out[:, c:].softmax(dim=1),
+            map_masks=map_masks,
             generated=torch.sigmoid(out[:, :c]),
             state_delta=delta,
         )
@@ -461,6 +475,18 @@ def _choose(batch: int, prob: float, device: torch.device) -> Tensor:
 def _check(ok: bool, message: str) -> None:
     if not ok:
         raise ModelError(message)
+
+
+def with_map_masks(model: VideoPredictor) -> VideoPredictor:
+    """``model`` with maps' own masks added (zero-initialised: it predicts exactly as before),
+    for fine-tuning a model trained without them on pixel tracks."""
+    if model.config.map_masks:
+        return model
+    upgraded = VideoPredictor(model.config.replace(map_masks=True))
+    missing, unexpected = upgraded.load_state_dict(model.state_dict(), strict=False)
+    _check(not unexpected and all(k.startswith("map_mask_head.") for k in missing),
+           f"cannot add map masks: missing {missing}, unexpected {unexpected}")
+    return upgraded.train(model.training)
 
 
 def build(config: str | PredictorConfig) -> VideoPredictor:

@@ -18,7 +18,7 @@ from robonet.models.configs import get_config
 from robonet.models.losses import LOSSES, l1_loss, track_loss
 from robonet.models.pixel_maps import expected_pixels, point_maps
 from robonet.models.precision import autocast
-from robonet.models.predictor import VideoPredictor
+from robonet.models.predictor import VideoPredictor, with_map_masks
 from robonet.models.schedule import inverse_sigmoid
 from robonet.train import checkpoint, distributed
 from robonet.train.config import TrainConfig
@@ -98,7 +98,8 @@ class VideoTask(Task):
             if (mc.action_dim, mc.use_state) != (cfg.target_adim, cfg.use_state):
                 raise RoboNetError(f"{init_from}: model takes {mc.action_dim}-D actions (use_state={mc.use_state}); "
                                    f"the run asks for {cfg.target_adim} (use_state={cfg.use_state})")
-            return model.train()
+            # Trained on tracks, the maps get masks of their own; they start as the frame's.
+            return (with_map_masks(model) if cfg.track_weight > 0 else model).train()
         mc = get_config(cfg.model).replace(action_dim=cfg.target_adim, state_dim=cfg.target_sdim,
                                            use_state=cfg.use_state, image_size=cfg.img_size)
         return VideoPredictor(mc)
