@@ -161,7 +161,8 @@ def test_bf16_training_step_has_gradients():
     with autocast("bf16"):
         out = model(clip, torch.rand(2, 4, 4), ground_truth_prob=0.5)
     (out.frames - clip[:, 2:]).abs().mean().backward()
-    assert all(p.grad is not None for p in model.parameters())
+    # The maps' own mask head learns from designated-pixel tracks only; no maps, no gradient.
+    assert all(p.grad is not None for name, p in model.named_parameters() if not name.startswith("map_mask_head."))
 
 
 def test_cost_figures_are_counted():

@@ -87,6 +87,14 @@ def _tracked(batch: dict, n: int, device: torch.device) -> Tracked | None:
     return Tracked(start=tracks[:, n - 1], future=tracks[:, n:], valid=valid[:, n:] & valid[:, n - 1 : n])
 
 
+def _trainable(model: VideoPredictor, cfg: TrainConfig) -> VideoPredictor:
+    """Without tracks the maps' own mask head gets no gradient: frozen, so that distributed
+    training does not wait for it."""
+    if model.map_mask_head is not None and cfg.track_weight == 0:
+        model.map_mask_head.requires_grad_(False)
+    return model
+
+
 class VideoTask(Task):
     """The action-conditioned video predictor (DESIGN.md section 4)."""
 
@@ -99,10 +107,10 @@ class VideoTask(Task):
                 raise RoboNetError(f"{init_from}: model takes {mc.action_dim}-D actions (use_state={mc.use_state}); "
                                    f"the run asks for {cfg.target_adim} (use_state={cfg.use_state})")
             # Trained on tracks, the maps get masks of their own; they start as the frame's.
-            return (with_map_masks(model) if cfg.track_weight > 0 else model).train()
+            return _trainable((with_map_masks(model) if cfg.track_weight > 0 else model).train(), cfg)
         mc = get_config(cfg.model).replace(action_dim=cfg.target_adim, state_dim=cfg.target_sdim,
                                            use_state=cfg.use_state, image_size=cfg.img_size)
-        return VideoPredictor(mc)
+        return _trainable(VideoPredictor(mc), cfg)
 
     def loss(self, net: nn.Module, batch: dict, device: torch.device, draw: int,
              schedule_step: float) -> tuple[Tensor, dict]:
