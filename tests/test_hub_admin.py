@@ -138,3 +138,23 @@ def test_plots_stay_small_for_long_trajectories() -> None:
     svg = svg_lines(np.random.default_rng(0).normal(size=(300_000, 12)), [], "actions")
     assert len(svg) < 200_000 and "over 300000 steps" in svg
     assert svg.count("<polyline") == 7 and svg.split("<polyline")[1].count(",") == MAX_POINTS
+
+
+def test_a_file_with_thousands_of_attributes_gets_a_small_page(tmp_path: Path) -> None:
+    import h5py
+
+    from robonet.hub.pages import MAX_ROWS
+
+    path = tmp_path / "many.hdf5"
+    path.write_bytes(_clean(11))
+    with h5py.File(path, "r+") as h5:
+        for i in range(5000):
+            h5["metadata"].attrs[f"note{i:04d}"] = "x" * 2000
+    config = HubConfig(tmp_path / "hub")
+    token = db.add_user(db.connect(config.db_url), "ivy")
+    with running(config) as url:
+        auth = {"Authorization": f"Bearer {token}"}
+        body = httpx.post(f"{url}/api/trajectories", content=path.read_bytes(), timeout=120, headers=auth).json()
+        page = httpx.get(f"{url}/trajectories/{body['sha256']}", headers=auth, timeout=60)
+    assert page.status_code == 200 and len(page.text) < 300_000
+    assert f"{5000 + len(make_trajectory(11).metadata) - MAX_ROWS} more attributes not shown" in page.text

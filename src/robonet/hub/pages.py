@@ -32,6 +32,10 @@ def error_page(hub: Hub, request: Request, exc: HubError, headers: dict[str, str
     return HTMLResponse(body, status_code=exc.status, headers=headers)
 
 
+# A page stays small whatever the file holds (a quarantined file may hold anything).
+MAX_ROWS, MAX_TEXT = 200, 500
+
+
 def router(hub: Hub) -> APIRouter:
     r = APIRouter()
 
@@ -66,13 +70,15 @@ def router(hub: Hub) -> APIRouter:
         upload = hub.visible_upload(sha256, viewer(hub, request))
         if upload is None:
             return HTMLResponse("<h1>No such trajectory</h1>", status_code=404)
-        context: dict[str, Any] = {"cams": [], "metadata": {}, "actions_svg": "", "states_svg": "", "error": None}
+        context: dict[str, Any] = {"cams": [], "metadata": {}, "metadata_hidden": 0, "actions_svg": "",
+                                   "states_svg": "", "error": None}
         try:
             with hub.storage.open(upload.key) as f, TrajectoryFile(f) as traj:
                 metadata = traj.metadata
                 names = [n.strip() for n in str(metadata.get("action_space", "")).split(",")]
                 context.update(
-                    metadata=metadata,
+                    metadata={str(k)[:MAX_TEXT]: str(v)[:MAX_TEXT] for k, v in list(metadata.items())[:MAX_ROWS]},
+                    metadata_hidden=max(0, len(metadata) - MAX_ROWS),
                     cams=list(range(traj.ncam)) if traj.cam_encoding == "mp4" else [],
                     actions_svg=svg_lines(traj.actions, names, "actions"),
                     states_svg=svg_lines(traj.states, ["x", "y", "z", "yaw", "gripper"], "states"),

@@ -58,6 +58,7 @@ _TRAJECTORY = """{% extends "base.html" %}{% from "report.html" import report_ta
 <div id="plots">{{ actions_svg | safe }} {{ states_svg | safe }}</div>
 <h2>Metadata</h2><table id="metadata">{% for k, v in metadata.items() %}
 <tr><th>{{ k }}</th><td>{{ v }}</td></tr>{% endfor %}</table>
+{% if metadata_hidden %}<p id="metadata-hidden">{{ metadata_hidden }} more attributes not shown</p>{% endif %}
 <h2>Quality checks</h2>{{ report_table(upload.report) }}
 {% endblock %}"""
 
