@@ -1,6 +1,6 @@
-"""The built wheel works on its own: installed into a folder of its own (not the editable
-checkout), its console command, the hub (migrations shipped as package data), the reader
-and the shipped model all run from it."""
+"""The built wheel works on its own: installed in a fresh venv (not the editable checkout),
+its console command, the hub (migrations shipped as package data), the reader and the
+shipped model all run from it."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import os
 import shutil
 import subprocess
 import sys
+import sysconfig
 import zipfile
 from pathlib import Path
 
@@ -33,26 +34,34 @@ def test_the_wheel_installs_and_runs_without_the_checkout(tmp_path: Path, sample
                    "robonet/hub/migrations/versions/0002_admins.py", "robonet/models/weights/push-base.pt"):
         assert needed in names, needed
 
-    site = tmp_path / "site"
-    subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(site), str(wheel)],
+    # A fresh venv holding the wheel. Its dependencies come from this environment through a
+    # .pth line (nothing to download); .pth files are not processed in a directory added that
+    # way, so the editable install of the checkout stays out of it.
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, capture_output=True)
+    python = venv / "bin" / "python"
+    purelib = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                             check=True, capture_output=True, text=True).stdout.strip()
+    Path(purelib, "robonet-test-deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    subprocess.run([str(python), "-m", "pip", "install", "--no-deps", "--no-index", "-q", str(wheel)],
                    check=True, capture_output=True)
-    env = {**os.environ, "PYTHONPATH": str(site)}
-    robonet = [str(site / "bin" / "robonet")]
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    robonet = [str(venv / "bin" / "robonet")]
 
     def run(*args: str) -> str:
         out = subprocess.run(list(args), capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300)
         assert out.returncode == 0, out.stderr
         return out.stdout
 
-    where = run(sys.executable, "-c", "import robonet; print(robonet.__file__)")
-    assert where.strip().startswith(str(site)), where
+    where = run(str(python), "-c", "import robonet; print(robonet.__file__)")
+    assert where.strip().startswith(purelib), where
     assert "serve" in run(*robonet, "--help")
     script = ("import sys, robonet\n"
               "from robonet.models import pretrained\n"
               "t = robonet.read(sys.argv[1])\n"
               "model = pretrained('push-base')\n"
               "print(t.images[0].shape, type(model).__name__)\n")
-    assert "VideoPredictor" in run(sys.executable, "-c", script, str(samples[0]))
+    assert "VideoPredictor" in run(str(python), "-c", script, str(samples[0]))
 
     port = free_port()
     server = subprocess.Popen([*robonet, "serve", "--data", str(tmp_path / "hub"), "--port", str(port),
