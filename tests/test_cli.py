@@ -98,3 +98,12 @@ def test_wrong_paths_get_one_line_and_leave_nothing_behind(tmp_path, samples):
         assert out.returncode == 2 and message in out.stderr, (args, out.stderr)
         assert len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr, (args, out.stderr)
     assert list(empty.iterdir()) == [] and not missing.exists()  # no .robonet/ in a folder that was wrong
+
+
+def test_version_and_the_top_level_catalog():
+    import robonet as package
+    from robonet.catalog import Catalog
+
+    out = robonet("--version")
+    assert out.returncode == 0 and out.stdout.strip() == f"robonet {package.__version__}"
+    assert package.Catalog is Catalog and "Catalog" in package.__all__

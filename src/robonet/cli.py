@@ -11,6 +11,7 @@ import argparse
 import importlib
 import sys
 
+from robonet import __version__
 from robonet.format.exceptions import RoboNetError
 
 # Modules that define ``register(subparsers)``; each adds its subcommands.
@@ -29,6 +30,7 @@ _COMMAND_MODULES = [
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="robonet", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"robonet {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in _COMMAND_MODULES:
         try:
