@@ -30,10 +30,12 @@ from robonet.control.pushing import PushScene, push_tasks
 from robonet.planning import expected_pixels, point_maps
 
 
-def replay(task, predictor, steps: int) -> dict[str, float]:
+def _open_loop(task, predictor, act) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Execute ``act(scene, first, second, still)`` (it steps the robot and returns the actions
+    it took) in the task's scene, then replay those actions open-loop through the model from
+    the same start: (start, true, predicted) pixels of the object and of the tool."""
     scene = PushScene(task)
     try:
-        agent = AgentSpec("oracle", push_planner()).build(scene)
         tracked = [scene.body, int(scene.robot.scene.tool_body)]
 
         def pixels() -> np.ndarray:
@@ -42,55 +44,47 @@ def replay(task, predictor, steps: int) -> dict[str, float]:
         raw_first, raw_second, still = start_still(scene)
         first, second = scene.planner_frame(raw_first), scene.planner_frame(raw_second)
         start = pixels()
-        actions = []
-        for t in range(1, steps + 1):
-            choice = agent.act(scene, [first, second], [still], t)
-            actions.append(step_autograsp(scene.robot, choice.action, t)[:4])
+        actions = act(scene, first, second, still)
         true = pixels()
         out = predictor.predict(torch.stack([first, second])[None], torch.tensor(still[:4])[None, None].float(),
                                 torch.tensor(np.stack(actions))[None].float(),
                                 pixel_maps=point_maps(torch.from_numpy(start), scene.plan_size)[None])
-        predicted = expected_pixels(out.maps[0, -1]).numpy()
-        return {"task": task.name,
-                "object_true_px": float(np.linalg.norm(true[0] - start[0])),
-                "object_model_px": float(np.linalg.norm(predicted[0] - start[0])),
-                "object_error_px": float(np.linalg.norm(predicted[0] - true[0])),
-                "tool_true_px": float(np.linalg.norm(true[1] - start[1])),
-                "tool_model_px": float(np.linalg.norm(predicted[1] - start[1])),
-                "tool_error_px": float(np.linalg.norm(predicted[1] - true[1]))}
+        return start, true, expected_pixels(out.maps[0, -1]).numpy()
     finally:
         scene.close()
+
+
+def _moves(prefix: str, start: np.ndarray, true: np.ndarray, predicted: np.ndarray,
+           errors: bool = True) -> dict[str, float]:
+    out = {}
+    for i, point in enumerate(("object", "tool")):
+        out[f"{prefix}{point}_true_px"] = float(np.linalg.norm(true[i] - start[i]))
+        out[f"{prefix}{point}_model_px"] = float(np.linalg.norm(predicted[i] - start[i]))
+        if errors:
+            out[f"{prefix}{point}_error_px"] = float(np.linalg.norm(predicted[i] - true[i]))
+    return out
+
+
+def replay(task, predictor, steps: int) -> dict[str, float]:
+    """The oracle planner pushes for ``steps`` actions."""
+    def push(scene, first, second, still) -> list[np.ndarray]:
+        agent = AgentSpec("oracle", push_planner()).build(scene)
+        return [step_autograsp(scene.robot, agent.act(scene, [first, second], [still], t).action, t)[:4]
+                for t in range(1, steps + 1)]
+
+    return {"task": task.name, **_moves("", *_open_loop(task, predictor, push))}
 
 
 def retreat(task, predictor, steps: int, speed: float = 0.03) -> dict[str, float]:
     """The tool moves straight away from the object, which stays: any motion the model gives
     the object's pixel is drag (a model whose flows follow the tool without contact predicts
     pulls that do not happen, which a planner then exploits)."""
-    scene = PushScene(task)
-    try:
-        tracked = [scene.body, int(scene.robot.scene.tool_body)]
+    def away(scene, first, second, still) -> list[np.ndarray]:
+        direction = scene.robot.data.xpos[int(scene.robot.scene.tool_body)][:2] - scene.object_position()[:2]
+        direction = speed * direction / max(float(np.linalg.norm(direction)), 1e-6)
+        return [step_autograsp(scene.robot, np.array([*direction, 0.0, 0.0]), t)[:4] for t in range(1, steps + 1)]
 
-        def pixels() -> np.ndarray:
-            return pixel_rc(scene.matrix, scene.robot.data.xpos[tracked])
-
-        raw_first, raw_second, still = start_still(scene)
-        first, second = scene.planner_frame(raw_first), scene.planner_frame(raw_second)
-        start = pixels()
-        away = scene.robot.data.xpos[tracked[1]][:2] - scene.object_position()[:2]
-        away = speed * away / max(float(np.linalg.norm(away)), 1e-6)
-        actions = [step_autograsp(scene.robot, np.array([*away, 0.0, 0.0]), t)[:4] for t in range(1, steps + 1)]
-        true = pixels()
-        out = predictor.predict(torch.stack([first, second])[None], torch.tensor(still[:4])[None, None].float(),
-                                torch.tensor(np.stack(actions))[None].float(),
-                                pixel_maps=point_maps(torch.from_numpy(start), scene.plan_size)[None])
-        predicted = expected_pixels(out.maps[0, -1]).numpy()
-        return {"task": task.name,
-                "retreat_object_true_px": float(np.linalg.norm(true[0] - start[0])),
-                "retreat_object_model_px": float(np.linalg.norm(predicted[0] - start[0])),
-                "retreat_tool_true_px": float(np.linalg.norm(true[1] - start[1])),
-                "retreat_tool_model_px": float(np.linalg.norm(predicted[1] - start[1]))}
-    finally:
-        scene.close()
+    return {"task": task.name, **_moves("retreat_", *_open_loop(task, predictor, away), errors=False)}
 
 
 def main() -> None:

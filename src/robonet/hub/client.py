@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import time
 from collections import Counter
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
@@ -39,29 +40,37 @@ class UploadConfig:
             raise HubError("the token is empty (robonet hub add-user NAME issues one)")
 
 
-def preflight(client: httpx.Client, config: UploadConfig) -> str:
-    """The contributor the hub knows the token as, asked before any file is sent (retried
-    like an upload, so a hub that is still starting is waited for); :class:`HubError` when
-    the hub cannot be reached or refuses the token."""
-    url = config.hub.rstrip("/") + "/api/whoami"
+def _send(config: UploadConfig, request: Callable[[], httpx.Response]) -> tuple[httpx.Response | None, str]:
+    """``request()`` until the hub answers below 500, with exponential back-off between tries:
+    that answer, or None and what went wrong the last time."""
     problem = ""
     for attempt in range(config.retries + 1):
         if attempt:
             time.sleep(config.backoff_s * 2 ** (attempt - 1))
         try:
-            response = client.get(url, headers={"Authorization": f"Bearer {config.token}"})
+            response = request()
         except httpx.TransportError as exc:
             problem = f"{type(exc).__name__}: {exc}"
             continue
-        if response.status_code >= 500:
-            problem = f"it answered {response.status_code}"
-            continue
-        if response.status_code == 401:
-            raise HubError(f"the hub at {config.hub} refused the token (robonet hub new-token NAME issues a new one)")
-        if response.status_code != 200:
-            raise HubError(f"{config.hub} answered {response.status_code}: is it a RoboNet hub?")
-        return str(response.json()["name"])
-    raise HubError(f"cannot reach the hub at {config.hub} after {config.retries + 1} tries ({problem})")
+        if response.status_code < 500:
+            return response, ""
+        problem = f"hub answered {response.status_code}"
+    return None, problem
+
+
+def preflight(client: httpx.Client, config: UploadConfig) -> str:
+    """The contributor the hub knows the token as, asked before any file is sent (retried
+    like an upload, so a hub that is still starting is waited for); :class:`HubError` when
+    the hub cannot be reached or refuses the token."""
+    url = config.hub.rstrip("/") + "/api/whoami"
+    response, problem = _send(config, lambda: client.get(url, headers={"Authorization": f"Bearer {config.token}"}))
+    if response is None:
+        raise HubError(f"cannot reach the hub at {config.hub} after {config.retries + 1} tries ({problem})")
+    if response.status_code == 401:
+        raise HubError(f"the hub at {config.hub} refused the token (robonet hub new-token NAME issues a new one)")
+    if response.status_code != 200:
+        raise HubError(f"{config.hub} answered {response.status_code}: is it a RoboNet hub?")
+    return str(response.json()["name"])
 
 
 def upload_file(client: httpx.Client, path: str, name: str, config: UploadConfig) -> dict[str, Any]:
@@ -72,22 +81,12 @@ def upload_file(client: httpx.Client, path: str, name: str, config: UploadConfig
     url = config.hub.rstrip("/") + "/api/trajectories"
     headers = {"Authorization": f"Bearer {config.token}", "X-Filename": name,
                "Content-Type": "application/x-hdf5"}
-    problem = ""
-    for attempt in range(config.retries + 1):
-        if attempt:
-            time.sleep(config.backoff_s * 2 ** (attempt - 1))
-        try:
-            response = client.post(url, content=data, headers=headers)
-        except httpx.TransportError as exc:
-            problem = f"{type(exc).__name__}: {exc}"
-            continue
-        if response.status_code >= 500:
-            problem = f"hub answered {response.status_code}"
-            continue
-        if response.status_code >= 400:
-            raise UploadFailed(f"{name}: hub refused it ({response.status_code}: {_error(response)})")
-        return response.json()
-    raise UploadFailed(f"{name}: gave up after {config.retries + 1} tries ({problem})")
+    response, problem = _send(config, lambda: client.post(url, content=data, headers=headers))
+    if response is None:
+        raise UploadFailed(f"{name}: gave up after {config.retries + 1} tries ({problem})")
+    if response.status_code >= 400:
+        raise UploadFailed(f"{name}: hub refused it ({response.status_code}: {_error(response)})")
+    return response.json()
 
 
 def _error(response: httpx.Response) -> str:

@@ -289,7 +289,7 @@ class VideoPredictor(nn.Module):
     ) -> tuple[Tensor, Tensor | None, Tensor | None, list[LSTMState | None]]:
         """One predicted frame, the maps moved alike, the state change and the LSTM states."""
         levels, lstm = self._trunk(frame, cond, lstm)
-        tf = self._transforms(levels, frame, cond)
+        tf = self._transforms(levels, frame, cond, with_maps=maps is not None)
         predicted = self._render(tf, frame, context, tf.generated, "border")
         if maps is not None:
             moved = tf if tf.map_masks is None else dataclasses.replace(tf, masks=tf.map_masks)
@@ -335,8 +335,9 @@ class VideoPredictor(nn.Module):
             levels.append(x)
         return levels, new_lstm
 
-    def _transforms(self, levels: list[Tensor], frame: Tensor, cond: Tensor) -> _Transforms:
-        """Heads: flows (upsampled to full size), CDNA kernels, masks, generated pixels."""
+    def _transforms(self, levels: list[Tensor], frame: Tensor, cond: Tensor, with_maps: bool) -> _Transforms:
+        """Heads: flows (upsampled to full size), CDNA kernels, masks (the maps' own only when
+        ``with_maps``: a frames-only rollout need not pay for them), generated pixels."""
         b, c, h, w = frame.shape
         features, bottleneck = levels[-1], levels[0]
         flows = self._flow(levels, (h, w), cond[:, : self.config.action_dim])
@@ -345,7 +346,7 @@ class VideoPredictor(nn.Module):
         head_in = torch.cat([pixel, frame.to(pixel.dtype)], dim=1)
         out = self.pixel_head(head_in).float()
         map_masks = None
-        if self.map_mask_head is not None:
+        if self.map_mask_head is not None and with_maps:
             map_masks = (out[:, c:] + self.map_mask_head(head_in).float()).softmax(dim=1)
         pooled = bottleneck.float().mean(dim=(-2, -1))
         kernels = None
