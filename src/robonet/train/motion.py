@@ -79,8 +79,8 @@ def measure_motion(model: VideoPredictor, probe: MotionProbe, precision: str = "
     seen = []
     transforms = model._transforms
 
-    def recording(*args: object) -> object:
-        out = transforms(*args)
+    def recording(*args: object, **kwargs: object) -> object:
+        out = transforms(*args, **kwargs)
         seen.append((out.grids[:, 0].detach().float(), out.masks.detach().float()))
         return out
 
