@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 
@@ -24,3 +25,17 @@ def sample_copy(tmp_path: Path, samples: list[Path]) -> Path:
     for path in samples:
         shutil.copyfile(path, out / path.name)
     return out
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _one_share_of_the_cores_per_worker() -> None:
+    """Under pytest-xdist every worker would otherwise start as many torch threads as the
+    machine has cores; on 2 cores two workers then fight, and the training tests ran 2.5x
+    slower than alone (CI went past 10 minutes)."""
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    if workers > 1:
+        try:
+            import torch
+        except ImportError:
+            return
+        torch.set_num_threads(max(1, (os.cpu_count() or 1) // workers))
