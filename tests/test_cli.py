@@ -80,7 +80,7 @@ def test_a_plain_script_without_a_main_guard_can_use_worker_processes(tmp_path):
     assert run.stdout.count("rows 20") == 1, run.stdout
 
 
-def test_wrong_paths_get_one_line_and_leave_nothing_behind(tmp_path, samples):
+def test_wrong_paths_get_one_line_and_leave_nothing_behind(tmp_path, samples, sample_copy):
     empty = tmp_path / "empty"
     empty.mkdir()
     missing = tmp_path / "mistyped"
@@ -92,12 +92,38 @@ def test_wrong_paths_get_one_line_and_leave_nothing_behind(tmp_path, samples):
         ("check", missing / "x.hdf5"): "x.hdf5: no such file",
         ("check", empty): "a folder, not a trajectory file",
         ("train", "--data", empty, "--steps", "1", "--out", tmp_path / "run"): "empty: no readable trajectory files",
+        ("train", "--data", sample_copy, "--steps", "0", "--out", tmp_path / "run"): "steps and batch_size must be",
+        ("query", sample_copy, "robot =="): "cannot evaluate query 'robot =='",
+        ("view", samples[0], "--cam", "7", "--out", tmp_path / "x.gif"): "camera 7 out of range (file has 5)",
+        ("view", samples[0], "--out", tmp_path / "x.webm"): "unknown output type '.webm'",
     }
     for args, message in cases.items():
         out = robonet(*args)
         assert out.returncode == 2 and message in out.stderr, (args, out.stderr)
         assert len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr, (args, out.stderr)
     assert list(empty.iterdir()) == [] and not missing.exists()  # no .robonet/ in a folder that was wrong
+
+
+def test_malformed_sizes_are_usage_errors(tmp_path):
+    for args in (("train", "--img-size", "48x"), ("cache", "build", tmp_path, "--img-size", "0x64"),
+                 ("collect", "--size", "big")):
+        out = robonet(*args)
+        assert out.returncode == 2 and "a frame size is HxW such as 48x64" in out.stderr, (args, out.stderr)
+        assert "Traceback" not in out.stderr
+
+
+def test_a_closed_pipe_ends_quietly(samples):
+    process = subprocess.Popen([sys.executable, "-m", "robonet.cli", "info", *map(str, samples)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    process.stdout.close()  # as `| head -0` does, before the command has written anything
+    stderr = process.stderr.read().decode()
+    assert process.wait() == 141 and stderr == "", stderr
+
+
+def test_models_import_without_the_file_format():
+    code = "import sys, robonet.models; print(sorted({'h5py', 'av', 'fsspec'} & set(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
 
 
 def test_version_and_the_top_level_catalog():

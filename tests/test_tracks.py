@@ -123,7 +123,10 @@ def test_maps_own_masks_start_as_the_frames_and_learn_only_from_tracks():
     start = torch.tensor([[[10.3, 12.6]], [[8.2, 20.4]]])
     a = old(frames, actions, pixel_maps=point_maps(start, (24, 32)))
     b = new(frames, actions, pixel_maps=point_maps(start, (24, 32)))
-    assert torch.equal(a.frames, b.frames) and torch.equal(a.maps, b.maps)
+    # The frames are the same; the maps nearly so (their masks leave out the generated image,
+    # whose share of each map pixel the renormalisation had spread back anyway).
+    assert torch.equal(a.frames, b.frames)
+    torch.testing.assert_close(b.maps, a.maps, atol=1e-3, rtol=0)
     b.frames.abs().mean().backward(retain_graph=True)
     assert new.map_mask_head.weight.grad is None or not new.map_mask_head.weight.grad.any()
     track_loss(b.maps, start[:, None].expand(2, 2, 1, 2) + 1.0, torch.ones(2, 2, 1, dtype=torch.bool)).backward()

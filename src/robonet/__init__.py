@@ -1,39 +1,29 @@
 """RoboNet: store, catalog, load and learn from multi-robot experience."""
 
-from robonet.format import (
-    FormatError,
-    RoboNetError,
-    Trajectory,
-    TrajectoryFile,
-    ValidationError,
-    VideoError,
-    open,
-    read,
-    write,
-)
+from __future__ import annotations
+
+from robonet.errors import ConfigError, RoboNetError  # noqa: F401 - exported (see __all__)
+from robonet.lazy import lazy_exports
 
 __version__ = "0.1.0"
 
+# Loaded on first use, so that `import robonet.models` (which imports this package first)
+# does not pull in h5py and PyAV: models know no files.
+_EXPORTS = {
+    "Catalog": "catalog",
+    "FormatError": "format",
+    "Trajectory": "format",
+    "TrajectoryFile": "format",
+    "ValidationError": "format",
+    "VideoError": "format",
+    "open": "format",
+    "read": "format",
+    "write": "format",
+}
 
-def __getattr__(name: str) -> object:
-    # Lazily, so that `import robonet` stays the reader's imports only.
-    if name == "Catalog":
-        from robonet.catalog import Catalog
-
-        return Catalog
-    raise AttributeError(f"module 'robonet' has no attribute {name!r}")
+__all__ = sorted(["ConfigError", "RoboNetError", "__version__", *_EXPORTS])
+__getattr__, _ = lazy_exports(__name__, _EXPORTS)
 
 
-__all__ = [
-    "Catalog",
-    "FormatError",
-    "RoboNetError",
-    "Trajectory",
-    "TrajectoryFile",
-    "ValidationError",
-    "VideoError",
-    "__version__",
-    "open",
-    "read",
-    "write",
-]
+def __dir__() -> list[str]:
+    return __all__

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from robonet import __version__
-from robonet.format.exceptions import RoboNetError
+from robonet.errors import RoboNetError
 
 # Modules that define ``register(subparsers)``; each adds its subcommands.
 _COMMAND_MODULES = [
@@ -46,10 +47,17 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # inside the try: a closed pipe shows up here, not at exit
+        return code
     except RoboNetError as exc:
         print(f"robonet {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader went away (`robonet info ... | head`): stop quietly, as cat does. Later
+        # writes to the closed pipe at exit would raise again, so stdout goes to devnull.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from robonet.catalog.catalog import Catalog
 from robonet.catalog.commands import print_summary
-from robonet.format.exceptions import RoboNetError
+from robonet.errors import RoboNetError
 from robonet.format.hdf5 import TrajectoryFile
 from robonet.media import save_frames
 

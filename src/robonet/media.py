@@ -9,6 +9,7 @@ import numpy as np
 from PIL import Image
 
 from robonet.atomic import atomic_path
+from robonet.errors import ConfigError
 from robonet.format.video import DEFAULT_FPS, encode_mp4
 
 
@@ -20,7 +21,10 @@ def save_gif(frames: np.ndarray, path: str | os.PathLike, fps: int = DEFAULT_FPS
     return Path(path)
 
 
-def png_strip(frames: np.ndarray, max_frames: int = 10) -> np.ndarray:
+STRIP_FRAMES = 10  # a PNG strip wider than this is too small to read
+
+
+def png_strip(frames: np.ndarray, max_frames: int = STRIP_FRAMES) -> np.ndarray:
     """Up to ``max_frames`` evenly spaced frames side by side, as one (H, n*W, 3) image."""
     index = np.unique(np.linspace(0, len(frames) - 1, min(max_frames, len(frames))).round().astype(int))
     return np.concatenate(list(frames[index]), axis=1)
@@ -55,7 +59,7 @@ def save_frames(frames: np.ndarray, path: str | os.PathLike, fps: int = DEFAULT_
         return Path(path)
     if suffix == ".png":
         return save_png(png_strip(frames), path)
-    raise ValueError(f"{path}: unknown output type {suffix!r} (use .gif, .mp4 or .png)")
+    raise ConfigError(f"{path}: unknown output type {suffix!r} (use .gif, .mp4 or .png)")
 
 
 def draw_points(frame: np.ndarray, points: np.ndarray, colour: tuple[int, int, int], radius: int = 1) -> np.ndarray:

@@ -12,6 +12,7 @@ import pandas as pd
 
 from robonet.catalog import store
 from robonet.catalog.metadata import file_row
+from robonet.errors import ConfigError
 from robonet.format.exceptions import FormatError
 from robonet.parallel import map_progress
 
@@ -182,7 +183,7 @@ class Catalog:
         try:
             return self._subset(self._frame.query(expr))
         except Exception as exc:  # noqa: BLE001 - pandas raises many kinds for a bad expression
-            raise ValueError(f"cannot evaluate query {expr!r}: {exc}") from exc
+            raise ConfigError(f"cannot evaluate query {expr!r}: {exc}") from exc
 
     def select_objects(self, obj_class: str) -> Catalog:
         """Trajectories whose ``object_classes`` include ``obj_class`` (str or bytes stored)."""
@@ -204,10 +205,11 @@ class Catalog:
 
         Tags live in ``<root>/.robonet/tags.parquet`` keyed by content hash (a moved or
         copied file keeps them) and are merged into the catalog as ordinary columns; a tag
-        named like a metadata attribute overrides it. Returns the catalog with tags applied.
+        named like a metadata attribute overrides it. Returns this catalog's rows with the tags
+        applied.
         """
         if self.root is None:
-            raise ValueError("this catalog has no root to keep tags in")
+            raise ConfigError("this catalog has no root to keep tags in")
         tags = store.read_table(self.root, TAGS_TABLE)
         tags = tags if tags is not None else pd.DataFrame(index=pd.Index([], name="sha256"))
         for sha in self._frame["sha256"]:
@@ -217,7 +219,8 @@ class Catalog:
                 tags.loc[sha, name] = value
         tags.index.name = "sha256"
         store.write_table(self.root, TAGS_TABLE, tags.astype(object))
-        return Catalog.load(self.root)
+        tagged = Catalog.load(self.root)
+        return tagged[tagged.frame["sha256"].isin(set(self._frame["sha256"]))]
 
     # -- reports -------------------------------------------------------------------------
     def summary(self, by: Iterable[str] = ("robot", "gripper", "camera_configuration")) -> dict[str, pd.DataFrame]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from robonet.catalog.catalog import Catalog, parse_value
-from robonet.format.exceptions import RoboNetError
+from robonet.errors import RoboNetError
 
 
 def print_summary(cat: Catalog) -> None:

@@ -21,7 +21,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from robonet.format.exceptions import RoboNetError
+from robonet.errors import RoboNetError
 
 STORE_DIR = ".robonet"
 INDEX_ENV = "ROBONET_INDEX_DIR"

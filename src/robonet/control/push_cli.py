@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from robonet.format.exceptions import RoboNetError
+from robonet.errors import RoboNetError
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -12,7 +12,6 @@ _EXPORTS = {
     "BalancedSampler": "sampler",
     "FrameCache": "cache",
     "LoaderConfig": "config",
-    "parse_size": "config",
     "RoboNetDataset": "dataset",
     "compute_stats": "dataset",
     "split": "splits",

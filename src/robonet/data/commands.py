@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from robonet.catalog.catalog import Catalog
-from robonet.data.config import parse_size
+from robonet.sizes import size_arg
 
 
 def _cache_build(args: argparse.Namespace) -> int:
@@ -14,9 +14,10 @@ def _cache_build(args: argparse.Namespace) -> int:
     cat = Catalog.build(args.root, progress=not args.quiet)
     if args.where:
         cat = cat.query(args.where)
-    cache = FrameCache.build(cat, parse_size(args.img_size), args.out, workers=args.workers,
+    cache = FrameCache.build(cat, args.img_size, args.out, workers=args.workers,
                              progress=not args.quiet)
-    print(f"cached {len(cache)} camera streams of {len(cat)} trajectories at {args.img_size} in {cache.directory}")
+    h, w = args.img_size
+    print(f"cached {len(cache)} camera streams of {len(cat)} trajectories at {h}x{w} in {cache.directory}")
     return 0
 
 
@@ -25,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     cache_sub = p.add_subparsers(dest="cache_command", required=True, metavar="ACTION")
     b = cache_sub.add_parser("build", help="decode every camera at the training size into a memory-mapped cache")
     b.add_argument("root", help="collection directory or fsspec URL")
-    b.add_argument("--img-size", default="48x64", help="H x W (default 48x64)")
+    b.add_argument("--img-size", type=size_arg, default=(48, 64), metavar="HxW", help="frame size (default 48x64)")
     b.add_argument("--where", default=None, help="catalog query selecting the trajectories")
     b.add_argument("--out", default=None, help="cache directory (default <root>/.robonet/cache-HxW)")
     b.add_argument("--workers", type=int, default=None)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from robonet.errors import ConfigError
+
 
 @dataclass
 class LoaderConfig:
@@ -34,16 +36,9 @@ class LoaderConfig:
 
     def __post_init__(self) -> None:
         if self.load_T < 1:
-            raise ValueError(f"load_T must be >= 1, got {self.load_T}")
+            raise ConfigError(f"load_T must be >= 1, got {self.load_T}")
         if self.image_dtype not in ("uint8", "float32"):
-            raise ValueError(f"image_dtype must be 'uint8' or 'float32', got {self.image_dtype!r}")
+            raise ConfigError(f"image_dtype must be 'uint8' or 'float32', got {self.image_dtype!r}")
         self.img_size = tuple(int(s) for s in self.img_size)  # type: ignore[assignment]
 
 
-def parse_size(text: str) -> tuple[int, int]:
-    """'48x64' -> (48, 64): height x width."""
-    try:
-        h, w = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise ValueError(f"image size must look like 48x64 (H x W), got {text!r}") from None
-    return h, w

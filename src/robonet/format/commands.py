@@ -75,12 +75,13 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _view(args: argparse.Namespace) -> int:
-    from robonet.media import save_frames
+    from robonet.media import STRIP_FRAMES, save_frames
 
     with TrajectoryFile(args.file) as f:
         frames = f.frames(args.cam)
     out = save_frames(frames, args.out)
-    print(f"wrote {out} ({len(frames)} frames of camera {args.cam})")
+    shown = f"{min(STRIP_FRAMES, len(frames))} of {len(frames)}" if out.suffix.lower() == ".png" else len(frames)
+    print(f"wrote {out} ({shown} frames of camera {args.cam})")
     return 0
 
 

@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import os
 
-
-class RoboNetError(Exception):
-    """Base class of every error this package raises on purpose."""
+from robonet.errors import RoboNetError
 
 
 class FormatError(RoboNetError):
@@ -28,3 +26,7 @@ class ValidationError(FormatError):
 
 class VideoError(RoboNetError):
     """A camera stream cannot be encoded or decoded."""
+
+
+class CameraIndexError(RoboNetError, IndexError):
+    """A camera index the file does not have."""

@@ -20,7 +20,7 @@ import numpy as np
 
 from robonet.atomic import atomic_path
 from robonet.format.attrs import to_hdf5, to_python
-from robonet.format.exceptions import FormatError, VideoError
+from robonet.format.exceptions import CameraIndexError, FormatError, VideoError
 from robonet.format.trajectory import Trajectory
 from robonet.format.video import count_mp4_frames, decode_jpeg, decode_mp4, encode_jpeg, encode_mp4
 
@@ -228,7 +228,7 @@ class TrajectoryFile:
     # -- cameras ---------------------------------------------------------------------------
     def _camera(self, cam: int) -> h5py.Group:
         if not 0 <= cam < self.ncam:
-            raise IndexError(f"{self.path}: camera {cam} out of range (file has {self.ncam})")
+            raise CameraIndexError(f"{self.path}: camera {cam} out of range (file has {self.ncam})")
         return self._h5[f"env/cam{cam}_video"]
 
     def _frame_attrs(self, cam: int) -> h5py.AttributeManager:

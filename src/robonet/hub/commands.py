@@ -10,13 +10,7 @@ from collections import Counter
 from pathlib import Path
 
 from robonet.hub.checks import CheckConfig, Report, check_file
-
-
-def _size(text: str) -> tuple[int, int]:
-    h, sep, w = text.lower().partition("x")
-    if not sep or not h.isdigit() or not w.isdigit():
-        raise argparse.ArgumentTypeError(f"expected HxW such as 240x320, got {text!r}")
-    return int(h), int(w)
+from robonet.sizes import size_arg
 
 
 def _check_config(args: argparse.Namespace) -> CheckConfig:
@@ -25,10 +19,10 @@ def _check_config(args: argparse.Namespace) -> CheckConfig:
 
 
 def _add_check_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--allowed-size", type=_size, action="append", metavar="HxW",
+    p.add_argument("--allowed-size", type=size_arg, action="append", metavar="HxW",
                    help="allow only these frame sizes (repeat); default: any size above --min-size "
                         "with a 4:3, 1:1 or 5:4 aspect ratio")
-    p.add_argument("--min-size", type=_size, metavar="HxW", help="smallest frame size (default 48x64)")
+    p.add_argument("--min-size", type=size_arg, metavar="HxW", help="smallest frame size (default 48x64)")
 
 
 def print_report(report: Report, out: object = None) -> None:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from robonet.format.exceptions import RoboNetError
+from robonet.errors import RoboNetError
 
 
 class HubError(RoboNetError):

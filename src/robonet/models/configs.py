@@ -47,7 +47,8 @@ class PredictorConfig:
     the image does) and learns only from the track loss. With one mask for both, a pixel the
     arm moves over must come from the warped frame in the image, so the object's mass under
     it went with the arm; and where the tool pulls away 1-2 px from an object, the mask that
-    moves the tool's edge dragged the object's pixel too (docs/models.md).
+    moves the tool's edge dragged the object's pixel too (docs/models.md). The maps' masks
+    leave out the generated image: a pixel's probability can be moved, never generated.
     """
 
     name: str

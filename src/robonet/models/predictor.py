@@ -347,7 +347,11 @@ class VideoPredictor(nn.Module):
         out = self.pixel_head(head_in).float()
         map_masks = None
         if self.map_mask_head is not None and with_maps:
-            map_masks = (out[:, c:] + self.map_mask_head(head_in).float()).softmax(dim=1)
+            # Over the moved sources only: a designated pixel's probability cannot be generated,
+            # so none is lost to the generated image (a map that lost its mass there was
+            # rescaled from almost nothing, and the from-scratch run diverged at step 214).
+            logits = out[:, c:] + self.map_mask_head(head_in).float()
+            map_masks = logits.index_fill(1, torch.tensor([logits.shape[1] - 1]), float("-inf")).softmax(dim=1)
         pooled = bottleneck.float().mean(dim=(-2, -1))
         kernels = None
         if self.cdna_head is not None:
@@ -479,8 +483,9 @@ def _check(ok: bool, message: str) -> None:
 
 
 def with_map_masks(model: VideoPredictor) -> VideoPredictor:
-    """``model`` with maps' own masks added (zero-initialised: it predicts exactly as before),
-    for fine-tuning a model trained without them on pixel tracks."""
+    """``model`` with maps' own masks added, for fine-tuning a model trained without them on
+    pixel tracks. The head starts at zero: frames are predicted exactly as before, and maps
+    nearly so (their masks leave out the generated image)."""
     if model.config.map_masks:
         return model
     upgraded = VideoPredictor(model.config.replace(map_masks=True))

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from robonet.errors import ConfigError
+
 
 def correlated_noise(rng: np.random.Generator, samples: int, horizon: int, dims: int, beta: float) -> np.ndarray:
     """(samples, horizon, dims) unit-variance noise whose steps correlate as ``beta ** lag``.
@@ -14,7 +16,7 @@ def correlated_noise(rng: np.random.Generator, samples: int, horizon: int, dims:
     white noise.
     """
     if not 0.0 <= beta < 1.0:
-        raise ValueError(f"beta must be in [0, 1), got {beta}")
+        raise ConfigError(f"beta must be in [0, 1), got {beta}")
     white = rng.standard_normal((samples, horizon, dims))
     out = np.empty_like(white)
     out[:, 0] = white[:, 0]

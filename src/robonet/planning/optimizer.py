@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from robonet.errors import ConfigError
 from robonet.planning.noise import correlated_noise
 
 CostFn = Callable[[np.ndarray], np.ndarray]
@@ -36,9 +37,9 @@ class PlannerConfig:
 
     def __post_init__(self) -> None:
         if self.method not in ("cem", "mppi"):
-            raise ValueError(f"method must be 'cem' or 'mppi', got {self.method!r}")
+            raise ConfigError(f"method must be 'cem' or 'mppi', got {self.method!r}")
         if self.samples < 2 or self.horizon < 1 or self.iterations < 1:
-            raise ValueError("samples >= 2, horizon >= 1 and iterations >= 1 are required")
+            raise ConfigError("samples >= 2, horizon >= 1 and iterations >= 1 are required")
 
 
 @dataclass

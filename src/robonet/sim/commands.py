@@ -4,17 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+from robonet.sizes import size_arg
+
 # The robot list is repeated here (and checked against the registry in the tests) so the
 # CLI starts without importing MuJoCo.
 ROBOT_NAMES = ("sawyer", "panda", "kuka", "baxter", "ur5e", "widowx")
-
-
-def _size(text: str) -> tuple[int, int]:
-    try:
-        height, width = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected HxW such as 96x128, got {text!r}") from None
-    return height, width
 
 
 def _cams(text: str) -> tuple[int, int]:
@@ -37,7 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="cameras per trajectory: N or MIN-MAX (1-5)")
     p.add_argument("--cameras", choices=("named", "random"), default="named",
                    help="draw viewpoints from the 120 named ones or make free random ones")
-    p.add_argument("--size", type=_size, default=(96, 128), help="frame size HxW")
+    p.add_argument("--size", type=size_arg, default=(96, 128), help="frame size HxW")
     p.add_argument("--steps", type=int, default=30, help="actions per trajectory")
     p.add_argument("--noise", choices=("gaussian", "correlated"), default="gaussian",
                    help="exploration noise: per-step Gaussian or low-pass with a z bias")

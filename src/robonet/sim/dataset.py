@@ -14,7 +14,7 @@ import numpy as np
 
 from robonet.atomic import atomic_path, remove_stale
 from robonet.collect import PolicyConfig, RecordConfig, record_file
-from robonet.format.exceptions import RoboNetError
+from robonet.errors import RoboNetError
 from robonet.format.hdf5 import TrajectoryFile
 from robonet.parallel import unguarded_script_safe
 from robonet.progress import progress_bar

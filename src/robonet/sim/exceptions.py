@@ -1,6 +1,6 @@
 """Errors raised by the simulated lab."""
 
-from robonet.format.exceptions import RoboNetError
+from robonet.errors import RoboNetError
 
 
 class SimError(RoboNetError):

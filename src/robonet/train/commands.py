@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from robonet.data.config import parse_size
 from robonet.models.losses import LOSSES
+from robonet.sizes import size_arg
 from robonet.train.config import TrainConfig
 
 
@@ -26,7 +26,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--precision", choices=["auto", "bf16", "fp32"], default=defaults.precision,
                    help="auto: bf16 where the CPU has native bf16 (AMX, AVX-512 BF16), else fp32")
     p.add_argument("--load-t", type=int, default=defaults.load_T, dest="load_T")
-    p.add_argument("--img-size", default="48x64")
+    p.add_argument("--img-size", type=size_arg, default=(48, 64), metavar="HxW", help="frame size (default 48x64)")
     p.add_argument("--adim", type=int, default=defaults.target_adim, dest="target_adim")
     p.add_argument("--use-state", action="store_true")
     p.add_argument("--balance-by", default="robot", help="comma-separated catalog columns")
@@ -43,7 +43,6 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
 def _config(args: argparse.Namespace, **extra: object) -> TrainConfig:
     names = {f.name for f in dataclasses.fields(TrainConfig)}
     values = {k: v for k, v in vars(args).items() if k in names}
-    values["img_size"] = parse_size(args.img_size)
     values["balance_by"] = [c.strip() for c in args.balance_by.split(",") if c.strip()]
     return TrainConfig(**{**values, **extra})
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
+from robonet.errors import ConfigError
 from robonet.models.losses import LOSSES
 
 
@@ -54,11 +55,11 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         if self.loss not in LOSSES:
-            raise ValueError(f"loss must be one of {sorted(LOSSES)}, got {self.loss!r}")
+            raise ConfigError(f"loss must be one of {sorted(LOSSES)}, got {self.loss!r}")
         if self.track_weight < 0 or self.object_track_weight < 0:
-            raise ValueError(f"track weights must be >= 0, got {self.track_weight}, {self.object_track_weight}")
+            raise ConfigError(f"track weights must be >= 0, got {self.track_weight}, {self.object_track_weight}")
         if self.steps < 1 or self.batch_size < 1:
-            raise ValueError("steps and batch_size must be positive")
+            raise ConfigError("steps and batch_size must be positive")
         self.img_size = tuple(self.img_size)  # type: ignore[assignment]
         self.balance_by = list(self.balance_by)
 

@@ -7,7 +7,7 @@ from robonet.data.cache import FrameCache, default_cache_dir
 from robonet.data.config import LoaderConfig
 from robonet.data.dataset import RoboNetDataset
 from robonet.data.splits import split
-from robonet.format.exceptions import RoboNetError
+from robonet.errors import RoboNetError
 from robonet.train.config import TrainConfig
 
 

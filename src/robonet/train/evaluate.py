@@ -9,7 +9,7 @@ from pathlib import Path
 import torch
 from torch.utils.data import DataLoader
 
-from robonet.format.exceptions import RoboNetError
+from robonet.errors import RoboNetError
 from robonet.media import save_gif
 from robonet.models.precision import autocast
 from robonet.progress import progress_bar

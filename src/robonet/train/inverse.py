@@ -16,7 +16,7 @@ import torch
 from torch import Tensor, nn
 
 from robonet.data.dataset import RoboNetDataset
-from robonet.format.exceptions import RoboNetError
+from robonet.errors import RoboNetError
 from robonet.models.inverse import InverseModel, get_inverse_config
 from robonet.train import checkpoint, distributed
 from robonet.train.tasks import Task

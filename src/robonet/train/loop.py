@@ -20,7 +20,7 @@ from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data import DataLoader
 
 from robonet.data.sampler import BalancedSampler
-from robonet.format.exceptions import RoboNetError
+from robonet.errors import RoboNetError
 from robonet.media import save_gif
 from robonet.models import precision
 from robonet.models.precision import to_channels_last

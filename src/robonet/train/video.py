@@ -12,7 +12,7 @@ from torch import Tensor, nn
 from torch.utils.data import DataLoader
 
 from robonet.data.dataset import RoboNetDataset
-from robonet.format.exceptions import RoboNetError
+from robonet.errors import RoboNetError
 from robonet.media import grid_video
 from robonet.models.configs import get_config
 from robonet.models.losses import LOSSES, l1_loss, track_loss
