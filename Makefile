@@ -27,7 +27,7 @@ system-deps:
 	@$(call APT_INSTALL,$(TEST_PACKAGES))
 
 # robosuite is installed for its model files only: its own code and dependencies do not work
-# with MuJoCo 4 (DESIGN.md section 6), hence --no-deps.
+# with MuJoCo 4 (docs/original.md), hence --no-deps.
 $(STAMP): pyproject.toml | $(PY)
 	$(PY) -m pip install --quiet -e ".[test,bench,sim,hub]"
 	$(PY) -m pip install --quiet --no-deps robosuite==1.5.2

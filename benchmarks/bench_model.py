@@ -51,7 +51,7 @@ def _timed(fn: Callable[[], object], repeats: int) -> float:
 
 
 def measure_peaks() -> dict[str, float]:
-    """GFLOP/s of a 2048^2 matmul and of DESIGN.md's reference conv, fp32 and bf16."""
+    """GFLOP/s of a 2048^2 matmul and of the reference conv of docs/original.md, fp32 and bf16."""
     a, b = torch.randn(2048, 2048), torch.randn(2048, 2048)
     conv = to_channels_last(torch.nn.Conv2d(64, 128, 3, padding=1))
     x = torch.randn(200, 64, 24, 32).contiguous(memory_format=torch.channels_last)

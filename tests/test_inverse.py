@@ -9,7 +9,7 @@ import torch
 
 from robonet.cli import main
 from robonet.control.reach import collect_training_data
-from robonet.format.exceptions import RoboNetError
+from robonet.errors import RoboNetError
 from robonet.models.inverse import InverseConfig, InverseModel
 from robonet.train import TrainConfig, checkpoint, train
 from robonet.train.data import datasets

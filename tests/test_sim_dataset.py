@@ -60,7 +60,7 @@ def test_rerun_resumes_without_rewriting(small_lab):
 def test_rerun_with_other_settings_is_refused(small_lab, tmp_path, capsys):
     """Files made at another size used to be skipped as done and reported collected."""
     from robonet.cli import main
-    from robonet.format.exceptions import RoboNetError
+    from robonet.errors import RoboNetError
     from robonet.sim.dataset import SETTINGS_FILE
 
     out, paths = small_lab

@@ -12,7 +12,7 @@ import pytest
 import torch
 
 from robonet.catalog.catalog import Catalog
-from robonet.format.exceptions import RoboNetError
+from robonet.errors import RoboNetError
 from robonet.synthetic import SyntheticConfig, write_dataset
 from robonet.train import TrainConfig, checkpoint, train
 from robonet.train.evaluate import evaluate
@@ -123,3 +123,14 @@ def test_budgeted_run_stops_when_the_budget_is_spent(collection, tmp_path):
     assert 1 <= state["step"] < 10_000
     assert state["extra"]["seconds"] >= 3.0
     assert state["optimizer"]["param_groups"][0]["lr"] < 0.2 * cfg.lr  # annealed over the budget
+
+
+def test_the_command_takes_a_budget_in_minutes(collection, tmp_path):
+    from robonet.cli import main
+
+    out = tmp_path / "cli-budget"
+    assert main(["train", "--data", str(collection), "--out", str(out), "--model", "tiny", "--img-size", "24x32",
+                 "--load-t", "6", "--batch-size", "4", "--steps", "100000", "--minutes", "0.05",
+                 "--val-every", "100000", "--checkpoint-every", "100000", "--gif-every", "100000"]) == 0
+    state = checkpoint.load(out / "last.pt")
+    assert 1 <= state["step"] < 100_000 and state["train_config"]["budget_minutes"] == 0.05

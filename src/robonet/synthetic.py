@@ -18,7 +18,7 @@ from robonet.format.hdf5 import write
 from robonet.format.trajectory import Trajectory
 from robonet.progress import progress_bar
 
-ROBOTS = ("sawyer", "franka", "kuka", "widowx", "baxter")
+ROBOTS = ("sawyer", "panda", "kuka", "widowx", "baxter")
 LOW = np.array([-0.2, -0.25, 0.0, -np.pi, -1.0])
 HIGH = np.array([0.2, 0.25, 0.2, np.pi, 1.0])
 

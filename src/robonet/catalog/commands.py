@@ -65,7 +65,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("query", help="print the files matching a pandas query expression")
     p.add_argument("root")
-    p.add_argument("expr", help="e.g. \"robot in ['sawyer','franka'] and ncam >= 3\"")
+    p.add_argument("expr", help="e.g. \"robot in ['sawyer','panda'] and ncam >= 3\"")
     p.set_defaults(func=_query)
 
     p = sub.add_parser("tag", help="attach attributes to trajectories without rewriting them")

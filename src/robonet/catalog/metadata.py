@@ -1,6 +1,6 @@
 """One catalog row per trajectory file: the original RoboNet metadata columns, plus file facts.
 
-Columns (DESIGN.md section 2): ``file_version``, ``sha256``, ``sdim``, ``state_T``, ``adim``,
+Columns (docs/format.md): ``file_version``, ``sha256``, ``sdim``, ``state_T``, ``adim``,
 ``action_T``, ``ncam``, ``frame_dim`` (H, W of cam0), ``img_T``, ``img_encoding``,
 ``image_format``, every ``misc/`` key, every ``metadata`` attribute, ``low_bound`` and
 ``high_bound`` from ``env/`` when the metadata lacks them; then ``path``, ``size``, ``mtime``.

@@ -102,7 +102,7 @@ class Robot(ABC):
         return self._gripper_command
 
     def state(self) -> np.ndarray:
-        """The 5-D RoboNet state (DESIGN.md §1)."""
+        """The 5-D RoboNet state (docs/format.md)."""
         return self.bounds.state(self.tool_pose(), self.gripper_value())
 
 

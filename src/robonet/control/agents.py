@@ -27,7 +27,6 @@ class Choice:
     action: np.ndarray  # (4,) Cartesian delta
     belief: np.ndarray | None = None  # (M, 2) where the agent thinks the designated pixels are
     track: np.ndarray | None = None  # (T, M, 2) their planned future positions
-    seconds: float = 0.0
 
 
 class RandomAgent:

@@ -1,6 +1,6 @@
 """RoboNet HDF5 trajectory files (file_version 0.1.0): lazy reading, reading, atomic writing.
 
-Layout (DESIGN.md section 1): ``file_version``; ``env/`` with attrs ``n_cams`` and
+Layout (docs/format.md): ``file_version``; ``env/`` with attrs ``n_cams`` and
 ``cam_encoding``, ``env/cam{i}_video/frames`` (MP4 bytes) or ``frame{t}`` (JPEG bytes),
 ``env/state``, ``qpos``, ``qvel``, ``finger_sensors``, ``low_bound``, ``high_bound``;
 ``policy/actions``; ``misc/`` scalars; ``metadata/`` attrs.

@@ -121,7 +121,7 @@ def config_names() -> list[str]:
 
 # For tests and demos: seconds to overfit a few clips on two cores.
 TINY = register_config(PredictorConfig(name="tiny", channels=(8, 16, 16), head_channels=4))
-# For CPU training and planning: about 0.1 GMAC per predicted 48x64 frame (DESIGN.md section 7).
+# For CPU training and planning: about 0.1 GMAC per predicted 48x64 frame (docs/original.md).
 BASE = register_config(PredictorConfig(name="base", channels=(16, 32, 64)))
 # For a GPU: ten times the arithmetic, CDNA kernels on top of the flow.
 LARGE = register_config(

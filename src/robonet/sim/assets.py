@@ -11,7 +11,7 @@ import numpy as np
 from robonet.sim.exceptions import SimError
 from robonet.sim.meshes import decimated, merged
 
-# Fraction of visual-mesh faces kept: DESIGN.md §6 measured 90% decimation at ~5x the
+# Fraction of visual-mesh faces kept: docs/original.md measured 90% decimation at ~5x the
 # frame rate with no visible change at 64-128 px; a twentieth, capped per mesh (the
 # iiwa's links have 100k+ faces each), still looks the same at 96x128.
 VISUAL_MESH_KEEP = 0.05

@@ -36,6 +36,9 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--schedule-k", type=float, default=defaults.schedule_k)
     p.add_argument("--workers", type=int, default=0, dest="num_workers")
     p.add_argument("--cache", action="store_true", help="build/use the decoded-frame cache")
+    p.add_argument("--minutes", type=float, default=None, dest="budget_minutes",
+                   help="stop after this much training time (the schedules are stretched over it); "
+                        "--steps is then an upper bound")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-resume", action="store_true", help="start over even if OUT/last.pt exists")
 

@@ -11,7 +11,7 @@ from robonet.models.losses import LOSSES
 
 @dataclass
 class TrainConfig:
-    """A video-prediction training run (the original's settings by default, DESIGN.md section 4).
+    """A video-prediction training run (the original's settings by default, docs/original.md).
 
     ``where`` is a catalog query selecting the trajectories; ``steps`` optimiser updates, the
     learning rate annealed linearly from ``lr`` to 0; scheduled sampling feeds the ground

@@ -70,7 +70,7 @@ def statistics(dataset: RoboNetDataset, length: int, context: int) -> tuple[Tens
 
 
 class InverseTask(Task):
-    """The one-step inverse model (DESIGN.md section 4), L1 on normalised displacements."""
+    """The one-step inverse model (docs/original.md), L1 on normalised displacements."""
 
     def build(self, init_from: str | None, train_set: RoboNetDataset) -> InverseModel:
         cfg = self.cfg

@@ -96,7 +96,7 @@ def _trainable(model: VideoPredictor, cfg: TrainConfig) -> VideoPredictor:
 
 
 class VideoTask(Task):
-    """The action-conditioned video predictor (DESIGN.md section 4)."""
+    """The action-conditioned video predictor (docs/original.md)."""
 
     def build(self, init_from: str | None, train_set: RoboNetDataset) -> VideoPredictor:
         cfg = self.cfg
