@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -10,7 +11,8 @@ import torch
 from robonet.cli import main
 from robonet.control.reach import collect_training_data
 from robonet.errors import RoboNetError
-from robonet.models.inverse import InverseConfig, InverseModel
+from robonet.models import InverseConfig
+from robonet.models.inverse import InverseModel
 from robonet.train import TrainConfig, checkpoint, train
 from robonet.train.data import datasets
 from robonet.train.evaluate import evaluate
@@ -67,6 +69,14 @@ def test_resume_is_bit_exact_and_checkpoints_rebuild_the_model(clips, tmp_path):
     assert torch.all(model.target_scale[:2] > model.action_scale[:2])  # several steps travel further (z hits bounds)
     with pytest.raises(RoboNetError, match="evaluate scores video models"):
         evaluate(out / "last.pt", split="train")
+
+
+def test_video_only_settings_are_refused_not_ignored(clips, tmp_path):
+    for change, named in (({"loss": "l2"}, "loss"), ({"track_weight": 0.1}, "track_weight"),
+                          ({"precision": "bf16"}, "precision (the inverse model trains in float32")):
+        with pytest.raises(RoboNetError, match=re.escape(named)):
+            train(_cfg(clips, tmp_path / "refused", **change))
+    assert not (tmp_path / "refused" / "last.pt").exists()
 
 
 def test_finetuning_keeps_the_checkpoints_kind(clips, tmp_path):

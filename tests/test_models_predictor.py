@@ -185,6 +185,21 @@ def test_model_info_cli(capsys):
     assert "unknown model config" in capsys.readouterr().err
 
 
+def test_one_registry_lists_and_builds_every_kind(capsys):
+    from robonet.models import InverseConfig, get_config
+    from robonet.models.inverse import InverseModel
+
+    assert main(["model", "list"]) == 0
+    listed = dict(line.split() for line in capsys.readouterr().out.splitlines())
+    assert listed["base"] == "video" and listed["inverse"] == "inverse"
+    assert isinstance(get_config("inverse"), InverseConfig) and isinstance(build("inverse"), InverseModel)
+    assert main(["model", "info", "inverse"]) == 0
+    out = capsys.readouterr().out
+    assert "(inverse model)" in out and f"parameters:       {count_params(build('inverse')):,}" in out
+    macs = int(out.split("MACs/action:")[1].split()[0].replace(",", ""))
+    assert 5e6 < macs < 20e6  # the config's comment says about 10M
+
+
 SIZE = 6  # side of the square, pixels
 STEP = 2  # pixels moved per unit of action
 

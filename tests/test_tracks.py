@@ -17,10 +17,10 @@ from robonet.data.config import LoaderConfig  # noqa: E402
 from robonet.data.tracks import POINTS, pixel_tracks  # noqa: E402
 from robonet.format.exceptions import FormatError  # noqa: E402
 from robonet.format.hdf5 import TrajectoryFile  # noqa: E402
+from robonet.models import build  # noqa: E402
 from robonet.models.configs import get_config  # noqa: E402
 from robonet.models.losses import track_loss  # noqa: E402
 from robonet.models.pixel_maps import expected_pixels, point_maps  # noqa: E402
-from robonet.models.predictor import build  # noqa: E402
 
 
 @pytest.fixture(scope="module")

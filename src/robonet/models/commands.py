@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 
-from robonet.models.configs import config_names, get_config
+from robonet.models.configs import config_names, get_config, kind_of_config
 
 # Without the torch extra the ``robonet`` command simply has no ``model`` subcommand.
 if importlib.util.find_spec("torch") is None:
@@ -14,18 +14,24 @@ if importlib.util.find_spec("torch") is None:
 
 def _info(args: argparse.Namespace) -> int:
     # Imported here, not at the top: every ``robonet`` command imports this module.
-    from robonet.models.complexity import count_params, macs_per_frame
-    from robonet.models.predictor import VideoPredictor
+    from robonet.models.complexity import count_params, macs_per_action, macs_per_frame
+    from robonet.models.loading import build
 
     config = get_config(args.config)
-    model = VideoPredictor(config)
+    model = build(config)
     h, w = config.image_size
-    print(f"config:           {config.name}")
+    kind = kind_of_config(config)
+    print(f"config:           {config.name} ({kind} model)")
     print(f"channels:         {', '.join(map(str, config.channels))}")
     print(f"image:            {h}x{w}x{config.image_channels} (H x W x C)")
+    print(f"context frames:   {config.context_frames}")
+    if kind == "inverse":
+        print(f"action dim:       {config.action_dim}")
+        print(f"parameters:       {count_params(model):,}")
+        print(f"MACs/action:      {macs_per_action(model):,} (multiply-adds per predicted action)")
+        return 0
     print(f"action/state dim: {config.action_dim}/{config.state_dim}"
           f" (states {'used' if config.use_state else 'unused'})")
-    print(f"context frames:   {config.context_frames}")
     print(f"sources:          {config.num_sources} (CDNA kernels: {config.num_cdna})")
     print(f"flow from:        {', '.join(f'1/{s}' for s in sorted(config.flow_scales, reverse=True))} resolution")
     print(f"parameters:       {count_params(model):,}")
@@ -37,12 +43,12 @@ def _info(args: argparse.Namespace) -> int:
 
 def _list(args: argparse.Namespace) -> int:
     for name in config_names():
-        print(name)
+        print(f"{name:<12} {kind_of_config(get_config(name))}")
     return 0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    model = sub.add_parser("model", help="video prediction model configs")
+    model = sub.add_parser("model", help="model configs (video predictors and inverse models)")
     model_sub = model.add_subparsers(dest="model_command", required=True, metavar="ACTION")
     p = model_sub.add_parser("info", help="print a config's parameters and MACs per frame")
     p.add_argument("config", help=f"config name ({', '.join(config_names())})")

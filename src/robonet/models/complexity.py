@@ -7,6 +7,7 @@ from torch import nn
 from torch.utils.flop_counter import FlopCounterMode
 
 from robonet.models.configs import PredictorConfig
+from robonet.models.inverse import InverseModel
 from robonet.models.predictor import VideoPredictor
 
 
@@ -40,3 +41,15 @@ def macs_per_frame(model: VideoPredictor, image_size: tuple[int, int] | None = N
         return counter.get_total_flops()
 
     return (flops(2) - flops(1)) // 2
+
+
+def macs_per_action(model: InverseModel) -> int:
+    """Multiply-adds the inverse model spends on one action (one sample), counted alike."""
+    cfg = model.config
+    h, w = cfg.image_size
+    param = next(model.parameters())
+    frames = torch.rand(1, cfg.context_frames, cfg.image_channels, h, w, device=param.device)
+    image = torch.rand(1, cfg.image_channels, h, w, device=param.device)
+    with FlopCounterMode(display=False) as counter:
+        model.act(frames, torch.zeros(1, cfg.context_frames, cfg.action_dim, device=param.device), image, image)
+    return counter.get_total_flops() // 2

@@ -96,16 +96,53 @@ class PredictorConfig:
 LEGACY_DEFAULTS: dict[str, object] = {"flow_scales": (2,), "action_scale": (), "static_source": False,
                                       "action_flow": False, "map_masks": False}
 
-_REGISTRY: dict[str, PredictorConfig] = {}
+
+@dataclass(frozen=True)
+class InverseConfig:
+    """Architecture of :class:`InverseModel`.
+
+    ``channels`` are the encoder widths, each convolution halving the resolution;
+    ``hidden`` the width of the head's two layers. ``image_size`` (H, W) fixes the head's
+    input size: H and W divisible by ``2 ** len(channels)``. ``difference_gain`` scales the
+    goal-minus-current channel (5 instead of 1 did not shorten the initial plateau in a
+    one-camera trial, so it stays 1).
+    """
+
+    name: str = "inverse"
+    channels: tuple[int, ...] = (32, 64, 64, 64)
+    hidden: int = 256
+    image_size: tuple[int, int] = (48, 64)
+    image_channels: int = 3
+    action_dim: int = 4
+    context_frames: int = 2
+    difference_gain: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.context_frames < 1:
+            raise ModelError(f"context_frames must be at least 1, got {self.context_frames}")
+        if not self.channels:
+            raise ModelError("channels must name at least one layer")
+        scale = 2 ** len(self.channels)
+        if self.image_size[0] % scale or self.image_size[1] % scale:
+            raise ModelError(f"image_size {self.image_size} must be divisible by {scale}")
+
+    def replace(self, **changes: object) -> InverseConfig:
+        return dataclasses.replace(self, **changes)
 
 
-def register_config(config: PredictorConfig) -> PredictorConfig:
+# Every named model config, of every kind: `robonet model list`, `--model NAME`,
+# `get_config(NAME)` and the training tasks all read this one registry.
+ModelConfig = PredictorConfig | InverseConfig
+_REGISTRY: dict[str, ModelConfig] = {}
+
+
+def register_config(config: ModelConfig) -> ModelConfig:
     """Add ``config`` to the registry under its name (replacing one of the same name)."""
     _REGISTRY[config.name] = config
     return config
 
 
-def get_config(name: str) -> PredictorConfig:
+def get_config(name: str) -> ModelConfig:
     """The registered config called ``name``; :class:`ModelError` names the known ones."""
     try:
         return _REGISTRY[name]
@@ -119,6 +156,11 @@ def config_names() -> list[str]:
     return list(_REGISTRY)
 
 
+def kind_of_config(config: ModelConfig) -> str:
+    """"video" or "inverse": the kind of model ``config`` builds (a checkpoint's ``model_kind``)."""
+    return "inverse" if isinstance(config, InverseConfig) else "video"
+
+
 # For tests and demos: seconds to overfit a few clips on two cores.
 TINY = register_config(PredictorConfig(name="tiny", channels=(8, 16, 16), head_channels=4))
 # For CPU training and planning: about 0.1 GMAC per predicted 48x64 frame (docs/original.md).
@@ -127,3 +169,5 @@ BASE = register_config(PredictorConfig(name="base", channels=(16, 32, 64)))
 LARGE = register_config(
     PredictorConfig(name="large", channels=(64, 128, 256), num_cdna=4, head_channels=32)
 )
+# About 10M multiply-adds per 48x64 sample: a training step of 32 in about 55 ms on one core (float32).
+INVERSE = register_config(InverseConfig())

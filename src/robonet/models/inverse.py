@@ -18,59 +18,11 @@ camera the axis along its line of sight is learned last and worst.
 
 from __future__ import annotations
 
-import dataclasses
-from dataclasses import dataclass
-
 import torch
 from torch import Tensor, nn
 
+from robonet.models.configs import InverseConfig
 from robonet.models.exceptions import ModelError
-
-
-@dataclass(frozen=True)
-class InverseConfig:
-    """Architecture of :class:`InverseModel`.
-
-    ``channels`` are the encoder widths, each convolution halving the resolution;
-    ``hidden`` the width of the head's two layers. ``image_size`` (H, W) fixes the head's
-    input size: H and W divisible by ``2 ** len(channels)``. ``difference_gain`` scales the
-    goal-minus-current channel (5 instead of 1 did not shorten the initial plateau in a
-    one-camera trial, so it stays 1).
-    """
-
-    name: str = "inverse"
-    channels: tuple[int, ...] = (32, 64, 64, 64)
-    hidden: int = 256
-    image_size: tuple[int, int] = (48, 64)
-    image_channels: int = 3
-    action_dim: int = 4
-    context_frames: int = 2
-    difference_gain: float = 1.0
-
-    def __post_init__(self) -> None:
-        if self.context_frames < 1:
-            raise ModelError(f"context_frames must be at least 1, got {self.context_frames}")
-        if not self.channels:
-            raise ModelError("channels must name at least one layer")
-        scale = 2 ** len(self.channels)
-        if self.image_size[0] % scale or self.image_size[1] % scale:
-            raise ModelError(f"image_size {self.image_size} must be divisible by {scale}")
-
-    def replace(self, **changes: object) -> InverseConfig:
-        return dataclasses.replace(self, **changes)
-
-
-INVERSE_CONFIGS: dict[str, InverseConfig] = {
-    # About 10M multiply-adds per 48x64 sample: a training step of 32 in about 55 ms on one core (float32).
-    "inverse": InverseConfig(),
-}
-
-
-def get_inverse_config(name: str) -> InverseConfig:
-    try:
-        return INVERSE_CONFIGS[name]
-    except KeyError:
-        raise ModelError(f"unknown inverse model config {name!r} (known: {', '.join(INVERSE_CONFIGS)})") from None
 
 
 def _block(inputs: int, outputs: int, stride: int) -> list[nn.Module]:

@@ -1,4 +1,5 @@
-"""Models from saved weights: the model part of a training checkpoint.
+"""Models of every kind, built from a config or from saved weights (a training checkpoint's
+model part).
 
 A checkpoint holds ``model_kind`` ("video" or "inverse"; absent in the first ones, which
 are all video predictors), ``model_config`` (the config's fields) and ``model`` (the state
@@ -13,9 +14,16 @@ from typing import Any
 import torch
 from torch import nn
 
-from robonet.models.configs import LEGACY_DEFAULTS, PredictorConfig
+from robonet.models.configs import (
+    LEGACY_DEFAULTS,
+    InverseConfig,
+    ModelConfig,
+    PredictorConfig,
+    get_config,
+    kind_of_config,
+)
 from robonet.models.exceptions import ModelError
-from robonet.models.inverse import InverseConfig, InverseModel
+from robonet.models.inverse import InverseModel
 from robonet.models.predictor import VideoPredictor
 
 # Kind -> (model class, its config class).
@@ -23,6 +31,12 @@ MODELS: dict[str, tuple[type[nn.Module], type]] = {
     "video": (VideoPredictor, PredictorConfig),
     "inverse": (InverseModel, InverseConfig),
 }
+
+
+def build(config: str | ModelConfig) -> VideoPredictor | InverseModel:
+    """A freshly initialised model, of whichever kind, for a config or a registered config's name."""
+    config = get_config(config) if isinstance(config, str) else config
+    return MODELS[kind_of_config(config)][0](config)
 
 
 def kind_of(model: nn.Module) -> str:

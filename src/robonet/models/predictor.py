@@ -21,7 +21,7 @@ from torch import Tensor, nn
 
 from robonet.models.cdna import apply_cdna, normalize_kernels
 from robonet.models.compositing import composite
-from robonet.models.configs import PredictorConfig, get_config
+from robonet.models.configs import PredictorConfig
 from robonet.models.convlstm import ConvLSTMCell, LSTMState
 from robonet.models.exceptions import ModelError
 from robonet.models.warping import flow_to_grid, normalize_maps, resize, sample, upsample_flow
@@ -494,7 +494,3 @@ def with_map_masks(model: VideoPredictor) -> VideoPredictor:
            f"cannot add map masks: missing {missing}, unexpected {unexpected}")
     return upgraded.train(model.training)
 
-
-def build(config: str | PredictorConfig) -> VideoPredictor:
-    """A freshly initialised predictor for a config or a registered config's name."""
-    return VideoPredictor(get_config(config) if isinstance(config, str) else config)

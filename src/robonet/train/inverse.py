@@ -16,9 +16,11 @@ import torch
 from torch import Tensor, nn
 
 from robonet.data.dataset import RoboNetDataset
-from robonet.errors import RoboNetError
-from robonet.models.inverse import InverseModel, get_inverse_config
+from robonet.errors import ConfigError, RoboNetError
+from robonet.models.configs import get_config
+from robonet.models.inverse import InverseModel
 from robonet.train import checkpoint, distributed
+from robonet.train.config import TrainConfig
 from robonet.train.tasks import Task
 
 _STAT_SAMPLES = 4096  # (t, k) draws for the target spread: enough for two significant digits
@@ -69,8 +71,22 @@ def statistics(dataset: RoboNetDataset, length: int, context: int) -> tuple[Tens
     return actions.std(dim=0), torch.stack(targets).std(dim=0)
 
 
+# Settings of the video task that this one has no use for: a run that changes one is refused
+# rather than silently trained without it.
+_VIDEO_ONLY = ("loss", "use_state", "schedule_k", "track_weight", "object_track_weight")
+
+
 class InverseTask(Task):
     """The one-step inverse model (docs/original.md), L1 on normalised displacements."""
+
+    def __init__(self, cfg: TrainConfig):
+        super().__init__(cfg)
+        default = TrainConfig()
+        changed = [name for name in _VIDEO_ONLY if getattr(cfg, name) != getattr(default, name)]
+        if cfg.precision == "bf16":
+            changed.append("precision (the inverse model trains in float32: under bf16 it does not learn)")
+        if changed:
+            raise ConfigError(f"the inverse model does not use {', '.join(changed)}: leave them at their defaults")
 
     def build(self, init_from: str | None, train_set: RoboNetDataset) -> InverseModel:
         cfg = self.cfg
@@ -80,8 +96,7 @@ class InverseTask(Task):
                 raise RoboNetError(f"{init_from}: model takes {model.config.action_dim}-D actions; "
                                    f"the run asks for {cfg.target_adim}")
             return model.train()
-        model = InverseModel(get_inverse_config(cfg.model).replace(action_dim=cfg.target_adim,
-                                                                   image_size=cfg.img_size))
+        model = InverseModel(get_config(cfg.model).replace(action_dim=cfg.target_adim, image_size=cfg.img_size))
         model.set_statistics(*statistics(train_set, cfg.load_T, model.config.context_frames))
         return model
 

@@ -2,8 +2,8 @@
 
 The loop (optimiser, schedules, precision, sampling, distributed set-up, checkpoints,
 logging) is shared; a :class:`Task` builds its model, turns a batch into a loss, and
-validates. ``cfg.model`` picks the task: an inverse model config name gives
-:class:`~robonet.train.inverse.InverseTask`, any other name the video predictor's
+validates. ``cfg.model`` picks the task by its config's kind (``robonet.models.configs``, one registry
+for every kind): :class:`~robonet.train.inverse.InverseTask` or the video predictor's
 :class:`~robonet.train.video.VideoTask`; a fine-tuning run takes its checkpoint's kind.
 """
 
@@ -16,7 +16,7 @@ import torch
 from torch import Tensor, nn
 
 from robonet.data.dataset import RoboNetDataset
-from robonet.models.inverse import INVERSE_CONFIGS
+from robonet.models.configs import get_config, kind_of_config
 from robonet.train import checkpoint
 from robonet.train.config import TrainConfig
 
@@ -61,6 +61,5 @@ def task_for(cfg: TrainConfig, init_from: str | None = None) -> Task:
     from robonet.train.inverse import InverseTask
     from robonet.train.video import VideoTask
 
-    kind = checkpoint.kind(checkpoint.load(init_from)) if init_from else (
-        "inverse" if cfg.model in INVERSE_CONFIGS else "video")
+    kind = checkpoint.kind(checkpoint.load(init_from)) if init_from else kind_of_config(get_config(cfg.model))
     return InverseTask(cfg) if kind == "inverse" else VideoTask(cfg)
