@@ -121,8 +121,14 @@ def test_failed_write_keeps_the_old_file_and_leaves_no_temp(tmp_path, monkeypatc
 
 
 def test_write_to_fsspec_url():
+    import fsspec
+
     robonet.write(_valid(), "memory://out/t.hdf5")
     assert robonet.read("memory://out/t.hdf5").T == 4
+    assert fsspec.filesystem("memory").ls("/out", detail=False) == ["/out/t.hdf5"]  # no temporary left
+    # The files of a hidden store folder are not the collection's.
+    robonet.write(_valid(), "memory://out/.robonet/cache/x.hdf5")
+    assert list(robonet.format.iter_files("memory://out")) == ["memory:///out/t.hdf5"]
 
 
 def test_written_files_get_the_usual_permissions(tmp_path):

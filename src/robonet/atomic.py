@@ -38,6 +38,34 @@ def atomic_path(path: str | os.PathLike, suffix: str = ".tmp") -> Iterator[str]:
         raise
 
 
+def is_url(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is an fsspec URL rather than a local path."""
+    return "://" in os.fspath(path)
+
+
+def write_bytes(target: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``target`` atomically, a local path or an fsspec URL (``memory://``,
+    ``s3://``...): to a temporary name beside it, then renamed over it."""
+    target = os.fspath(target)
+    if not is_url(target):
+        with atomic_path(target) as tmp:
+            Path(tmp).write_bytes(data)
+        return
+    import fsspec  # only for URLs: the models import this module and know no file systems
+
+    fs, path = fsspec.core.url_to_fs(target)
+    parent, name = os.path.split(path)
+    fs.makedirs(parent, exist_ok=True)
+    tmp = f"{parent}/{temp_prefix(name)}tmp"
+    try:
+        fs.pipe_file(tmp, data)
+        fs.mv(tmp, path)
+    except BaseException:
+        with contextlib.suppress(Exception):
+            fs.rm(tmp)
+        raise
+
+
 def temp_prefix(name: str) -> str:
     """The prefix of this process's temporary files (or folders) for ``name``."""
     return f".{name}.{os.getpid()}."

@@ -21,7 +21,9 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from robonet.atomic import write_bytes
 from robonet.errors import RoboNetError
+from robonet.format.hdf5 import find_files
 
 STORE_DIR = ".robonet"
 INDEX_ENV = "ROBONET_INDEX_DIR"
@@ -69,13 +71,9 @@ def _arrow_safe(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 def write_table(root: str, name: str, frame: pd.DataFrame) -> None:
-    fs, path = fsspec.core.url_to_fs(store_path(root, name))
-    fs.makedirs(os.path.dirname(path), exist_ok=True)
     buf = io.BytesIO()
     pq.write_table(pa.Table.from_pandas(_arrow_safe(frame), preserve_index=True), buf)
-    tmp = f"{path}.tmp-{os.getpid()}"
-    fs.pipe_file(tmp, buf.getvalue())
-    fs.mv(tmp, path)
+    write_bytes(store_path(root, name), buf.getvalue())
 
 
 def read_table(root: str, name: str) -> pd.DataFrame | None:
@@ -103,21 +101,12 @@ def list_files(root: str) -> dict[str, tuple[str, int, float]]:
     The key is the path relative to ``root`` with '/' separators: stable when the
     collection moves, and unique, unlike bare file names.
     """
-    url = "://" in root
     fs, base = fsspec.core.url_to_fs(root)
-    base = base.rstrip("/")
     if not fs.exists(base):
         raise RoboNetError(f"{root}: no such folder")
     if not fs.isdir(base):
         raise RoboNetError(f"{root}: not a folder (give the folder that holds the .hdf5 trajectories)")
-    found: dict[str, tuple[str, int, float]] = {}
-    for name, info in fs.find(base, detail=True).items():
-        if not name.endswith((".hdf5", ".h5")) or f"/{STORE_DIR}/" in name:
-            continue
-        key = name[len(base) + 1 :]
-        path = fs.unstrip_protocol(name) if url else name
-        found[key] = (path, int(info.get("size") or 0), _mtime(info))
-    return dict(sorted(found.items()))
+    return {key: (path, int(info.get("size") or 0), _mtime(info)) for key, path, info in find_files(root)}
 
 
 def _mtime(info: dict) -> float:

@@ -20,7 +20,8 @@ import pandas as pd
 from robonet.atomic import remove_stale, temp_prefix
 from robonet.catalog.catalog import Catalog
 from robonet.catalog.store import index_dir, user_cache_dir
-from robonet.format.hdf5 import TrajectoryFile, is_url
+from robonet.atomic import is_url
+from robonet.format.hdf5 import TrajectoryFile
 from robonet.parallel import map_progress
 
 FRAMES = "frames.npy"

@@ -23,6 +23,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from robonet.atomic import write_bytes
 from robonet.catalog.catalog import Catalog
 from robonet.catalog.store import store_path
 from robonet.data.adapt import fit_actions, fit_states, usable_length
@@ -209,8 +210,5 @@ def load_or_compute_stats(dataset: RoboNetDataset) -> dict[str, np.ndarray]:
         with fs.open(fs_path, "r") as f:
             return {k: np.asarray(v) for k, v in json.load(f).items()}
     stats = compute_stats(dataset)
-    fs.makedirs(os.path.dirname(fs_path), exist_ok=True)
-    tmp = f"{fs_path}.tmp-{os.getpid()}"
-    fs.pipe_file(tmp, json.dumps({k: v.tolist() for k, v in stats.items()}).encode())
-    fs.mv(tmp, fs_path)
+    write_bytes(path, json.dumps({k: v.tolist() for k, v in stats.items()}).encode())
     return stats

@@ -18,7 +18,7 @@ import fsspec
 import h5py
 import numpy as np
 
-from robonet.atomic import atomic_path
+from robonet.atomic import atomic_path, is_url, write_bytes
 from robonet.format.attrs import to_hdf5, to_python
 from robonet.format.exceptions import CameraIndexError, FormatError, VideoError
 from robonet.format.trajectory import Trajectory
@@ -47,10 +47,6 @@ MAX_MISC_BYTES = 2**20
 # Compression can shrink an array, not a thousandfold beyond this size: past it the data
 # declared is simply not there.
 _MAX_COMPRESSION, _COMPRESSION_FLOOR = 1000, 2**20
-
-
-def is_url(path: PathLike) -> bool:
-    return "://" in os.fspath(path)
 
 
 def open_binary(path: PathLike) -> IO[bytes]:
@@ -400,18 +396,26 @@ def write(
         buf = io.BytesIO()
         with h5py.File(buf, "w") as h5:
             _write_h5(traj, h5, lossless, jpeg_quality)
-        fs, fs_path = fsspec.core.url_to_fs(target)
-        tmp = f"{fs_path}.tmp-{os.getpid()}"
-        fs.pipe_file(tmp, buf.getvalue())
-        fs.mv(tmp, fs_path)
+        write_bytes(target, buf.getvalue())
         return
     with atomic_path(target) as tmp, h5py.File(tmp, "w") as h5:
         _write_h5(traj, h5, lossless, jpeg_quality)
 
 
-def iter_files(root: PathLike) -> Iterator[str]:
-    """Paths of every ``.hdf5``/``.h5`` file below ``root`` (local path or fsspec URL), sorted."""
+def find_files(root: PathLike) -> Iterator[tuple[str, str, dict[str, Any]]]:
+    """``(key, path, fsspec info)`` of every ``.hdf5``/``.h5`` file below ``root`` (local path
+    or fsspec URL), sorted by key: the path relative to ``root`` with '/' separators. Files in
+    hidden folders (a collection's ``.robonet/`` store) are not the collection's."""
     fs, base = fsspec.core.url_to_fs(os.fspath(root))
-    for name in sorted(fs.find(base)):
-        if name.endswith((".hdf5", ".h5")):
-            yield fs.unstrip_protocol(name) if is_url(root) else name
+    base = base.rstrip("/")
+    found = []
+    for name, info in fs.find(base, detail=True).items():
+        key = name[len(base) + 1 :]
+        if name.endswith((".hdf5", ".h5")) and not any(part.startswith(".") for part in key.split("/")[:-1]):
+            found.append((key, fs.unstrip_protocol(name) if is_url(root) else name, info))
+    return iter(sorted(found, key=lambda entry: entry[0]))
+
+
+def iter_files(root: PathLike) -> Iterator[str]:
+    """Paths of every trajectory file below ``root``, as :func:`find_files` finds them."""
+    return (path for _, path, _ in find_files(root))
