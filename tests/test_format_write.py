@@ -113,7 +113,7 @@ def test_failed_write_keeps_the_old_file_and_leaves_no_temp(tmp_path, monkeypatc
     def explode(*args, **kwargs):
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr("robonet.format.hdf5.encode_mp4", explode)
+    monkeypatch.setattr("robonet.format.writer.encode_mp4", explode)
     with pytest.raises(RuntimeError, match="disk full"):
         robonet.write(_valid(), target)
     assert target.read_bytes() == before

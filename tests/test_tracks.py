@@ -114,7 +114,7 @@ def test_track_loss_weighs_points_against_each_other():
 
 
 def test_maps_own_masks_start_as_the_frames_and_learn_only_from_tracks():
-    from robonet.models.predictor import with_map_masks
+    from robonet.models.loading import with_map_masks
 
     torch.manual_seed(0)
     old = build(get_config("tiny").replace(image_size=(24, 32), map_masks=False))

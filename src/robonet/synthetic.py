@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from robonet.format.hdf5 import write
 from robonet.format.trajectory import Trajectory
+from robonet.format.writer import write
 from robonet.progress import progress_bar
 
 ROBOTS = ("sawyer", "panda", "kuka", "widowx", "baxter")

@@ -1,4 +1,6 @@
-"""RoboNet HDF5 trajectory files (file_version 0.1.0): lazy reading, reading, atomic writing.
+"""RoboNet HDF5 trajectory files (file_version 0.1.0): lazy reading, reading, finding them.
+
+Writing is in :mod:`robonet.format.writer`.
 
 Layout (docs/format.md): ``file_version``; ``env/`` with attrs ``n_cams`` and
 ``cam_encoding``, ``env/cam{i}_video/frames`` (MP4 bytes) or ``frame{t}`` (JPEG bytes),
@@ -9,7 +11,6 @@ Layout (docs/format.md): ``file_version``; ``env/`` with attrs ``n_cams`` and
 from __future__ import annotations
 
 import builtins
-import io
 import os
 from collections.abc import Iterator
 from typing import IO, Any
@@ -18,16 +19,16 @@ import fsspec
 import h5py
 import numpy as np
 
-from robonet.atomic import atomic_path, is_url, write_bytes
-from robonet.format.attrs import to_hdf5, to_python
+from robonet.atomic import is_url
+from robonet.format.attrs import to_python
 from robonet.format.exceptions import CameraIndexError, FormatError, VideoError
 from robonet.format.trajectory import Trajectory
-from robonet.format.video import count_mp4_frames, decode_jpeg, decode_mp4, encode_jpeg, encode_mp4
+from robonet.format.video import count_mp4_frames, decode_jpeg, decode_mp4
 
 PathLike = str | os.PathLike
 
 # env/ datasets with a field of their own on Trajectory; anything else goes to ``extra``.
-_ENV_ARRAYS = {
+ENV_ARRAYS = {
     "state": "states",
     "qpos": "qpos",
     "qvel": "qvel",
@@ -208,7 +209,7 @@ class TrajectoryFile:
 
     def extra_paths(self) -> list[str]:
         """HDF5 paths of datasets that have no field of their own on :class:`Trajectory`."""
-        known = {f"env/{k}" for k in _ENV_ARRAYS} | {"policy/actions", "file_version"}
+        known = {f"env/{k}" for k in ENV_ARRAYS} | {"policy/actions", "file_version"}
         found: list[str] = []
 
         def visit(name: str, obj: object) -> None:
@@ -318,7 +319,7 @@ class TrajectoryFile:
     # -- everything --------------------------------------------------------------------------
     def read(self, cams: list[int] | None = None) -> Trajectory:
         """Load the whole trajectory (all cameras unless ``cams`` is given)."""
-        env = {field: self.env_array(name) for name, field in _ENV_ARRAYS.items()}
+        env = {field: self.env_array(name) for name, field in ENV_ARRAYS.items()}
         cams = list(range(self.ncam)) if cams is None else cams
         return Trajectory(
             images=[self.frames(c) for c in cams],
@@ -341,65 +342,6 @@ def read(path: PathLike | IO[bytes], cams: list[int] | None = None) -> Trajector
     """Read a whole trajectory file into memory; frames come back RGB."""
     with TrajectoryFile(path) as f:
         return f.read(cams)
-
-
-def _write_h5(traj: Trajectory, h5: h5py.File, lossless: bool, jpeg_quality: int) -> None:
-    if traj.file_version is not None:
-        h5.create_dataset("file_version", data=traj.file_version, dtype=h5py.string_dtype())
-    env = h5.create_group("env")
-    env.attrs["n_cams"] = np.int64(traj.ncam)
-    env.attrs["cam_encoding"] = traj.cam_encoding
-    for cam, images in enumerate(traj.images):
-        group = env.create_group(f"cam{cam}_video")
-        attrs = {"shape": np.asarray(images.shape[1:], np.int64), "T": np.int64(images.shape[0]),
-                 "image_format": "RGB"}
-        if traj.cam_encoding == "mp4":
-            data = np.frombuffer(encode_mp4(images, lossless=lossless), np.uint8)
-            targets = [group.create_dataset("frames", data=data)]
-        else:
-            targets = [
-                group.create_dataset(f"frame{t}", data=np.frombuffer(encode_jpeg(im, jpeg_quality), np.uint8))
-                for t, im in enumerate(images)
-            ]
-        for ds in targets:
-            for key, value in attrs.items():
-                ds.attrs[key] = value
-    for name, field in _ENV_ARRAYS.items():
-        value = getattr(traj, field)
-        if value is not None:
-            env.create_dataset(name, data=np.asarray(value))
-    h5.create_group("policy").create_dataset("actions", data=np.asarray(traj.actions))
-    misc = h5.create_group("misc")
-    for key, value in traj.misc.items():
-        misc.create_dataset(key, data=to_hdf5(value))
-    meta = h5.create_group("metadata")
-    for key, value in traj.metadata.items():
-        meta.attrs[key] = to_hdf5(value)
-    for path, value in traj.extra.items():
-        h5.create_dataset(path, data=value)
-
-
-def write(
-    traj: Trajectory,
-    path: PathLike,
-    lossless: bool = False,
-    jpeg_quality: int = 95,
-) -> None:
-    """Validate ``traj`` and write it in the original RoboNet layout, atomically.
-
-    The file appears complete or not at all: it is written to a temporary file beside the
-    target and renamed over it. ``lossless=True`` stores exact frames (H.264 RGB, qp 0).
-    """
-    target = os.fspath(path)
-    traj.validate(target)
-    if is_url(target):
-        buf = io.BytesIO()
-        with h5py.File(buf, "w") as h5:
-            _write_h5(traj, h5, lossless, jpeg_quality)
-        write_bytes(target, buf.getvalue())
-        return
-    with atomic_path(target) as tmp, h5py.File(tmp, "w") as h5:
-        _write_h5(traj, h5, lossless, jpeg_quality)
 
 
 def find_files(root: PathLike) -> Iterator[tuple[str, str, dict[str, Any]]]:

@@ -13,8 +13,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from robonet.format.hdf5 import write
 from robonet.format.trajectory import Trajectory
+from robonet.format.writer import write
 from robonet.synthetic import SyntheticConfig, make_trajectory
 
 

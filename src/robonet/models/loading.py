@@ -79,3 +79,16 @@ def load_model(path: str | os.PathLike) -> tuple[VideoPredictor | InverseModel, 
     """The model of a checkpoint with its weights, in eval mode, and the checkpoint itself."""
     state = read_state(path)
     return from_state(state), state
+
+
+def with_map_masks(model: VideoPredictor) -> VideoPredictor:
+    """``model`` with maps' own masks added, for fine-tuning a model trained without them on
+    pixel tracks. The head starts at zero: frames are predicted exactly as before, and maps
+    nearly so (their masks leave out the generated image)."""
+    if model.config.map_masks:
+        return model
+    upgraded = VideoPredictor(model.config.replace(map_masks=True))
+    missing, unexpected = upgraded.load_state_dict(model.state_dict(), strict=False)
+    if unexpected or not all(k.startswith("map_mask_head.") for k in missing):
+        raise ModelError(f"cannot add map masks: missing {missing}, unexpected {unexpected}")
+    return upgraded.train(model.training)

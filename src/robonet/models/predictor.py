@@ -12,8 +12,7 @@ the same warps, kernels and masks (with nothing in the generated slot) and are r
 
 from __future__ import annotations
 
-import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import torch
 import torch.nn.functional as F
@@ -24,6 +23,16 @@ from robonet.models.compositing import composite
 from robonet.models.configs import PredictorConfig
 from robonet.models.convlstm import ConvLSTMCell, LSTMState
 from robonet.models.exceptions import ModelError
+from robonet.models.inputs import (
+    action_unit,
+    check_clip,
+    check_predict_inputs,
+    choose_rows,
+    context_maps,
+    materialise,
+    shared_rows,
+    tile,
+)
 from robonet.models.warping import flow_to_grid, normalize_maps, resize, sample, upsample_flow
 
 # Initial mask logit of the warped previous frame: the untrained model starts close to
@@ -89,7 +98,7 @@ class VideoPredictor(nn.Module):
         for head in self.flow_heads:  # zero flow at initialisation: every warp starts as the identity
             nn.init.zeros_(head.weight)
             nn.init.zeros_(head.bias)
-        self.register_buffer("action_unit", _action_unit(config), persistent=False)
+        self.register_buffer("action_unit", action_unit(config), persistent=False)
         self.pixel_features = nn.Conv2d(chans[0], config.head_channels, 3, padding=1)
         self.pixel_head = nn.Conv2d(
             config.head_channels + config.image_channels,
@@ -132,14 +141,7 @@ class VideoPredictor(nn.Module):
         training can supervise where designated pixels go.
         """
         n = self.config.context_frames
-        _check(frames.dim() == 5, f"frames must be (B, T, C, H, W), got {tuple(frames.shape)}")
-        t = frames.shape[1]
-        _check(t > n, f"a clip needs more than {n} frames, got {t}")
-        _check(
-            actions.dim() == 3 and actions.shape[1] >= t - 1,
-            f"actions must be (B, {t - 1}, A) for {t} frames, got {tuple(actions.shape)}",
-        )
-        self._check_states(states, frames.shape[0], t)
+        t = check_clip(self.config, frames, actions, states)
         lstm = self._warm_up(frames[:, :n], actions[:, : n - 1], states)
         return self._rollout(
             lstm,
@@ -149,7 +151,7 @@ class VideoPredictor(nn.Module):
             targets=frames[:, n:],
             target_states=None if states is None else states[:, n:],
             ground_truth_prob=ground_truth_prob,
-            context_maps=None if pixel_maps is None else _context_maps(pixel_maps, n, frames.shape[-2:]),
+            context_maps=None if pixel_maps is None else context_maps(pixel_maps, n, frames.shape[-2:]),
         )
 
     @torch.no_grad()
@@ -177,21 +179,9 @@ class VideoPredictor(nn.Module):
         """
         cfg = self.config
         n = cfg.context_frames
-        _check(
-            future_actions.dim() == 3 and future_actions.shape[-1] == cfg.action_dim,
-            f"future_actions must be (N, T, {cfg.action_dim}), got {tuple(future_actions.shape)}",
-        )
+        check_predict_inputs(cfg, context_frames, context_actions, future_actions, context_states)
         batch = future_actions.shape[0]
-        _check(
-            context_frames.dim() == 5 and context_frames.shape[1] == n,
-            f"context_frames must be (N, {n}, C, H, W), got {tuple(context_frames.shape)}",
-        )
-        _check(
-            context_actions.dim() == 3 and context_actions.shape[1] == n - 1,
-            f"context_actions must be (N, {n - 1}, A), got {tuple(context_actions.shape)}",
-        )
-        self._check_states(context_states, context_frames.shape[0], n)
-        maps = None if pixel_maps is None else _context_maps(pixel_maps, n, context_frames.shape[-2:])
+        maps = None if pixel_maps is None else context_maps(pixel_maps, n, context_frames.shape[-2:])
         lstm = self._warm_up(context_frames, context_actions, context_states)
         if chunk_size is None:
             chunk_size = _CPU_CHUNK if future_actions.device.type == "cpu" else batch
@@ -203,14 +193,14 @@ class VideoPredictor(nn.Module):
                 # compiled step (compile_step) is not recompiled for the first one.
                 [
                     None if st is None
-                    else (_materialise(st[0], rows, batch), _materialise(st[1], rows, batch))
+                    else (materialise(st[0], rows, batch), materialise(st[1], rows, batch))
                     for st in lstm
                 ],
-                context=_rows(context_frames, rows, batch),
+                context=shared_rows(context_frames, rows, batch),
                 actions=future_actions[rows],
                 state=None if context_states is None
-                else _rows(context_states[:, -1], rows, batch),
-                context_maps=None if maps is None else _rows(maps, rows, batch),
+                else shared_rows(context_states[:, -1], rows, batch),
+                context_maps=None if maps is None else shared_rows(maps, rows, batch),
             ))
         return Rollout(
             frames=torch.cat([c.frames.float() for c in chunks]),
@@ -268,7 +258,7 @@ class VideoPredictor(nn.Module):
             if maps is not None:
                 all_maps.append(maps)
             if targets is not None and ground_truth_prob > 0.0 and t + 1 < actions.shape[1]:
-                use_truth = _choose(frame.shape[0], ground_truth_prob, frame.device)
+                use_truth = choose_rows(frame.shape[0], ground_truth_prob, frame.device)
                 frame = torch.where(use_truth.view(-1, 1, 1, 1), targets[:, t], frame)
                 if state is not None:
                     state = torch.where(use_truth.view(-1, 1), target_states[:, t], state)
@@ -292,7 +282,7 @@ class VideoPredictor(nn.Module):
         tf = self._transforms(levels, frame, cond, with_maps=maps is not None)
         predicted = self._render(tf, frame, context, tf.generated, "border")
         if maps is not None:
-            moved = tf if tf.map_masks is None else dataclasses.replace(tf, masks=tf.map_masks)
+            moved = tf if tf.map_masks is None else replace(tf, masks=tf.map_masks)
             maps = normalize_maps(
                 self._render(moved, maps, context_maps, torch.zeros_like(maps), "zeros")
             )
@@ -300,10 +290,8 @@ class VideoPredictor(nn.Module):
 
     def _condition(self, action: Tensor, state: Tensor | None) -> Tensor:
         """The per-step vector tiled into the feature maps: action, then state if used."""
-        _check(
-            action.shape[-1] == self.config.action_dim,
-            f"actions have {action.shape[-1]} dims, the config expects {self.config.action_dim}",
-        )
+        if action.shape[-1] != self.config.action_dim:
+            raise ModelError(f"actions have {action.shape[-1]} dims, the config expects {self.config.action_dim}")
         action = action / self.action_unit.to(action.dtype)
         return action if state is None else torch.cat([action, state], dim=-1)
 
@@ -319,7 +307,7 @@ class VideoPredictor(nn.Module):
         skips = []
         enc_states = lstm[: len(self.enc_lstms)]
         for conv, cell, st in zip(self.enc_convs, self.enc_lstms, enc_states, strict=True):
-            x = F.leaky_relu(conv(torch.cat([x, _tile(cond, x)], dim=1)), 0.2)
+            x = F.leaky_relu(conv(torch.cat([x, tile(cond, x)], dim=1)), 0.2)
             x, st = cell(x, st)
             new_lstm.append(st)
             skips.append(x)
@@ -410,87 +398,3 @@ class VideoPredictor(nn.Module):
         if tf.kernels is not None:
             out = out + composite(apply_cdna(previous, tf.kernels), tf.masks[:, f:-1])
         return torch.addcmul(out, generated.to(out.dtype), tf.masks[:, -1:])
-
-    def _check_states(self, states: Tensor | None, batch: int, frames: int) -> None:
-        if not self.config.use_state:
-            _check(states is None, "this config does not use states; pass states=None")
-            return
-        _check(
-            states is not None and states.dim() == 3 and states.shape[0] == batch
-            and states.shape[1] >= frames and states.shape[2] == self.config.state_dim,
-            f"this config needs states (B, {frames}, {self.config.state_dim})",
-        )
-
-
-def _context_maps(pixel_maps: Tensor, n: int, size: tuple[int, int]) -> Tensor:
-    """(B, n, M, H, W) float maps at each of the ``n`` context frames, from maps given at the
-    last one (B, M, H, W) or at each."""
-    if pixel_maps.dim() == 4:
-        # Known at the last context frame only: the earlier ones carry none of the
-        # mass (copying it there would claim the pixel stood still in the context).
-        earlier = pixel_maps.new_zeros(pixel_maps.shape[0], n - 1, *pixel_maps.shape[1:])
-        pixel_maps = torch.cat([earlier, pixel_maps.unsqueeze(1)], dim=1)
-    _check(
-        pixel_maps.dim() == 5 and pixel_maps.shape[1] == n and pixel_maps.shape[-2:] == size,
-        f"pixel_maps must be (N, M, H, W) or (N, {n}, M, H, W) at the frames' size, "
-        f"got {tuple(pixel_maps.shape)}",
-    )
-    return pixel_maps.float()
-
-
-def _action_unit(config: PredictorConfig) -> Tensor:
-    """Per-dimension divisor of the actions: ``action_scale``, then ones."""
-    unit = torch.ones(config.action_dim)
-    scale = config.action_scale[: config.action_dim]
-    unit[: len(scale)] = torch.tensor(scale)
-    return unit
-
-
-def _tile(vector: Tensor, like: Tensor) -> Tensor:
-    """Broadcast ``vector`` (B, D) over the spatial size of ``like`` (B, C, H, W)."""
-    b, _, h, w = like.shape
-    return vector.to(like.dtype)[:, :, None, None].expand(b, -1, h, w)
-
-
-def _rows(tensor: Tensor, rows: slice, batch: int) -> Tensor:
-    """The ``rows`` of a per-sequence ``tensor`` of ``batch`` rows, or a shared batch of one
-    expanded to as many rows (a view, not a copy)."""
-    if tensor.shape[0] == batch:
-        return tensor[rows]
-    _check(tensor.shape[0] == 1, f"batch of {tensor.shape[0]} cannot be shared by {batch}")
-    return tensor.expand(len(range(batch)[rows]), *tensor.shape[1:])
-
-
-def _materialise(tensor: Tensor, rows: slice, batch: int) -> Tensor:
-    """:func:`_rows` copied into its own memory, keeping channels_last if it was."""
-    layout = (
-        torch.channels_last if tensor.is_contiguous(memory_format=torch.channels_last)
-        else torch.contiguous_format
-    )
-    return _rows(tensor, rows, batch).contiguous(memory_format=layout)
-
-
-def _choose(batch: int, prob: float, device: torch.device) -> Tensor:
-    """Exactly ``round(batch * prob)`` samples, chosen at random, take the ground truth."""
-    chosen = torch.zeros(batch, dtype=torch.bool, device=device)
-    chosen[torch.randperm(batch, device=device)[: round(batch * prob)]] = True
-    return chosen
-
-
-def _check(ok: bool, message: str) -> None:
-    if not ok:
-        raise ModelError(message)
-
-
-def with_map_masks(model: VideoPredictor) -> VideoPredictor:
-    """``model`` with maps' own masks added, for fine-tuning a model trained without them on
-    pixel tracks. The head starts at zero: frames are predicted exactly as before, and maps
-    nearly so (their masks leave out the generated image)."""
-    if model.config.map_masks:
-        return model
-    upgraded = VideoPredictor(model.config.replace(map_masks=True))
-    missing, unexpected = upgraded.load_state_dict(model.state_dict(), strict=False)
-    _check(not unexpected and all(k.startswith("map_mask_head.") for k in missing),
-           f"cannot add map masks: missing {missing}, unexpected {unexpected}")
-    return upgraded.train(model.training)
-

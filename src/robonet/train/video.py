@@ -15,10 +15,11 @@ from robonet.data.dataset import RoboNetDataset
 from robonet.errors import RoboNetError
 from robonet.media import grid_video
 from robonet.models.configs import get_config
+from robonet.models.loading import with_map_masks
 from robonet.models.losses import LOSSES, l1_loss, track_loss
 from robonet.models.pixel_maps import expected_pixels, point_maps
 from robonet.models.precision import autocast
-from robonet.models.predictor import VideoPredictor, with_map_masks
+from robonet.models.predictor import VideoPredictor
 from robonet.models.schedule import inverse_sigmoid
 from robonet.train import checkpoint, distributed
 from robonet.train.config import TrainConfig
