@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import ROOT, markdown_table, write_results  # noqa: E402
 
 from robonet.sim import ROBOTS, CollectConfig, SceneRandomization  # noqa: E402
-from robonet.sim.dataset import Lab, LabPool  # noqa: E402
+from robonet.sim.collection import Lab, LabPool  # noqa: E402
 
 STEPS = 30
 SETTINGS = {"1cam_64x64": ((64, 64), 1), "2cam_96x128": ((96, 128), 2)}

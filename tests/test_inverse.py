@@ -14,9 +14,9 @@ from robonet.errors import RoboNetError
 from robonet.models import InverseConfig
 from robonet.models.inverse import InverseModel
 from robonet.train import TrainConfig, checkpoint, train
-from robonet.train.data import datasets
+from robonet.train.datasets import datasets
 from robonet.train.evaluate import evaluate
-from robonet.train.inverse import InverseTask, inverse_samples
+from robonet.train.inverse_task import InverseTask, inverse_samples
 
 
 @pytest.fixture(scope="module")

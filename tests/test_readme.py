@@ -21,3 +21,12 @@ def test_readme_python_examples_run(monkeypatch, tmp_path):
         exec(compile(block, "README.md", "exec"), namespace)  # noqa: S102 - the README is ours
     assert namespace["batch"]["images"].shape[1:] == (15, 1, 3, 48, 64)
     assert os.path.exists(tmp_path / "kuka_exact.hdf5")
+
+
+def test_the_layout_map_names_files_that_exist():
+    text = (ROOT / "README.md").read_text()
+    table = text.split("Where things happen:", 1)[1].split("\n\n", 2)[1]
+    named = re.findall(r"`([\w/]+\.py)`", table)
+    assert len(named) >= 15
+    missing = [name for name in named if not (ROOT / "src" / "robonet" / name).is_file()]
+    assert not missing, missing

@@ -12,7 +12,7 @@ from robonet.sim import _gl  # noqa: F401
 _EXPORTS = {
     "NAMED_CAMERAS": "cameras", "DRAWN_CAMERAS": "cameras", "PLACED_CAMERAS": "cameras",
     "CameraConfig": "cameras", "random_camera": "cameras",
-    "CollectConfig": "dataset", "collect_dataset": "dataset",
+    "CollectConfig": "collection", "collect_dataset": "collection",
     "SimConfig": "env", "SimRobot": "env", "SimState": "env",
     "SimError": "exceptions",
     "GRIPPERS": "grippers", "GripperSpec": "grippers",

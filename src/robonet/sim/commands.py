@@ -47,7 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _collect(args: argparse.Namespace) -> int:
     from robonet.collect import PolicyConfig
-    from robonet.sim.dataset import collect_dataset
+    from robonet.sim.collection import collect_dataset
 
     robots = ROBOT_NAMES if args.robot == "all" else (args.robot,)
     paths = collect_dataset(args.out, robots=robots, n_per_robot=args.n, seed=args.seed,

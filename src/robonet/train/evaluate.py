@@ -15,9 +15,9 @@ from robonet.models.precision import autocast
 from robonet.progress import progress_bar
 from robonet.train import checkpoint
 from robonet.train.config import TrainConfig
-from robonet.train.data import datasets
+from robonet.train.datasets import datasets
 from robonet.train.metrics import psnr, ssim
-from robonet.train.video import clip_tensors, prediction_grid
+from robonet.train.video_task import clip_tensors, prediction_grid
 
 
 @torch.no_grad()

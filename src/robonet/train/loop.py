@@ -23,12 +23,15 @@ from robonet.data.sampler import BalancedSampler
 from robonet.errors import RoboNetError
 from robonet.media import save_gif
 from robonet.models import precision
+from robonet.models.configs import get_config, kind_of_config
 from robonet.models.precision import to_channels_last
 from robonet.progress import progress_bar
 from robonet.train import checkpoint, distributed
 from robonet.train.config import TrainConfig
-from robonet.train.data import datasets
-from robonet.train.tasks import task_for
+from robonet.train.datasets import datasets
+from robonet.train.inverse_task import InverseTask
+from robonet.train.tasks import Task
+from robonet.train.video_task import VideoTask
 
 LAST = "last.pt"
 GRAD_EVERY = 10  # steps between logged gradient norms
@@ -48,6 +51,16 @@ def gradient_norms(model: torch.nn.Module) -> dict[str, float]:
 # What a resumed run may not change: the model, what it sees, and what it is trained to do.
 RESUME_FIXED = ("model", "img_size", "load_T", "target_adim", "target_sdim", "use_state", "loss", "track_weight",
                 "object_track_weight", "batch_size", "data", "where")
+
+
+# Model kind (``robonet.models.configs.kind_of_config``, a checkpoint's ``model_kind``) -> its task.
+TASKS: dict[str, type[Task]] = {"video": VideoTask, "inverse": InverseTask}
+
+
+def task_for(cfg: TrainConfig, init_from: str | None = None) -> Task:
+    """The task of ``cfg.model``'s kind, or of the checkpoint being fine-tuned."""
+    kind = checkpoint.kind(checkpoint.load(init_from)) if init_from else kind_of_config(get_config(cfg.model))
+    return TASKS[kind](cfg)
 
 
 def config_changes(cfg: TrainConfig, saved: dict) -> list[str]:

@@ -2,9 +2,10 @@
 
 The loop (optimiser, schedules, precision, sampling, distributed set-up, checkpoints,
 logging) is shared; a :class:`Task` builds its model, turns a batch into a loss, and
-validates. ``cfg.model`` picks the task by its config's kind (``robonet.models.configs``, one registry
-for every kind): :class:`~robonet.train.inverse.InverseTask` or the video predictor's
-:class:`~robonet.train.video.VideoTask`; a fine-tuning run takes its checkpoint's kind.
+validates. The loop picks the task by the kind of ``cfg.model``'s config
+(:data:`robonet.train.loop.TASKS`): :class:`~robonet.train.inverse_task.InverseTask` or the
+video predictor's :class:`~robonet.train.video_task.VideoTask`; a fine-tuning run takes its
+checkpoint's kind.
 """
 
 from __future__ import annotations
@@ -16,8 +17,6 @@ import torch
 from torch import Tensor, nn
 
 from robonet.data.dataset import RoboNetDataset
-from robonet.models.configs import get_config, kind_of_config
-from robonet.train import checkpoint
 from robonet.train.config import TrainConfig
 
 
@@ -54,12 +53,3 @@ class Task(ABC):
     def visualise(self, model: nn.Module, dataset: RoboNetDataset, device: torch.device) -> np.ndarray | None:
         """A (T, H, W, 3) uint8 video of the model at work, or None where there is none."""
         return None
-
-
-def task_for(cfg: TrainConfig, init_from: str | None = None) -> Task:
-    """The task of ``cfg.model``, or of the checkpoint being fine-tuned."""
-    from robonet.train.inverse import InverseTask
-    from robonet.train.video import VideoTask
-
-    kind = checkpoint.kind(checkpoint.load(init_from)) if init_from else kind_of_config(get_config(cfg.model))
-    return InverseTask(cfg) if kind == "inverse" else VideoTask(cfg)

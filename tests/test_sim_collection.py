@@ -61,7 +61,7 @@ def test_rerun_with_other_settings_is_refused(small_lab, tmp_path, capsys):
     """Files made at another size used to be skipped as done and reported collected."""
     from robonet.cli import main
     from robonet.errors import RoboNetError
-    from robonet.sim.dataset import SETTINGS_FILE
+    from robonet.sim.collection import SETTINGS_FILE
 
     out, paths = small_lab
     with pytest.raises(RoboNetError, match=r"image_size=\[96, 128\] \(now \[48, 64\]\)"):
