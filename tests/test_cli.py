@@ -112,6 +112,12 @@ def test_malformed_sizes_are_usage_errors(tmp_path):
         assert "Traceback" not in out.stderr
 
 
+def test_help_shows_the_defaults():
+    out = robonet("train", "--help").stdout
+    assert "default: 2000" in out and "(default: auto)" in out and "default: None" not in out
+    assert "(default: 96x128)" in robonet("collect", "--help").stdout
+
+
 def test_a_closed_pipe_ends_quietly(samples):
     process = subprocess.Popen([sys.executable, "-m", "robonet.cli", "info", *map(str, samples)],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE)

@@ -41,7 +41,22 @@ def build_parser() -> argparse.ArgumentParser:
                 raise
             continue
         module.register(sub)
+    _show_defaults(parser)
     return parser
+
+
+def _show_defaults(parser: argparse.ArgumentParser) -> None:
+    """Every option's help ends with its default, unless it has none to show."""
+    for action in parser._actions:  # noqa: SLF001 - argparse keeps its options only here
+        if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001
+            for child in action.choices.values():
+                _show_defaults(child)
+        elif (action.option_strings and action.help is not argparse.SUPPRESS and action.default is not None
+              and action.default is not False and action.default is not argparse.SUPPRESS
+              and "%(default)" not in (action.help or "") and "default" not in (action.help or "")):
+            default = action.default
+            shown = "x".join(map(str, default)) if isinstance(default, tuple) else "%(default)s"
+            action.help = f"{action.help} (default: {shown})" if action.help else f"default: {shown}"
 
 
 def main(argv: list[str] | None = None) -> int:
