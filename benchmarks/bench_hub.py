@@ -48,8 +48,8 @@ def bench_uploads(tmp: Path, n: int) -> dict:
     write_dataset(files, n, seed=1000, progress=False)
     data, port = tmp / "hub_uploads", free_port()
     token = db.add_user(db.connect(HubConfig(data).db_url), "bench")
-    server = subprocess.Popen([sys.executable, "-m", "robonet.cli", "serve", "--data", str(data), "--port", str(port),
-                               "--workers", "2", "--log-level", "warning"])
+    server = subprocess.Popen([sys.executable, "-m", "robonet.cli", "serve", "--hub-dir", str(data),
+                               "--port", str(port), "--workers", "2", "--log-level", "warning"])
     try:
         url = f"http://127.0.0.1:{port}"
         wait_ready(url, timeout_s=60)

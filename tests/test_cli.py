@@ -106,7 +106,7 @@ def test_wrong_paths_get_one_line_and_leave_nothing_behind(tmp_path, samples, sa
 
 def test_malformed_sizes_are_usage_errors(tmp_path):
     for args in (("train", "--img-size", "48x"), ("cache", "build", tmp_path, "--img-size", "0x64"),
-                 ("collect", "--size", "big")):
+                 ("collect", "--img-size", "big")):
         out = robonet(*args)
         assert out.returncode == 2 and "a frame size is HxW such as 48x64" in out.stderr, (args, out.stderr)
         assert "Traceback" not in out.stderr

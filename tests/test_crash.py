@@ -46,7 +46,7 @@ def _hidden(folder: Path) -> list[str]:
 @pytest.mark.slow
 def test_collect_killed_then_rerun(tmp_path: Path) -> None:
     out = tmp_path / "lab"
-    args = ("collect", "--out", str(out), "--robot", "panda", "--n", "6", "--steps", "10")
+    args = ("collect", "--out", str(out), "--robots", "panda", "--n", "6", "--steps", "10")
 
     def writing() -> bool:  # a trajectory half-written, or at least one done
         return out.exists() and (bool(_hidden(out)) or len(list(out.glob("*.hdf5"))) >= 2)

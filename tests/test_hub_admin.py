@@ -64,14 +64,14 @@ def test_a_new_token_revokes_the_old_and_a_removed_user_is_gone(tmp_path: Path,
                               headers={"Authorization": f"Bearer {token}"}).status_code
 
         assert post(old, 1) == 201
-        assert main(["hub", "new-token", "eve", "--data", str(config.data)]) == 0
+        assert main(["hub", "new-token", "eve", "--hub-dir", str(config.data)]) == 0
         new = capsys.readouterr().out.strip()
         assert post(old, 2) == 401 and post(new, 2) == 201
-        assert main(["hub", "remove-user", "eve", "--data", str(config.data)]) == 0
+        assert main(["hub", "remove-user", "eve", "--hub-dir", str(config.data)]) == 0
         assert "their 2 uploads stay" in capsys.readouterr().out
         assert post(new, 3) == 401
         assert httpx.get(f"{url}/api/trajectories", timeout=30).json()["matched"] == 2
-    assert main(["hub", "remove-user", "eve", "--data", str(config.data)]) == 2
+    assert main(["hub", "remove-user", "eve", "--hub-dir", str(config.data)]) == 2
     assert capsys.readouterr().err.strip() == "robonet hub: error: no user 'eve'"
 
 
@@ -80,7 +80,7 @@ def test_admin_quarantines_and_deletes_accepted_files(tmp_path: Path, capsys: py
     hub = Hub(config)
     keep, bad = _ingest(hub, _clean(4), "keep.hdf5", None), _ingest(hub, _clean(5), "bad.hdf5", None)
     assert len(hub.catalog) == 2
-    args = ["--data", str(config.data)]
+    args = ["--hub-dir", str(config.data)]
     assert main(["hub", "quarantine", bad, "--reason", "mislabelled robot", *args]) == 0
     assert main(["hub", "delete", keep, *args]) == 0
     capsys.readouterr()

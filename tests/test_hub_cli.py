@@ -29,7 +29,7 @@ from robonet.synthetic import make_trajectory, write_dataset
 
 
 def test_add_user_prints_a_token_stored_only_hashed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["hub", "add-user", "carol", "--data", str(tmp_path)]) == 0
+    assert main(["hub", "add-user", "carol", "--hub-dir", str(tmp_path)]) == 0
     token = capsys.readouterr().out.strip()
     assert token.startswith(db.TOKEN_PREFIX) and len(token) > 40
     sessions = db.connect(HubConfig(tmp_path).db_url)
@@ -42,11 +42,11 @@ def test_add_user_prints_a_token_stored_only_hashed(tmp_path: Path, capsys: pyte
 
 def test_add_user_refuses_a_taken_or_oversized_name_in_one_line(tmp_path: Path,
                                                                 capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["hub", "add-user", "dave", "--data", str(tmp_path)]) == 0
+    assert main(["hub", "add-user", "dave", "--hub-dir", str(tmp_path)]) == 0
     capsys.readouterr()
-    assert main(["hub", "add-user", "dave", "--data", str(tmp_path)]) == 2
+    assert main(["hub", "add-user", "dave", "--hub-dir", str(tmp_path)]) == 2
     assert capsys.readouterr().err.strip() == "robonet hub: error: user 'dave' exists already"
-    assert main(["hub", "add-user", "x" * 300, "--data", str(tmp_path)]) == 2
+    assert main(["hub", "add-user", "x" * 300, "--hub-dir", str(tmp_path)]) == 2
     assert "1-100 printable characters, got 300" in capsys.readouterr().err
 
 
@@ -127,7 +127,7 @@ def test_upload_retries_until_the_hub_is_up(tmp_path: Path) -> None:
 
 
 def _serve(data: Path, port: int, *options: str) -> subprocess.Popen[bytes]:
-    return subprocess.Popen([sys.executable, "-m", "robonet.cli", "serve", "--data", str(data), "--port", str(port),
+    return subprocess.Popen([sys.executable, "-m", "robonet.cli", "serve", "--hub-dir", str(data), "--port", str(port),
                              "--log-level", "warning", *options], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
@@ -214,7 +214,7 @@ def test_killed_mid_upload_leaves_hub_consistent(tmp_path: Path) -> None:
 
 
 def test_upload_and_serve_user_errors_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """A URL without scheme, a hub that is not there, a wrong token and `serve --data FILE`
+    """A URL without scheme, a hub that is not there, a wrong token and `serve --hub-dir FILE`
     each stop at once with one line; a token pasted with a trailing space or newline works."""
     data = tmp_path / "mine"
     write_dataset(data, 1, progress=False)
@@ -235,6 +235,6 @@ def test_upload_and_serve_user_errors_are_one_line(tmp_path: Path, capsys: pytes
         assert "1 accepted" in capsys.readouterr().out
     afile = tmp_path / "afile"
     afile.write_text("x")
-    for args in (["serve", "--data", str(afile)], ["hub", "add-user", "x", "--data", str(afile)]):
+    for args in (["serve", "--hub-dir", str(afile)], ["hub", "add-user", "x", "--hub-dir", str(afile)]):
         assert main(args) == 2
         assert capsys.readouterr().err.strip().endswith("a file, not the hub's data folder")

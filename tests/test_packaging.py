@@ -64,7 +64,7 @@ def test_the_wheel_installs_and_runs_without_the_checkout(tmp_path: Path, sample
     assert "VideoPredictor" in run(str(python), "-c", script, str(samples[0]))
 
     port = free_port()
-    server = subprocess.Popen([*robonet, "serve", "--data", str(tmp_path / "hub"), "--port", str(port),
+    server = subprocess.Popen([*robonet, "serve", "--hub-dir", str(tmp_path / "hub"), "--port", str(port),
                                "--log-level", "warning"], env=env, cwd=tmp_path)
     try:
         wait_ready(f"http://127.0.0.1:{port}", timeout_s=60)

@@ -67,7 +67,7 @@ def test_rerun_with_other_settings_is_refused(small_lab, tmp_path, capsys):
     with pytest.raises(RoboNetError, match=r"image_size=\[96, 128\] \(now \[48, 64\]\)"):
         collect_dataset(out, robots=["panda", "widowx"], n_per_robot=2, seed=3, cams=2, steps=10,
                         image_size=(48, 64))
-    assert main(["collect", "--out", str(out), "--robot", "panda", "--n", "2", "--seed", "4", "--steps", "10",
+    assert main(["collect", "--out", str(out), "--robots", "panda", "--n", "2", "--seed", "4", "--steps", "10",
                  "--cams", "2"]) == 2
     assert "collected with other settings: seed=3 (now 4)" in capsys.readouterr().err
     # More trajectories with the same settings extend it; a folder from before settings were
@@ -96,8 +96,8 @@ def test_same_seed_same_files_whatever_the_worker_count(small_lab, tmp_path):
 
 
 def test_cli_collects_with_a_progress_bar(tmp_path, capsys):
-    code = main(["collect", "--robot", "sawyer", "--n", "2", "--steps", "5", "--cams", "1-3",
-                 "--size", "48x64", "--out", str(tmp_path), "--seed", "1",
+    code = main(["collect", "--robots", "sawyer", "--n", "2", "--steps", "5", "--cams", "1-3",
+                 "--img-size", "48x64", "--out", str(tmp_path), "--seed", "1",
                  "--noise", "correlated", "--no-autograsp", "--flip-p", "0.15"])
     assert code == 0
     captured = capsys.readouterr()

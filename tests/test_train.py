@@ -134,3 +134,8 @@ def test_the_command_takes_a_budget_in_minutes(collection, tmp_path):
                  "--val-every", "100000", "--checkpoint-every", "100000", "--gif-every", "100000"]) == 0
     state = checkpoint.load(out / "last.pt")
     assert 1 <= state["step"] < 100_000 and state["train_config"]["budget_minutes"] == 0.05
+    tuned = tmp_path / "cli-tuned"
+    assert main(["finetune", "--ckpt", str(out / "last.pt"), "--data", str(collection), "--out", str(tuned),
+                 "--img-size", "24x32", "--load-t", "6", "--batch-size", "4", "--steps", "2", "--val-every", "2",
+                 "--checkpoint-every", "2", "--gif-every", "100"]) == 0
+    assert checkpoint.load(tuned / "last.pt")["step"] == 2

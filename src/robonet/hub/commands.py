@@ -66,7 +66,7 @@ def _serve(args: argparse.Namespace) -> int:
     from robonet.hub.service import Hub, HubConfig
     from robonet.hub.timeouts import TimedH11Protocol
 
-    config = HubConfig(Path(args.data), args.db, args.storage, int(args.max_upload_mb * 2**20), _check_config(args))
+    config = HubConfig(Path(args.hub_dir), args.db, args.storage, int(args.max_upload_mb * 2**20), _check_config(args))
     if args.workers > 1:
         Hub(config).recover()
         os.environ[hub_app.ENV_CONFIG] = config.to_json()
@@ -82,7 +82,7 @@ def _sessions(args: argparse.Namespace):  # noqa: ANN202 - a sessionmaker; sqlal
     from robonet.hub import db
     from robonet.hub.service import HubConfig
 
-    return db.connect(HubConfig(Path(args.data), args.db).db_url)
+    return db.connect(HubConfig(Path(args.hub_dir), args.db).db_url)
 
 
 def _print_token(token: str, name: str) -> None:
@@ -116,7 +116,7 @@ def _remove_user(args: argparse.Namespace) -> int:
 def _hub(args: argparse.Namespace):  # noqa: ANN202 - a Hub; the service is imported lazily
     from robonet.hub.service import Hub, HubConfig
 
-    return Hub(HubConfig(Path(args.data), args.db, args.storage))
+    return Hub(HubConfig(Path(args.hub_dir), args.db, args.storage))
 
 
 def _quarantine(args: argparse.Namespace) -> int:
@@ -147,10 +147,11 @@ def _upload(args: argparse.Namespace) -> int:
 
 
 def _add_hub_storage_options(p: argparse.ArgumentParser, storage: bool = False) -> None:
-    p.add_argument("--data", required=True, help="the hub's folder (SQLite index, incoming files, default storage)")
-    p.add_argument("--db", help="database URL instead of <data>/hub.db, e.g. postgresql://user@host/robonet")
+    p.add_argument("--hub-dir", required=True, dest="hub_dir",
+                   help="the hub's folder (SQLite index, incoming files, default storage)")
+    p.add_argument("--db", help="database URL instead of <hub-dir>/hub.db, e.g. postgresql://user@host/robonet")
     if storage:
-        p.add_argument("--storage", help="fsspec URL for the trajectory files instead of <data>/files")
+        p.add_argument("--storage", help="fsspec URL for the trajectory files instead of <hub-dir>/files")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

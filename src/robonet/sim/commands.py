@@ -11,6 +11,17 @@ from robonet.sizes import size_arg
 ROBOT_NAMES = ("sawyer", "panda", "kuka", "baxter", "ur5e", "widowx")
 
 
+def _robots(text: str) -> tuple[str, ...]:
+    if text.strip() == "all":
+        return ROBOT_NAMES
+    names = tuple(name.strip() for name in text.split(",") if name.strip())
+    unknown = [name for name in names if name not in ROBOT_NAMES]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(f"unknown robot {', '.join(unknown) or repr(text)} "
+                                         f"(known: {', '.join(ROBOT_NAMES)}, or all)")
+    return names
+
+
 def _cams(text: str) -> tuple[int, int]:
     low, _, high = text.partition("-")
     try:
@@ -24,14 +35,14 @@ def _cams(text: str) -> tuple[int, int]:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("collect", help="collect simulated trajectories (MuJoCo)")
-    p.add_argument("--robot", default="panda", choices=(*ROBOT_NAMES, "all"),
-                   help="which arm; 'all' collects --n per robot for a mixed lab")
+    p.add_argument("--robots", type=_robots, default=("panda",), metavar="NAMES",
+                   help=f"comma-separated arms ({','.join(ROBOT_NAMES)}) or 'all'; --n of each (default: panda)")
     p.add_argument("--n", type=int, default=10, help="trajectories per robot")
     p.add_argument("--cams", type=_cams, default=(1, 1),
                    help="cameras per trajectory: N or MIN-MAX (1-5)")
     p.add_argument("--cameras", choices=("named", "random"), default="named",
                    help="draw viewpoints from the 120 named ones or make free random ones")
-    p.add_argument("--size", type=size_arg, default=(96, 128), help="frame size HxW")
+    p.add_argument("--img-size", type=size_arg, default=(96, 128), metavar="HxW", help="frame size")
     p.add_argument("--steps", type=int, default=30, help="actions per trajectory")
     p.add_argument("--noise", choices=("gaussian", "correlated"), default="gaussian",
                    help="exploration noise: per-step Gaussian or low-pass with a z bias")
@@ -49,10 +60,9 @@ def _collect(args: argparse.Namespace) -> int:
     from robonet.collect import PolicyConfig
     from robonet.sim.collection import collect_dataset
 
-    robots = ROBOT_NAMES if args.robot == "all" else (args.robot,)
-    paths = collect_dataset(args.out, robots=robots, n_per_robot=args.n, seed=args.seed,
+    paths = collect_dataset(args.out, robots=args.robots, n_per_robot=args.n, seed=args.seed,
                             workers=args.workers, cams=args.cams,
-                            cameras=args.cameras, image_size=args.size, steps=args.steps,
+                            cameras=args.cameras, image_size=args.img_size, steps=args.steps,
                             policy=PolicyConfig(args.noise, not args.no_autograsp, args.flip_p),
                             progress=True)
     print(f"{len(paths)} trajectories in {args.out}")

@@ -84,7 +84,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("finetune", help="continue training a checkpoint on new data")
     _add_run_options(p)
-    p.add_argument("--from", required=True, dest="init_from", help="checkpoint to start from")
+    p.add_argument("--ckpt", required=True, dest="init_from", help="checkpoint to start from")
     p.set_defaults(func=_finetune)
 
     p = sub.add_parser("evaluate", help="PSNR/SSIM per predicted step against copy-last-frame")
