@@ -55,7 +55,13 @@ def git_commit() -> str:
 
 
 def write_results(name: str, summary: dict, detail: dict, table: str, notes: str = "") -> Path:
-    """Write benchmarks/results/NAME.json and the docs page docs/benchmarks/NAME.md."""
+    """Write benchmarks/results/NAME.json and the docs page docs/benchmarks/NAME.md.
+
+    With ``ROBONET_RESULTS_SUFFIX=S`` in the environment they are NAME_S.json and NAME_S.md:
+    an experiment recorded beside the figures of what ships, not over them."""
+    suffix = os.environ.get("ROBONET_RESULTS_SUFFIX", "").strip()
+    if suffix:
+        name = f"{name}_{suffix}"
     RESULTS.mkdir(parents=True, exist_ok=True)
     DOCS.mkdir(parents=True, exist_ok=True)
     command = "python " + " ".join([os.path.relpath(sys.argv[0], ROOT), *sys.argv[1:]])
