@@ -26,7 +26,7 @@ from robonet.sim import (  # noqa: E402
     SimRobot,
     random_camera,
 )
-from robonet.sim.commands import ROBOT_NAMES  # noqa: E402
+from robonet.sim.names import ROBOT_NAMES  # noqa: E402
 from robonet.sim.scene import TABLE_HALF  # noqa: E402
 
 # Tracking error at the end of each 0.1 s step, measured at about 0.1 mm in free space;

@@ -17,8 +17,8 @@ from robonet.catalog.commands import print_summary
 from robonet.errors import RoboNetError
 from robonet.format.hdf5 import TrajectoryFile
 from robonet.media import save_frames
+from robonet.sim.names import ROBOT_NAMES
 
-ROBOTS = ("sawyer", "panda", "kuka", "baxter", "ur5e", "widowx")
 PUSH_MODEL = "push-base"
 
 
@@ -36,8 +36,8 @@ def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> No
     data = out / "data"
     if data.exists():
         shutil.rmtree(data)
-    print(f"[1/5] collecting {n_per_robot} trajectories per robot ({', '.join(ROBOTS)}) into {data}")
-    paths = collect_dataset(data, robots=ROBOTS, n_per_robot=n_per_robot, seed=seed, workers=2, cams=1,
+    print(f"[1/5] collecting {n_per_robot} trajectories per robot ({', '.join(ROBOT_NAMES)}) into {data}")
+    paths = collect_dataset(data, robots=ROBOT_NAMES, n_per_robot=n_per_robot, seed=seed, workers=2, cams=1,
                             image_size=(96, 128), steps=30, progress=True)
     print("[2/5] building the catalog")
     cat = Catalog.build(data)

@@ -4,11 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from robonet.sim.names import ROBOT_NAMES
 from robonet.sizes import size_arg
-
-# The robot list is repeated here (and checked against the registry in the tests) so the
-# CLI starts without importing MuJoCo.
-ROBOT_NAMES = ("sawyer", "panda", "kuka", "baxter", "ur5e", "widowx")
 
 
 def _robots(text: str) -> tuple[str, ...]:
