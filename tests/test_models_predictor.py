@@ -178,8 +178,7 @@ def test_model_info_cli(capsys):
     assert main(["model", "info", "tiny"]) == 0
     out = capsys.readouterr().out
     # 77,458 + two coarse flow heads of 870 + a static-source mask (64) + flows per action sign (8 x 2178)
-    # + the maps' own mask head (7 x 5 x 9 + 5)
-    assert "parameters:       97,006" in out
+    assert "parameters:       96,686" in out
     assert "MACs/frame:" in out
     assert main(["model", "info", "huge"]) == 2
     assert "unknown model config" in capsys.readouterr().err

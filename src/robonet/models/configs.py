@@ -48,7 +48,10 @@ class PredictorConfig:
     arm moves over must come from the warped frame in the image, so the object's mass under
     it went with the arm; and where the tool pulls away 1-2 px from an object, the mask that
     moves the tool's edge dragged the object's pixel too (docs/models.md). The maps' masks
-    leave out the generated image: a pixel's probability can be moved, never generated.
+    leave out the generated image: a pixel's probability can be moved, never generated. Off
+    by default: trained from scratch with them, ``base`` learned almost nothing of the frames
+    (+0.08 dB over copy-last, against +1.96 without them; docs/models.md, round 4). Fine-tuning
+    on tracks adds them (:func:`~robonet.models.loading.with_map_masks`).
     """
 
     name: str
@@ -68,7 +71,7 @@ class PredictorConfig:
     action_scale: tuple[float, ...] = ACTION_STD
     static_source: bool = True
     action_flow: bool = True
-    map_masks: bool = True
+    map_masks: bool = False
 
     def __post_init__(self) -> None:
         if self.context_frames < 1:
