@@ -54,6 +54,10 @@ def _open_loop(task, predictor, act) -> tuple[np.ndarray, np.ndarray, np.ndarray
         scene.close()
 
 
+def _cos(a: np.ndarray, b: np.ndarray) -> float:
+    return float(a @ b / max(float(np.linalg.norm(a) * np.linalg.norm(b)), 1e-9))
+
+
 def _moves(prefix: str, start: np.ndarray, true: np.ndarray, predicted: np.ndarray,
            errors: bool = True) -> dict[str, float]:
     out = {}
@@ -62,6 +66,12 @@ def _moves(prefix: str, start: np.ndarray, true: np.ndarray, predicted: np.ndarr
         out[f"{prefix}{point}_model_px"] = float(np.linalg.norm(predicted[i] - start[i]))
         if errors:
             out[f"{prefix}{point}_error_px"] = float(np.linalg.norm(predicted[i] - true[i]))
+    if errors:
+        # Where the model sends the object's pixel: along the object's true motion, or along
+        # the tool's (a pixel dragged by the arm's flow)?
+        model_object = predicted[0] - start[0]
+        out[f"{prefix}object_cos_true_object"] = _cos(model_object, true[0] - start[0])
+        out[f"{prefix}object_cos_true_tool"] = _cos(model_object, true[1] - start[1])
     return out
 
 
@@ -109,6 +119,7 @@ def main() -> None:
     # 1.0 is what a model that moves nothing scores; 0 is perfect transport.
     summary = {"object_error_ratio": mean["object_error_px"] / mean["object_true_px"],
                "tool_error_ratio": mean["tool_error_px"] / mean["tool_true_px"],
+               **{f"median_{k}": float(np.median([r[k] for r in rows])) for k in keys if "_cos_" in k},
                **{f"mean_{k}": v for k, v in mean.items()}}
     table = markdown_table(["task", *keys], [[r["task"], *(r[k] for k in keys)] for r in rows]
                            + [["mean", *(summary[f"mean_{k}"] for k in keys)]])
@@ -121,7 +132,9 @@ def main() -> None:
              "pushing "
              "actions replayed open-loop; *_true_px is how far the point really moved, *_model_px how far the "
              "model's transported map moved it, *_error_px the distance between the two; the error ratios are "
-             "mean error over mean true displacement (1.0 for a model that moves nothing).")
+             "mean error over mean true displacement (1.0 for a model that moves nothing); object_cos_* is the cosine "
+             "between the model's displacement of the object's pixel and the true displacement of the object, or of "
+             "the tool (near 1 with the tool: the pixel is dragged by the arm's flow).")
     write_results("transport", summary, {"tasks": rows, "retreats": retreats}, table, notes)
 
 
