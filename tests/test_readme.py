@@ -16,10 +16,16 @@ def test_readme_python_examples_run(monkeypatch, tmp_path):
     text = (ROOT / "README.md").read_text().replace('"/tmp/', f'"{tmp_path}/')
     blocks = re.findall(r"```python\n(.*?)```", text, re.S)
     assert len(blocks) >= 3
-    namespace: dict = {}
+    # Each block on its own, as a user pastes one into a fresh script: none may lean on
+    # names an earlier block defined.
+    namespaces = []
     for block in blocks:
-        exec(compile(block, "README.md", "exec"), namespace)  # noqa: S102 - the README is ours
-    assert namespace["batch"]["images"].shape[1:] == (15, 1, 3, 48, 64)
+        namespaces.append({"__name__": "__main__"})
+        exec(compile(block, "README.md", "exec"), namespaces[-1])  # noqa: S102 - the README is ours
+    batch = next(ns["batch"] for ns in namespaces if "batch" in ns)
+    assert batch["images"].shape[1:] == (15, 1, 3, 48, 64)
+    tagged = next(ns["sawyers"] for ns in namespaces if "sawyers" in ns)
+    assert set(tagged.frame["robot"]) == {"sawyer"} and set(tagged.frame["lab"]) == {"berkeley"}
     assert os.path.exists(tmp_path / "kuka_exact.hdf5")
 
 
