@@ -125,7 +125,7 @@ def test_budgeted_run_stops_when_the_budget_is_spent(collection, tmp_path):
     assert state["optimizer"]["param_groups"][0]["lr"] < 0.2 * cfg.lr  # annealed over the budget
 
 
-def test_the_command_takes_a_budget_in_minutes(collection, tmp_path):
+def test_the_command_takes_a_budget_in_minutes(collection, tmp_path, capfd):
     from robonet.cli import main
 
     out = tmp_path / "cli-budget"
@@ -134,6 +134,7 @@ def test_the_command_takes_a_budget_in_minutes(collection, tmp_path):
                  "--val-every", "100000", "--checkpoint-every", "100000", "--gif-every", "100000"]) == 0
     state = checkpoint.load(out / "last.pt")
     assert 1 <= state["step"] < 100_000 and state["train_config"]["budget_minutes"] == 0.05
+    assert "left=0.0min" in capfd.readouterr().err  # the bar's ETA: what is left of the budget
     tuned = tmp_path / "cli-tuned"
     assert main(["finetune", "--ckpt", str(out / "last.pt"), "--data", str(collection), "--out", str(tuned),
                  "--img-size", "24x32", "--load-t", "6", "--batch-size", "4", "--steps", "2", "--val-every", "2",

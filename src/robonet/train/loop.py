@@ -156,7 +156,9 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
                 group["lr"] = cfg.lr * max(0.0, 1.0 - seconds / budget)
         loss_value = distributed.mean(loss_item, world)
         bar.update()
-        bar.set_postfix(loss=f"{loss_value:.4f}", **{k: f"{v:.2f}" for k, v in scalars.items()})
+        # A budgeted bar has no total, hence no ETA of its own: the budget's remainder is one.
+        left = {} if budget is None else {"left": f"{max(0.0, budget - seconds) / 60:.1f}min"}
+        bar.set_postfix(loss=f"{loss_value:.4f}", **{k: f"{v:.2f}" for k, v in scalars.items()}, **left)
         if writer is not None:
             writer.add_scalar("train/loss", loss_value, step)
             writer.add_scalar("train/lr", optimizer.param_groups[0]["lr"], step)
