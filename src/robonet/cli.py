@@ -51,12 +51,11 @@ def _show_defaults(parser: argparse.ArgumentParser) -> None:
         if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001
             for child in action.choices.values():
                 _show_defaults(child)
-        elif (action.option_strings and action.help is not argparse.SUPPRESS and action.default is not None
-              and action.default is not False and action.default is not argparse.SUPPRESS
-              and "%(default)" not in (action.help or "") and "default" not in (action.help or "")):
-            default = action.default
-            shown = "x".join(map(str, default)) if isinstance(default, tuple) else "%(default)s"
-            action.help = f"{action.help} (default: {shown})" if action.help else f"default: {shown}"
+        elif (action.option_strings and action.help is not argparse.SUPPRESS
+              # identity, not equality: a default of 0 or 0.0 is shown, False (a plain flag) is not
+              and not any(action.default is v for v in (None, False, argparse.SUPPRESS))
+              and "default" not in (action.help or "")):
+            action.help = f"{action.help} (default: %(default)s)" if action.help else "default: %(default)s"
 
 
 def main(argv: list[str] | None = None) -> int:

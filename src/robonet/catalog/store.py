@@ -21,7 +21,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from robonet.atomic import write_bytes
+from robonet.atomic import is_url, write_bytes
 from robonet.errors import RoboNetError
 from robonet.format.hdf5 import find_files
 
@@ -35,7 +35,7 @@ def user_cache_dir() -> Path:
 
 def _away(base: Path, root: str) -> str:
     """A collection's own folder under ``base``: its name, then a hash of where it is."""
-    where = root if "://" in root else os.path.abspath(root)
+    where = root if is_url(root) else os.path.abspath(root)
     name = os.path.basename(where.rstrip("/")) or "root"
     return str(base / f"{name}-{hashlib.sha256(where.encode()).hexdigest()[:12]}")
 
@@ -46,7 +46,7 @@ def index_dir(root: str) -> str:
     if os.environ.get(INDEX_ENV):
         return _away(Path(os.environ[INDEX_ENV]), root)
     beside = f"{root.rstrip('/')}/{STORE_DIR}"
-    if "://" in root:
+    if is_url(root):
         return beside
     here = Path(beside)
     writable = os.access(here, os.W_OK) if here.exists() else os.access(root, os.W_OK) or not os.path.exists(root)

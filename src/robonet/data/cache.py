@@ -17,10 +17,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from robonet.atomic import remove_stale, temp_prefix
+from robonet.atomic import is_url, remove_stale, temp_prefix
 from robonet.catalog.catalog import Catalog
 from robonet.catalog.store import index_dir, user_cache_dir
-from robonet.atomic import is_url
 from robonet.format.hdf5 import TrajectoryFile
 from robonet.parallel import map_progress
 

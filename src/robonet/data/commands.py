@@ -26,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     cache_sub = p.add_subparsers(dest="cache_command", required=True, metavar="ACTION")
     b = cache_sub.add_parser("build", help="decode every camera at the training size into a memory-mapped cache")
     b.add_argument("root", help="collection directory or fsspec URL")
-    b.add_argument("--img-size", type=size_arg, default=(48, 64), metavar="HxW", help="frame size (default 48x64)")
+    b.add_argument("--img-size", type=size_arg, default="48x64", metavar="HxW", help="frame size")
     b.add_argument("--where", default=None, help="catalog query selecting the trajectories")
     b.add_argument("--out", default=None, help="cache directory (default <root>/.robonet/cache-HxW)")
     b.add_argument("--workers", type=int, default=None)

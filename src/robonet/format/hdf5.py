@@ -350,11 +350,12 @@ def find_files(root: PathLike) -> Iterator[tuple[str, str, dict[str, Any]]]:
     hidden folders (a collection's ``.robonet/`` store) are not the collection's."""
     fs, base = fsspec.core.url_to_fs(os.fspath(root))
     base = base.rstrip("/")
+    url = is_url(root)
     found = []
     for name, info in fs.find(base, detail=True).items():
         key = name[len(base) + 1 :]
         if name.endswith((".hdf5", ".h5")) and not any(part.startswith(".") for part in key.split("/")[:-1]):
-            found.append((key, fs.unstrip_protocol(name) if is_url(root) else name, info))
+            found.append((key, fs.unstrip_protocol(name) if url else name, info))
     return iter(sorted(found, key=lambda entry: entry[0]))
 
 

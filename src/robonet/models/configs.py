@@ -159,9 +159,13 @@ def config_names() -> list[str]:
     return list(_REGISTRY)
 
 
+# Model kind (a checkpoint's ``model_kind``) -> its config class.
+CONFIG_CLASSES: dict[str, type[ModelConfig]] = {"video": PredictorConfig, "inverse": InverseConfig}
+
+
 def kind_of_config(config: ModelConfig) -> str:
-    """"video" or "inverse": the kind of model ``config`` builds (a checkpoint's ``model_kind``)."""
-    return "inverse" if isinstance(config, InverseConfig) else "video"
+    """"video" or "inverse": the kind of model ``config`` builds."""
+    return next(kind for kind, cls in CONFIG_CLASSES.items() if isinstance(config, cls))
 
 
 # For tests and demos: seconds to overfit a few clips on two cores.

@@ -20,9 +20,8 @@ def context_maps(pixel_maps: Tensor, n: int, size: tuple[int, int]) -> Tensor:
         # mass (copying it there would claim the pixel stood still in the context).
         earlier = pixel_maps.new_zeros(pixel_maps.shape[0], n - 1, *pixel_maps.shape[1:])
         pixel_maps = torch.cat([earlier, pixel_maps.unsqueeze(1)], dim=1)
-    if not (pixel_maps.dim() == 5 and pixel_maps.shape[1] == n and pixel_maps.shape[-2:] == size):
-        raise ModelError(f"pixel_maps must be (N, M, H, W) or (N, {n}, M, H, W) at the frames' size, "
-                         f"got {tuple(pixel_maps.shape)}")
+    _check(pixel_maps.dim() == 5 and pixel_maps.shape[1] == n and pixel_maps.shape[-2:] == size,
+           f"pixel_maps must be (N, M, H, W) or (N, {n}, M, H, W) at the frames' size, got {tuple(pixel_maps.shape)}")
     return pixel_maps.float()
 
 
@@ -37,8 +36,7 @@ def shared_rows(tensor: Tensor, rows: slice, batch: int) -> Tensor:
     expanded to as many rows (a view, not a copy)."""
     if tensor.shape[0] == batch:
         return tensor[rows]
-    if tensor.shape[0] != 1:
-        raise ModelError(f"batch of {tensor.shape[0]} cannot be shared by {batch}")
+    _check(tensor.shape[0] == 1, f"batch of {tensor.shape[0]} cannot be shared by {batch}")
     return tensor.expand(len(range(batch)[rows]), *tensor.shape[1:])
 
 

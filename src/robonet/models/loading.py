@@ -15,10 +15,9 @@ import torch
 from torch import nn
 
 from robonet.models.configs import (
+    CONFIG_CLASSES,
     LEGACY_DEFAULTS,
-    InverseConfig,
     ModelConfig,
-    PredictorConfig,
     get_config,
     kind_of_config,
 )
@@ -26,21 +25,18 @@ from robonet.models.exceptions import ModelError
 from robonet.models.inverse import InverseModel
 from robonet.models.predictor import VideoPredictor
 
-# Kind -> (model class, its config class).
-MODELS: dict[str, tuple[type[nn.Module], type]] = {
-    "video": (VideoPredictor, PredictorConfig),
-    "inverse": (InverseModel, InverseConfig),
-}
+# Kind -> model class (its config class: ``CONFIG_CLASSES``).
+MODELS: dict[str, type[nn.Module]] = {"video": VideoPredictor, "inverse": InverseModel}
 
 
 def build(config: str | ModelConfig) -> VideoPredictor | InverseModel:
     """A freshly initialised model, of whichever kind, for a config or a registered config's name."""
     config = get_config(config) if isinstance(config, str) else config
-    return MODELS[kind_of_config(config)][0](config)
+    return MODELS[kind_of_config(config)](config)
 
 
 def kind_of(model: nn.Module) -> str:
-    for kind, (cls, _) in MODELS.items():
+    for kind, cls in MODELS.items():
         if isinstance(model, cls):
             return kind
     raise TypeError(f"no checkpoint kind for {type(model).__name__}")
@@ -51,11 +47,11 @@ def kind(state: dict[str, Any]) -> str:
     return state.get("model_kind", "video")
 
 
-def model_config(state: dict[str, Any]) -> PredictorConfig | InverseConfig:
+def model_config(state: dict[str, Any]) -> ModelConfig:
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in dict(state["model_config"]).items()}
     if kind(state) == "video":
         values = {**LEGACY_DEFAULTS, **values}
-    return MODELS[kind(state)][1](**values)
+    return CONFIG_CLASSES[kind(state)](**values)
 
 
 def read_state(path: str | os.PathLike) -> dict[str, Any]:
@@ -70,7 +66,7 @@ def read_state(path: str | os.PathLike) -> dict[str, Any]:
 
 def from_state(state: dict[str, Any]) -> VideoPredictor | InverseModel:
     """The checkpoint's model with its weights, in eval mode."""
-    model = MODELS[kind(state)][0](model_config(state))
+    model = MODELS[kind(state)](model_config(state))
     model.load_state_dict(state["model"])
     return model.eval()
 

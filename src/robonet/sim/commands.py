@@ -32,14 +32,14 @@ def _cams(text: str) -> tuple[int, int]:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("collect", help="collect simulated trajectories (MuJoCo)")
-    p.add_argument("--robots", type=_robots, default=("panda",), metavar="NAMES",
-                   help=f"comma-separated arms ({','.join(ROBOT_NAMES)}) or 'all'; --n of each (default: panda)")
+    p.add_argument("--robots", type=_robots, default="panda", metavar="NAMES",
+                   help=f"comma-separated arms ({','.join(ROBOT_NAMES)}) or 'all'; --n of each")
     p.add_argument("--n", type=int, default=10, help="trajectories per robot")
-    p.add_argument("--cams", type=_cams, default=(1, 1),
+    p.add_argument("--cams", type=_cams, default="1",
                    help="cameras per trajectory: N or MIN-MAX (1-5)")
     p.add_argument("--cameras", choices=("named", "random"), default="named",
                    help="draw viewpoints from the 120 named ones or make free random ones")
-    p.add_argument("--img-size", type=size_arg, default=(96, 128), metavar="HxW", help="frame size")
+    p.add_argument("--img-size", type=size_arg, default="96x128", metavar="HxW", help="frame size")
     p.add_argument("--steps", type=int, default=30, help="actions per trajectory")
     p.add_argument("--noise", choices=("gaussian", "correlated"), default="gaussian",
                    help="exploration noise: per-step Gaussian or low-pass with a z bias")

@@ -26,7 +26,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--precision", choices=["auto", "bf16", "fp32"], default=defaults.precision,
                    help="auto: bf16 where the CPU has native bf16 (AMX, AVX-512 BF16), else fp32")
     p.add_argument("--load-t", type=int, default=defaults.load_T, dest="load_T")
-    p.add_argument("--img-size", type=size_arg, default=(48, 64), metavar="HxW", help="frame size (default 48x64)")
+    p.add_argument("--img-size", type=size_arg, default="48x64", metavar="HxW", help="frame size")
     p.add_argument("--adim", type=int, default=defaults.target_adim, dest="target_adim")
     p.add_argument("--use-state", action="store_true")
     p.add_argument("--balance-by", default="robot", help="comma-separated catalog columns")

@@ -105,8 +105,8 @@ class InverseTask(Task):
         """Normalised (prediction, target) of one draw of samples from the batch."""
         frames, actions, current, goal, target = inverse_samples(batch, device, model.config.context_frames,
                                                                  generator)
-        # float32 whatever the run's --precision: under bf16 this model does not learn
-        # (see InverseModel.forward); the setting speeds the video task only.
+        # float32 always: under bf16 this model does not learn (see InverseModel.forward),
+        # which is why the task refuses --precision bf16.
         predicted = net(frames, actions, current, goal)
         return predicted, target / model.target_scale
 
