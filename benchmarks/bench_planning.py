@@ -32,6 +32,7 @@ from pathlib import Path
 import torch
 from common import DOCS, RESULTS, bar_chart, interleaved_medians, markdown_table, write_results
 
+from robonet.control.agents import LEARNED, POLICIES
 from robonet.control.benchmark import (
     ControlBenchConfig,
     build_report,
@@ -137,7 +138,7 @@ def main() -> None:
     cfg = ControlBenchConfig(robots=tuple(args.robots.split(",")), per_robot=args.tasks, steps=args.steps,
                              ckpt=args.ckpt, oracle=push_planner(args.oracle_samples, args.horizon),
                              learned=push_planner(args.learned_samples, args.horizon),
-                             camera=camera_of(args.ckpt, args.camera),
+                             camera=camera_of(args.ckpt, args.camera), policies=POLICIES,
                              out=str(out))
     previous = json.loads((RESULTS / "planning.json").read_text())["detail"]["control"] if args.reuse_baselines \
         else None
@@ -146,14 +147,14 @@ def main() -> None:
         mismatch = [k for k in same if json.loads(json.dumps(dataclasses.asdict(cfg)[k])) != previous["config"][k]]
         if mismatch:
             raise SystemExit(f"--reuse-baselines: the last run differs in {', '.join(mismatch)}; run them all")
-        cfg = dataclasses.replace(cfg, policies=("learned",))
+        cfg = dataclasses.replace(cfg, policies=LEARNED)
     began = time.time()
     report = run_control_benchmark(cfg)
     control_minutes = (time.time() - began) / 60
     if previous is not None:
         results = {p: episodes_of(previous, p) for p in ("random", "oracle")}
-        results["learned"] = episodes_of(report, "learned")
-        cfg = dataclasses.replace(cfg, policies=("random", "oracle", "learned"))
+        results.update({p: episodes_of(report, p) for p in LEARNED})
+        cfg = dataclasses.replace(cfg, policies=POLICIES)
         report = build_report(cfg, results)
     print(format_report(report))
 
@@ -166,8 +167,10 @@ def main() -> None:
                 shutil.copyfile(gif, gifs / gif.name)
 
     policies = report["policies"]
-    summary = {**timing_summary, **{f"{p}_success": policies[p]["success"] for p in ("random", "oracle", "learned")},
-               "learned_over_oracle": policies["learned"]["success"] / max(policies["oracle"]["success"], 1e-9),
+    key = lambda policy: policy.replace("-", "_")  # noqa: E731
+    oracle = max(policies["oracle"]["success"], 1e-9)
+    summary = {**timing_summary, **{f"{key(p)}_success": policies[p]["success"] for p in POLICIES},
+               **{f"{key(p)}_over_oracle": policies[p]["success"] / oracle for p in LEARNED},
                "control_minutes": control_minutes}
     def row(policy: str, robot: str, s: dict) -> list:
         distance = f"{s['final_distance_cm']:.1f} ± {s['final_distance_se_cm']:.1f}"
@@ -189,7 +192,9 @@ def main() -> None:
              f"over the table. Planners: CEM over (dx, dy, dz), horizon {args.horizon}, 3 iterations, "
              f"{args.oracle_samples} samples for the oracle (physics rollouts, nothing rendered) and "
              f"{args.learned_samples} for the learned model ({args.ckpt}), replanning every step, the designated "
-             f"pixel carried by predictor propagation. The control part took {control_minutes:.1f} minutes on "
+             "pixel carried by predictor propagation (learned) or re-read each step where the simulator puts the "
+             f"object, as a perfect point tracker would (learned-tracked). The control part took "
+             f"{control_minutes:.1f} minutes on "
              f"{cfg.workers} workers" + (" for the learned planner alone: random and oracle episodes are those of "
                                         "the previous run on the same seeded tasks and planner (--reuse-baselines)"
                                         if previous is not None else "")

@@ -30,7 +30,7 @@ import torch
 from common import markdown_table, write_results
 
 from robonet.catalog import Catalog
-from robonet.control.push_data import collect_push_data
+from robonet.control.push_data import DATA_VERSION, collect_push_data
 from robonet.data import FrameCache
 from robonet.models.shipped import weights_dir, write_pretrained
 from robonet.sim import collect_dataset
@@ -74,7 +74,7 @@ def main() -> None:
     robots = tuple(args.robots.split(","))
     cameras = tuple(c for c in args.cameras.split(",") if c)
     tag = f"{'-'.join(robots) if robots != ROBOTS else 'all'}{'-' + '-'.join(cameras) if cameras else ''}"
-    data = out / (f"push-data-{args.per_robot}" if tag == "all" else f"push-data-{args.per_robot}-{tag}")
+    data = out / (f"push-data-v{DATA_VERSION}-{args.per_robot}" + ("" if tag == "all" else f"-{tag}"))
     t0 = time.time()
     collect_push_data(data, robots, args.per_robot, progress=True, cameras=cameras)
     collect_s = time.time() - t0

@@ -23,7 +23,7 @@ from robonet.control.learned import LearnedPredictor  # noqa: E402
 from robonet.control.oracle import SimOracle  # noqa: E402
 from robonet.control.pushing import PushScene, PushTask  # noqa: E402
 from robonet.models import build  # noqa: E402
-from robonet.planning import expected_pixels  # noqa: E402
+from robonet.planning import expected_pixels, point_maps  # noqa: E402
 
 EASY = PushTask("panda", 0)  # the object lies in reach; the oracle planner moves it in a few pushes
 
@@ -84,6 +84,20 @@ def test_learned_planner_carries_the_pixel_by_predicted_transport():
     assert float(agent.maps.sum()) == pytest.approx(1.0, abs=1e-3)
 
 
+def test_tracked_planner_rereads_the_pixel_the_propagating_one_keeps_its_belief():
+    scene = PushScene(EASY)
+    frame = scene.planner_frame(scene.frame())
+    elsewhere = point_maps(torch.tensor([[2.0, 3.0]]), scene.plan_size)
+    beliefs = {}
+    for tracked in (False, True):
+        agent = PlanningAgent(scene, LearnedPredictor(build("tiny")), push_planner(samples=4, horizon=2, iterations=1),
+                              context=2, tracked=tracked)
+        agent.maps = elsewhere.clone()  # as if the model had carried the pixel away from the object
+        beliefs[tracked] = agent.act(scene, [frame, frame], [np.zeros(5)], 1).belief
+    np.testing.assert_allclose(beliefs[False], [[2.0, 3.0]], atol=1e-4)
+    np.testing.assert_allclose(beliefs[True], scene.object_pixel(), atol=1e-4)
+
+
 def test_bench_control_cli_writes_table_json_and_gifs(tmp_path, capsys):
     out = tmp_path / "bench"
     assert main(["bench", "control", "--policies", "random,oracle", "--robots", "widowx", "--tasks", "2",
@@ -95,6 +109,9 @@ def test_bench_control_cli_writes_table_json_and_gifs(tmp_path, capsys):
     assert len(list((out / "gifs").glob("*.gif"))) == 4
     assert "oracle" in capsys.readouterr().out
     assert main(["bench", "control", "--policies", "learned", "--out", str(out)]) == 2
+    assert main(["bench", "control", "--policies", "learned-tracked", "--out", str(out)]) == 2
+    assert main(["bench", "control", "--policies", "oracel", "--out", str(out)]) == 2
+    assert "unknown oracel" in capsys.readouterr().err
 
 
 def test_push_data_is_recorded_from_task_starts_and_resumes(tmp_path):

@@ -19,7 +19,10 @@ from robonet.control.oracle import SimOracle
 from robonet.control.pushing import PushScene
 from robonet.planning import PixelMPC, PlannerConfig, expected_pixels, point_maps
 
-POLICIES = ("random", "oracle", "learned")
+POLICIES = ("random", "oracle", "learned", "learned-tracked")
+# The learned planners, one carrying the designated pixel by its own predictions (the
+# original's "predictor propagation"), one re-reading it from a tracker every step.
+LEARNED = ("learned", "learned-tracked")
 
 
 @dataclass
@@ -43,15 +46,21 @@ class RandomAgent:
 
 
 class PlanningAgent:
-    """Designated-pixel visual MPC: replan every step, carry the pixel by predicted transport."""
+    """Designated-pixel visual MPC: replan every step; between steps the pixel is carried by
+    the predicted transport of the executed action or, with ``tracked``, re-read where a
+    tracker sees it. The simulator is that tracker here (the object's projected centre, as a
+    perfect point tracker would report it); on a robot it would be one that follows the
+    object in the camera's frames."""
 
-    def __init__(self, scene: PushScene, predictor, config: PlannerConfig, context: int):
+    def __init__(self, scene: PushScene, predictor, config: PlannerConfig, context: int, tracked: bool = False):
         goals = torch.from_numpy(scene.goal_pixel()).float()
         self.mpc = PixelMPC(predictor, goals, config)
         self.maps = point_maps(torch.from_numpy(scene.object_pixel()), scene.plan_size)
-        self.context = context
+        self.context, self.tracked = context, tracked
 
     def act(self, scene: PushScene, frames: list[torch.Tensor], actions: list[np.ndarray], t: int) -> Choice:
+        if self.tracked:
+            self.maps = point_maps(torch.from_numpy(scene.object_pixel()), scene.plan_size)
         n = self.context
         context_frames = torch.stack(frames[-n:])
         context_actions = torch.from_numpy(np.stack(actions[-(n - 1):])[:, :4]).float() if n > 1 \
@@ -80,7 +89,7 @@ class AgentSpec:
     def __post_init__(self) -> None:
         if self.policy not in POLICIES:
             raise ValueError(f"policy must be one of {POLICIES}, got {self.policy!r}")
-        if self.policy == "learned" and not self.ckpt:
+        if self.policy in LEARNED and not self.ckpt:
             raise ValueError("the learned policy needs a video-model checkpoint (ckpt)")
 
     def build(self, scene: PushScene) -> RandomAgent | PlanningAgent:
@@ -93,4 +102,5 @@ class AgentSpec:
         if predictor.image_size != scene.plan_size:
             raise ValueError(f"{self.ckpt}: the model predicts {predictor.image_size} frames, "
                              f"the task plans at {scene.plan_size}")
-        return PlanningAgent(scene, predictor, self.planner, context=predictor.model.config.context_frames)
+        return PlanningAgent(scene, predictor, self.planner, context=predictor.model.config.context_frames,
+                             tracked=self.policy == "learned-tracked")

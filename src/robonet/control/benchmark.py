@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from robonet.atomic import atomic_path
-from robonet.control.agents import AgentSpec
+from robonet.control.agents import LEARNED, AgentSpec
 from robonet.control.episode import EpisodeResult, run_push_episode
 from robonet.control.pushing import PushTask, push_tasks
 from robonet.parallel import map_progress
@@ -54,8 +54,9 @@ class ControlBenchConfig:
     out: str = "bench_control"
 
     def specs(self) -> list[AgentSpec]:
-        planners = {"random": PlannerConfig(), "oracle": self.oracle, "learned": self.learned}
-        return [AgentSpec(p, planners[p], self.ckpt if p == "learned" else None, self.precision)
+        planners = {"random": PlannerConfig(), "oracle": self.oracle,
+                    **{learned: self.learned for learned in LEARNED}}
+        return [AgentSpec(p, planners[p], self.ckpt if p in LEARNED else None, self.precision)
                 for p in self.policies]
 
     def tasks(self) -> list[PushTask]:

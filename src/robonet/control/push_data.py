@@ -4,11 +4,11 @@ looks like what the planner will face.
 RoboNet's data is random exploration over the whole table, where the arm touches an object
 now and then; the pushing tasks start with the tool low beside one object, seen from the
 task cameras (elevation >= 40 degrees). Each trajectory here is recorded from such a start
-(a :class:`~robonet.control.pushing.PushScene` of a data seed, never a benchmark seed): with
-probability ``push_p`` the tool heads at the object and on through it at a random speed,
-otherwise it wanders by correlated noise; either way at a pushing height, the gripper left
-to autograsp. The exploration knows where the object is (as a lab's scripted collection
-would); what is stored is the ordinary RoboNet trajectory.
+(a :class:`~robonet.control.pushing.PushScene` of a data seed, never a benchmark seed), in
+segments: the tool heads at the object and on through it, or goes a random way, and now
+and then turns to a new heading, always at a pushing height, the gripper left to autograsp.
+The exploration knows where the object is (as a lab's scripted collection would); what is
+stored is the ordinary RoboNet trajectory.
 """
 
 from __future__ import annotations
@@ -26,17 +26,28 @@ from robonet.format import write
 from robonet.parallel import map_progress
 
 DATA_SEED = 1000  # task seeds of training data; the benchmarks use 0
+# Bumped whenever the exploration changes, so that a cached collection of another kind is
+# not taken for this one (benchmarks/bench_train.py names its data folder with it).
+DATA_VERSION = 2
 
 
 @dataclass
 class PushExploration(Policy):
-    """Head through the object (``push_p``) or wander, at the start height; autograsp gripper."""
+    """Segments of motion at a pushing height, the gripper left to autograsp. Each segment
+    heads at the object and on through it (``push_p``) or goes a random way at a random
+    speed; a new segment starts with probability ``switch_p`` per step.
+
+    One heading per trajectory (the first version) taught the model pushes but never the
+    tool leaving an object it touched, and the planner's pushes are exactly that: approach,
+    contact, back off, go round, push again. A model that never saw a retreat after contact
+    dragged the object's pixel back with the tool (docs/models.md, round 5)."""
 
     scene: PushScene | None = None
-    push_p: float = 0.8
+    push_p: float = 0.7
+    switch_p: float = 0.1
     speed: tuple[float, float] = (0.015, 0.045)  # metres per step of a heading push
     heading_jitter: float = 0.2  # radians
-    std: tuple[float, float, float] = (0.025, 0.025, 0.01)  # of a wander; a push has half
+    std: tuple[float, float, float] = (0.025, 0.025, 0.01)  # of the noise on a random way; a push has half
     height: tuple[float, float] = (-0.01, 0.015)  # a push's tool height over the object's centre, metres
     beta: float = 0.6
     adim = 4
@@ -44,20 +55,27 @@ class PushExploration(Policy):
 
     def reset(self, rng: np.random.Generator) -> None:
         super().reset(rng)
-        robot = self.scene.robot
-        self._height = float(robot.commanded_pose[2])
-        self._velocity = np.zeros(2)
-        self._std = np.asarray(self.std)
-        if rng.random() < self.push_p:
-            gap = self.scene.object_position()[:2] - robot.commanded_pose[:2]
-            angle = np.arctan2(gap[1], gap[0]) + rng.normal(0, self.heading_jitter)
-            self._velocity = rng.uniform(*self.speed) * np.array([np.cos(angle), np.sin(angle)])
-            self._height = self.scene.object_position()[2] + rng.uniform(*self.height)
-            self._std = self._std / 2
+        self._height = float(self.scene.robot.commanded_pose[2])
+        self._segment()
         self._noise = rng.standard_normal(3)
         self._grasp = Autograsp()
 
+    def _segment(self) -> None:
+        rng, robot = self.rng, self.scene.robot
+        if rng.random() < self.push_p:
+            gap = self.scene.object_position()[:2] - robot.commanded_pose[:2]
+            angle = np.arctan2(gap[1], gap[0]) + rng.normal(0, self.heading_jitter)
+            speed = rng.uniform(*self.speed)
+            self._height = self.scene.object_position()[2] + rng.uniform(*self.height)
+            self._std = np.asarray(self.std) / 2
+        else:
+            angle, speed = rng.uniform(0, 2 * np.pi), rng.uniform(0, self.speed[1])
+            self._std = np.asarray(self.std)
+        self._velocity = speed * np.array([np.cos(angle), np.sin(angle)])
+
     def act(self, obs: Observation) -> np.ndarray:
+        if obs.t > 0 and self.rng.random() < self.switch_p:
+            self._segment()
         self._noise = self.beta * self._noise + np.sqrt(1 - self.beta**2) * self.rng.standard_normal(3)
         delta = self._noise * self._std
         delta[:2] += self._velocity
@@ -66,7 +84,7 @@ class PushExploration(Policy):
 
     @property
     def policy_desc(self) -> str:
-        return (f"push_exploration(push_p={self.push_p:g},speed={list(self.speed)},"
+        return (f"push_exploration(push_p={self.push_p:g},switch_p={self.switch_p:g},speed={list(self.speed)},"
                 f"heading_jitter={self.heading_jitter:g},std={list(self.std)},height={list(self.height)},"
                 f"beta={self.beta:g})+autograsp")
 
@@ -102,7 +120,7 @@ def _record(job: _Job) -> float:
 
 
 def collect_push_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_robot: int, seed: int = DATA_SEED,
-                      steps: int = 30, push_p: float = 0.8, workers: int | None = None,
+                      steps: int = 30, push_p: float = 0.7, workers: int | None = None,
                       progress: bool = True, cameras: Sequence[str] = ()) -> list[str]:
     """Write ``n_per_robot`` pushing trajectories per robot as ``<out_dir>/push_<robot>_traj<i>.hdf5``
     and say how often the object was moved. ``cameras``: named cameras taken in turn instead of

@@ -171,7 +171,10 @@ def kind_of_config(config: ModelConfig) -> str:
 # For tests and demos: seconds to overfit a few clips on two cores.
 TINY = register_config(PredictorConfig(name="tiny", channels=(8, 16, 16), head_channels=4))
 # For CPU training and planning: about 0.1 GMAC per predicted 48x64 frame (docs/original.md).
-BASE = register_config(PredictorConfig(name="base", channels=(16, 32, 64)))
+# No 1/8 flow: at 48x64 its 8 px cells span the tool and an object beside it, so the arm's
+# flow carried the object's pixel; without it every transport figure improved and the
+# learned planner first succeeded (docs/models.md, round 4).
+BASE = register_config(PredictorConfig(name="base", channels=(16, 32, 64), flow_scales=(2, 4)))
 # For a GPU: ten times the arithmetic, CDNA kernels on top of the flow.
 LARGE = register_config(
     PredictorConfig(name="large", channels=(64, 128, 256), num_cdna=4, head_channels=32)
