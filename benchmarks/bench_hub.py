@@ -2,7 +2,7 @@
 
 Run: python benchmarks/bench_hub.py [--uploads 40] [--indexed 10000] [--browse-requests 100]
 
-(1) uploads/s: ``robonet serve --workers 2`` (SQLite, local files) in a subprocess, fed
+(1) uploads/s: ``robonet hub serve --workers 2`` (SQLite, local files) in a subprocess, fed
     distinct synthetic files (96x128, 31 steps, one camera) by ``upload_dir`` with 4 files in
     flight; every upload is fully checked, stored and catalogued before its answer.
 (2) browse latency: a second hub whose collection holds ``--indexed`` accepted files (small
@@ -48,7 +48,7 @@ def bench_uploads(tmp: Path, n: int) -> dict:
     write_dataset(files, n, seed=1000, progress=False)
     data, port = tmp / "hub_uploads", free_port()
     token = db.add_user(db.connect(HubConfig(data).db_url), "bench")
-    server = subprocess.Popen([sys.executable, "-m", "robonet.cli", "serve", "--hub-dir", str(data),
+    server = subprocess.Popen([sys.executable, "-m", "robonet.cli", "hub", "serve", "--hub-dir", str(data),
                                "--port", str(port), "--workers", "2", "--log-level", "warning"])
     try:
         url = f"http://127.0.0.1:{port}"

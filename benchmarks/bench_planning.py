@@ -8,7 +8,7 @@ the model's batched inference alone for the same predicted frames (3 x 600 x 15)
 planner's overhead is the ratio minus one. Weights do not change the compute, so these
 models are freshly initialised.
 
-Part 2 is ``robonet bench control``: pushing on seeded tasks (3 robots x 10 by default)
+Part 2 is ``robonet bench push``: pushing on seeded tasks (3 robots x 10 by default)
 with random actions, the simulator-oracle planner and the learned planner. The learned
 model is by default the one that ships, ``robonet.models.pretrained("push-base")`` (made by
 ``benchmarks/bench_train.py --ship``), on the camera its card names.
@@ -33,7 +33,8 @@ import torch
 from common import DOCS, RESULTS, bar_chart, interleaved_medians, markdown_table, write_results
 
 from robonet.control.agents import LEARNED, POLICIES
-from robonet.control.benchmark import (
+from robonet.control.learned import LearnedPredictor
+from robonet.control.push_benchmark import (
     ControlBenchConfig,
     build_report,
     episodes_of,
@@ -41,7 +42,6 @@ from robonet.control.benchmark import (
     push_planner,
     run_control_benchmark,
 )
-from robonet.control.learned import LearnedPredictor
 from robonet.models import build
 from robonet.models.precision import autocast, to_channels_last
 from robonet.models.shipped import card_camera, checkpoint_card, pretrained_path

@@ -129,7 +129,12 @@ def main() -> None:
              f"96x128 cached at 48x64); evaluated closed loop on the {result['clips']} clips "
              "of the held-out test split" + (f" and on {args.mixed_lab} mixed-lab trajectories" if args.mixed_lab
                                              else "") + ".")
-    detail["command"] = "python " + " ".join(["benchmarks/bench_train.py", *sys.argv[1:]])
+    # The run's own command: scoring (--eval-only) and shipping do not change what was trained.
+    argv = sys.argv[1:]
+    kept = [a for i, a in enumerate(argv) if a != "--eval-only" and a != "--ship" and
+            (i == 0 or argv[i - 1] != "--ship")]
+    detail["command"] = "python " + " ".join(["benchmarks/bench_train.py", *kept])
+    detail["scored_by"] = "python " + " ".join(["benchmarks/bench_train.py", *argv])
     write_results("train", summary, detail, table, notes)
     print(json.dumps(summary, indent=2))
     if args.ship:

@@ -21,11 +21,11 @@ from bench_planning import DEFAULT_CKPT, camera_of
 from common import markdown_table, write_results
 
 from robonet.control.agents import AgentSpec
-from robonet.control.benchmark import push_planner
 from robonet.control.episode import start_still
 from robonet.control.execute import step_autograsp
 from robonet.control.learned import load_predictor
 from robonet.control.oracle import pixel_rc
+from robonet.control.push_benchmark import push_planner
 from robonet.control.pushing import PushScene, push_tasks
 from robonet.planning import expected_pixels, point_maps
 

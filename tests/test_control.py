@@ -1,4 +1,4 @@
-"""Visual MPC in the simulated lab: the simulator oracle, pushing episodes and ``robonet bench control``."""
+"""Visual MPC in the simulated lab: the simulator oracle, pushing episodes and ``robonet bench push``."""
 
 from __future__ import annotations
 
@@ -16,11 +16,11 @@ if importlib.util.find_spec("robosuite") is None:  # its model files, not its co
 
 from robonet.cli import main  # noqa: E402
 from robonet.control.agents import AgentSpec, PlanningAgent  # noqa: E402
-from robonet.control.benchmark import push_planner  # noqa: E402
 from robonet.control.episode import run_push_episode  # noqa: E402
 from robonet.control.execute import step_autograsp  # noqa: E402
 from robonet.control.learned import LearnedPredictor  # noqa: E402
 from robonet.control.oracle import SimOracle  # noqa: E402
+from robonet.control.push_benchmark import push_planner  # noqa: E402
 from robonet.control.pushing import PushScene, PushTask  # noqa: E402
 from robonet.models import build  # noqa: E402
 from robonet.planning import expected_pixels, point_maps  # noqa: E402
@@ -100,7 +100,7 @@ def test_tracked_planner_rereads_the_pixel_the_propagating_one_keeps_its_belief(
 
 def test_bench_control_cli_writes_table_json_and_gifs(tmp_path, capsys):
     out = tmp_path / "bench"
-    assert main(["bench", "control", "--policies", "random,oracle", "--robots", "widowx", "--tasks", "2",
+    assert main(["bench", "push", "--policies", "random,oracle", "--robots", "widowx", "--tasks", "2",
                  "--steps", "2", "--oracle-samples", "4", "--horizon", "2", "--iterations", "1",
                  "--workers", "1", "--out", str(out)]) == 0
     report = json.loads((out / "control.json").read_text())
@@ -108,9 +108,9 @@ def test_bench_control_cli_writes_table_json_and_gifs(tmp_path, capsys):
     assert report["policies"]["oracle"]["tasks"] == 2
     assert len(list((out / "gifs").glob("*.gif"))) == 4
     assert "oracle" in capsys.readouterr().out
-    assert main(["bench", "control", "--policies", "learned", "--out", str(out)]) == 2
-    assert main(["bench", "control", "--policies", "learned-tracked", "--out", str(out)]) == 2
-    assert main(["bench", "control", "--policies", "oracel", "--out", str(out)]) == 2
+    assert main(["bench", "push", "--policies", "learned", "--out", str(out)]) == 2
+    assert main(["bench", "push", "--policies", "learned-tracked", "--out", str(out)]) == 2
+    assert main(["bench", "push", "--policies", "oracel", "--out", str(out)]) == 2
     assert "unknown oracel" in capsys.readouterr().err
 
 

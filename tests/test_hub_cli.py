@@ -1,4 +1,4 @@
-"""The hub's commands (`robonet hub add-user`, `robonet upload`) and its crash safety: a
+"""The hub's commands (`robonet hub add-user`, `robonet hub upload`) and its crash safety: a
 server killed mid-upload leaves no half-written file visible and no row without a file."""
 
 from __future__ import annotations
@@ -57,10 +57,10 @@ def test_upload_command_sends_a_folder(tmp_path: Path, capsys: pytest.CaptureFix
     config = HubConfig(tmp_path / "hub")
     with running(config) as url:
         token = db.add_user(db.connect(config.db_url), "dave")
-        assert main(["upload", str(data), "--hub", url, "--token", token, "--quiet"]) == 0
+        assert main(["hub", "upload", str(data), "--hub", url, "--token", token, "--quiet"]) == 0
         out = capsys.readouterr().out
         assert "4 accepted, 1 quarantined" in out and "failed frame_size" in out
-        assert main(["upload", str(data), "--hub", url, "--token", token, "--quiet"]) == 0
+        assert main(["hub", "upload", str(data), "--hub", url, "--token", token, "--quiet"]) == 0
         assert "5 duplicate" in capsys.readouterr().out
 
 
@@ -127,8 +127,9 @@ def test_upload_retries_until_the_hub_is_up(tmp_path: Path) -> None:
 
 
 def _serve(data: Path, port: int, *options: str) -> subprocess.Popen[bytes]:
-    return subprocess.Popen([sys.executable, "-m", "robonet.cli", "serve", "--hub-dir", str(data), "--port", str(port),
-                             "--log-level", "warning", *options], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    return subprocess.Popen([sys.executable, "-m", "robonet.cli", "hub", "serve", "--hub-dir", str(data),
+                             "--port", str(port), "--log-level", "warning", *options],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
 @pytest.mark.slow
@@ -226,15 +227,15 @@ def test_upload_and_serve_user_errors_are_one_line(tmp_path: Path, capsys: pytes
             f"http://127.0.0.1:{free_port()}": "cannot reach the hub at",
         }
         for hub, message in cases.items():
-            assert main(["upload", str(data), "--hub", hub, "--token", token, "--quiet"]) == 2
+            assert main(["hub", "upload", str(data), "--hub", hub, "--token", token, "--quiet"]) == 2
             err = capsys.readouterr().err.strip()
             assert message in err and len(err.splitlines()) == 1, err
-        assert main(["upload", str(data), "--hub", url, "--token", "rn_wrong", "--quiet"]) == 2
+        assert main(["hub", "upload", str(data), "--hub", url, "--token", "rn_wrong", "--quiet"]) == 2
         assert "refused the token" in capsys.readouterr().err
-        assert main(["upload", str(data), "--hub", url, "--token", f" {token}\n", "--quiet"]) == 0
+        assert main(["hub", "upload", str(data), "--hub", url, "--token", f" {token}\n", "--quiet"]) == 0
         assert "1 accepted" in capsys.readouterr().out
     afile = tmp_path / "afile"
     afile.write_text("x")
-    for args in (["serve", "--hub-dir", str(afile)], ["hub", "add-user", "x", "--hub-dir", str(afile)]):
+    for args in (["hub", "serve", "--hub-dir", str(afile)], ["hub", "add-user", "x", "--hub-dir", str(afile)]):
         assert main(args) == 2
         assert capsys.readouterr().err.strip().endswith("a file, not the hub's data folder")

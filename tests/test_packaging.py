@@ -55,7 +55,7 @@ def test_the_wheel_installs_and_runs_without_the_checkout(tmp_path: Path, sample
 
     where = run(str(python), "-c", "import robonet; print(robonet.__file__)")
     assert where.strip().startswith(purelib), where
-    assert "serve" in run(*robonet, "--help")
+    assert "serve" in run(*robonet, "hub", "--help")
     script = ("import sys, robonet\n"
               "from robonet.models import pretrained\n"
               "t = robonet.read(sys.argv[1])\n"
@@ -64,7 +64,7 @@ def test_the_wheel_installs_and_runs_without_the_checkout(tmp_path: Path, sample
     assert "VideoPredictor" in run(str(python), "-c", script, str(samples[0]))
 
     port = free_port()
-    server = subprocess.Popen([*robonet, "serve", "--hub-dir", str(tmp_path / "hub"), "--port", str(port),
+    server = subprocess.Popen([*robonet, "hub", "serve", "--hub-dir", str(tmp_path / "hub"), "--port", str(port),
                                "--log-level", "warning"], env=env, cwd=tmp_path)
     try:
         wait_ready(f"http://127.0.0.1:{port}", timeout_s=60)

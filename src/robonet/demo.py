@@ -24,8 +24,8 @@ PUSH_MODEL = "push-base"
 
 def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> None:
     from robonet.control.agents import AgentSpec
-    from robonet.control.benchmark import push_planner
     from robonet.control.episode import run_push_episode
+    from robonet.control.push_benchmark import push_planner
     from robonet.control.pushing import PushTask
     from robonet.data.splits import split
     from robonet.models.shipped import card, card_camera, pretrained_path

@@ -1,4 +1,4 @@
-"""``robonet bench control``: designated-pixel pushing with random, oracle and learned planners."""
+"""``robonet bench push``: designated-pixel pushing with random, oracle and learned planners."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from robonet.errors import RoboNetError
 
 def _run(args: argparse.Namespace) -> int:
     from robonet.control.agents import LEARNED, POLICIES
-    from robonet.control.benchmark import ControlBenchConfig, format_report, push_planner, run_control_benchmark
+    from robonet.control.push_benchmark import ControlBenchConfig, format_report, push_planner, run_control_benchmark
 
     policies = tuple(p.strip() for p in args.policies.split(",") if p.strip())
     unknown = [p for p in policies if p not in POLICIES]
@@ -31,7 +31,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def register(benches: argparse._SubParsersAction) -> None:
-    p = benches.add_parser("control", help="object pushing by visual MPC: random / oracle / learned")
+    p = benches.add_parser("push", help="object pushing by visual MPC: random / oracle / learned")
     p.add_argument("--robots", default="sawyer,panda,widowx", help="comma-separated simulated robots")
     p.add_argument("--tasks", type=int, default=10, help="seeded tasks per robot")
     p.add_argument("--policies", default="random,oracle,learned",

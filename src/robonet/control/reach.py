@@ -27,7 +27,7 @@ from robonet.collect.robot import GRIPPER_OPEN
 from robonet.models.inverse import InverseModel
 from robonet.progress import progress_bar
 from robonet.sim import SceneRandomization, SimConfig, SimRobot, collect_dataset
-from robonet.sim.randomize import SceneSample, _objects
+from robonet.sim.randomize import SceneSample, place_objects
 
 SCENES = ("plain", "random")
 
@@ -45,7 +45,7 @@ class PlainScene(SceneRandomization):
         look = SceneRandomization(n_objects=(0, 0)).sample(np.random.default_rng(self.look_seed),
                                                            workspace_low, workspace_high)
         n = int(rng.integers(self.n_objects[0], self.n_objects[1] + 1))
-        return replace(look, objects=_objects(rng, n, workspace_low, workspace_high),
+        return replace(look, objects=place_objects(rng, n, workspace_low, workspace_high),
                        cameras=self._cameras(rng))
 
 

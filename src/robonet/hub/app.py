@@ -21,7 +21,7 @@ from robonet.hub.exceptions import HubError
 from robonet.hub.receive import authenticate, check_declared_length, receive_body, receive_form, viewer
 from robonet.hub.service import Hub, HubConfig
 
-# How ``robonet serve --workers N`` hands its config to the worker processes it starts.
+# How ``robonet hub serve --workers N`` hands its config to the worker processes it starts.
 ENV_CONFIG = "ROBONET_HUB_CONFIG"
 
 
@@ -115,7 +115,7 @@ def _chunks(f: IO[bytes], size: int = 1 << 20) -> Iterator[bytes]:
 
 
 def app_from_env() -> FastAPI:
-    """The app of a worker process started by ``robonet serve --workers N`` (uvicorn factory)."""
+    """The app of a worker process started by ``robonet hub serve --workers N`` (uvicorn factory)."""
     config = HubConfig.from_json(os.environ[ENV_CONFIG])
     # The parent ran recovery once before starting its workers.
     return create_app(config, recover=False)

@@ -1,4 +1,5 @@
-"""``robonet serve``, ``robonet hub add-user``, ``robonet upload`` and ``robonet check``."""
+"""``robonet hub serve|upload|add-user|...`` (everything that runs, talks to or administers a
+hub) and ``robonet check`` (the hub's checks, offline: no hub needed)."""
 
 from __future__ import annotations
 
@@ -162,7 +163,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     _add_check_options(p)
     p.set_defaults(func=_check)
 
-    p = subparsers.add_parser("serve", help="run the RoboNet Hub (upload API and web pages)")
+    hub = subparsers.add_parser("hub", help="run a hub, upload to one, administer one").add_subparsers(
+        dest="hub_command", required=True, metavar="COMMAND")
+    p = hub.add_parser("serve", help="run the RoboNet Hub (upload API and web pages)")
     _add_hub_storage_options(p, storage=True)
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8000)
@@ -172,7 +175,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     _add_check_options(p)
     p.set_defaults(func=_serve)
 
-    hub = subparsers.add_parser("hub", help="administer a hub").add_subparsers(dest="hub_command", required=True)
+    p = hub.add_parser("upload", help="upload a folder of trajectory files to a hub")
+    p.add_argument("dir")
+    p.add_argument("--hub", required=True, help="the hub's URL, e.g. http://127.0.0.1:8000")
+    p.add_argument("--token", required=True, help="contributor token from `robonet hub add-user`")
+    p.add_argument("--retries", type=int, default=3)
+    p.add_argument("--workers", type=int, default=2, help="files sent at once")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_upload)
     p = hub.add_parser("add-user", help="register a contributor and print their upload token")
     p.add_argument("name")
     p.add_argument("--admin", action="store_true", help="may see every quarantined file")
@@ -195,12 +205,3 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("sha256")
     _add_hub_storage_options(p, storage=True)
     p.set_defaults(func=_delete)
-
-    p = subparsers.add_parser("upload", help="upload a folder of trajectory files to a hub")
-    p.add_argument("dir")
-    p.add_argument("--hub", required=True, help="the hub's URL, e.g. http://127.0.0.1:8000")
-    p.add_argument("--token", required=True, help="contributor token from `robonet hub add-user`")
-    p.add_argument("--retries", type=int, default=3)
-    p.add_argument("--workers", type=int, default=2, help="files sent at once")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=_upload)

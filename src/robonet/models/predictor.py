@@ -3,7 +3,7 @@
 Per step the network reads one frame with the action (and optionally the state) tiled into
 every encoder level, runs an encoder-decoder of strided convolutions and ConvLSTMs with skip
 connections, and emits one flow field per warped source, summed coarse to fine over the
-levels of ``flow_scales`` (1/8, 1/4 and 1/2 by default); at full resolution it emits
+levels of ``flow_scales`` (1/8, 1/4 and 1/2 by default, 1/4 and 1/2 for ``base``); at full resolution it emits
 generated pixels and compositing masks. The next frame is the masked sum of the previous
 frame warped, each context frame warped, the previous frame as it was, optional CDNA
 transforms of the previous frame, and the generated pixels. Designated-pixel maps go through

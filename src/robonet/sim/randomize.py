@@ -108,7 +108,7 @@ class SceneRandomization:
             wall_material=int(rng.integers(N_SURFACES)), wall_rgba=tint(),
             lights=tuple(lights), ambient=float(rng.uniform(0.1, 0.35)),
             headlight=float(rng.uniform(0.2, 0.45)),
-            objects=_objects(rng, min(n_obj, MAX_OBJECTS), workspace_low, workspace_high),
+            objects=place_objects(rng, min(n_obj, MAX_OBJECTS), workspace_low, workspace_high),
             cameras=self._cameras(rng),
         )
 
@@ -122,8 +122,10 @@ class SceneRandomization:
         return tuple(DRAWN_CAMERAS[str(name)] for name in names)
 
 
-def _objects(rng: np.random.Generator, n: int, low: np.ndarray,
-             high: np.ndarray) -> tuple[ObjectSample, ...]:
+def place_objects(rng: np.random.Generator, n: int, low: np.ndarray,
+                  high: np.ndarray) -> tuple[ObjectSample, ...]:
+    """Up to ``n`` objects of random shape and size on the table between ``low`` and ``high``
+    (x, y), their footprints apart (fewer where 200 draws do not fit them all)."""
     placed: list[ObjectSample] = []
     margin = 0.04
     for _ in range(200):  # rejection sampling of non-overlapping footprints

@@ -6,7 +6,9 @@ import dataclasses
 from dataclasses import dataclass, field
 
 from robonet.errors import ConfigError
+from robonet.flags import option
 from robonet.models.losses import LOSSES
+from robonet.models.precision import PRECISIONS
 
 
 @dataclass
@@ -24,33 +26,39 @@ class TrainConfig:
     ``object_track_weight`` weighs the objects' points against the tool's.
     """
 
-    data: str = ""
-    out: str = "runs/video"
-    model: str = "base"
-    where: str | None = None
-    load_T: int = 15
-    img_size: tuple[int, int] = (48, 64)
-    target_adim: int = 4
-    target_sdim: int = 5
-    use_state: bool = False
+    data: str = field(default="", metadata=option("collection directory or fsspec URL"))
+    out: str = field(default="runs/video", metadata=option("run directory (checkpoints, logs, GIFs)"))
+    model: str = field(default="base", metadata=option("model config name (robonet model list)"))
+    where: str | None = field(default=None, metadata=option("catalog query, e.g. \"robot != 'kuka'\""))
+    load_T: int = field(default=15, metadata=option("frames per training clip", flag="load-t"))
+    img_size: tuple[int, int] = field(default=(48, 64), metadata=option("frame size"))
+    target_adim: int = field(default=4, metadata=option("action dimensions the model sees", flag="adim"))
+    target_sdim: int = field(default=5, metadata=option("state dimensions the model sees", flag="sdim"))
+    use_state: bool = field(default=False, metadata=option("condition on the robot's state too"))
     batch_size: int = 16
-    steps: int = 2000
-    lr: float = 1e-3
-    grad_clip: float = 1.0
-    loss: str = "l1"
-    track_weight: float = 0.0
-    object_track_weight: float = 1.0
-    schedule_k: float = 900.0
-    precision: str = "auto"
-    channels_last: bool = True
-    balance_by: list[str] = field(default_factory=lambda: ["robot"])
+    steps: int = field(default=2000, metadata=option("optimiser updates (an upper bound with --minutes)"))
+    lr: float = field(default=1e-3, metadata=option("peak learning rate, annealed linearly to 0"))
+    grad_clip: float = field(default=1.0, metadata=option("gradient norm clip"))
+    loss: str = field(default="l1", metadata=option("frame loss", choices=sorted(LOSSES)))
+    track_weight: float = field(default=0.0, metadata=option(
+        "weight per pixel of designated-pixel error, on files with simulator tracks"))
+    object_track_weight: float = field(default=1.0, metadata=option("the objects' points against the tool's in "
+                                                                    "that error"))
+    schedule_k: float = field(default=900.0, metadata=option("scheduled sampling's k"))
+    precision: str = field(default="auto", metadata=option(
+        "auto: bf16 where the CPU has native bf16 (AMX, AVX-512 BF16), else fp32", choices=PRECISIONS))
+    channels_last: bool = field(default=True, metadata=option("channels-last memory format"))
+    balance_by: list[str] = field(default_factory=lambda: ["robot"], metadata=option(
+        "comma-separated catalog columns to sample evenly over"))
     val_every: int = 200
     val_batches: int = 4
     checkpoint_every: int = 200
     gif_every: int = 500
-    num_workers: int = 0
-    cache: bool = False
-    budget_minutes: float | None = None
+    num_workers: int = field(default=0, metadata=option("data loader worker processes", flag="workers"))
+    cache: bool = field(default=False, metadata=option("build/use the decoded-frame cache"))
+    budget_minutes: float | None = field(default=None, metadata=option(
+        "stop after this much training time (the schedules are stretched over it); --steps is then an upper bound",
+        flag="minutes"))
     seed: int = 0
 
     def __post_init__(self) -> None:

@@ -19,9 +19,9 @@ from robonet.data.dataset import RoboNetDataset
 from robonet.errors import ConfigError, RoboNetError
 from robonet.models.configs import get_config
 from robonet.models.inverse import InverseModel
-from robonet.train import checkpoint, distributed
+from robonet.train import distributed
 from robonet.train.config import TrainConfig
-from robonet.train.tasks import Task
+from robonet.train.tasks import Start, Task
 
 _STAT_SAMPLES = 4096  # (t, k) draws for the target spread: enough for two significant digits
 _VAL_SEED = 1234  # one fixed set of (t, k) for every validation
@@ -88,12 +88,12 @@ class InverseTask(Task):
         if changed:
             raise ConfigError(f"the inverse model does not use {', '.join(changed)}: leave them at their defaults")
 
-    def build(self, init_from: str | None, train_set: RoboNetDataset) -> InverseModel:
+    def build(self, start: Start | None, train_set: RoboNetDataset) -> InverseModel:
         cfg = self.cfg
-        if init_from:
-            model, _ = checkpoint.load_model(init_from)
+        if start:
+            model = start.model
             if model.config.action_dim != cfg.target_adim:
-                raise RoboNetError(f"{init_from}: model takes {model.config.action_dim}-D actions; "
+                raise RoboNetError(f"{start.path}: model takes {model.config.action_dim}-D actions; "
                                    f"the run asks for {cfg.target_adim}")
             return model.train()
         model = InverseModel(get_config(cfg.model).replace(action_dim=cfg.target_adim, image_size=cfg.img_size))

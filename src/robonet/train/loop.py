@@ -30,7 +30,7 @@ from robonet.train import checkpoint, distributed
 from robonet.train.config import TrainConfig
 from robonet.train.datasets import datasets
 from robonet.train.inverse_task import InverseTask
-from robonet.train.tasks import Task
+from robonet.train.tasks import Start, Task
 from robonet.train.video_task import VideoTask
 
 LAST = "last.pt"
@@ -57,9 +57,9 @@ RESUME_FIXED = ("model", "img_size", "load_T", "target_adim", "target_sdim", "us
 TASKS: dict[str, type[Task]] = {"video": VideoTask, "inverse": InverseTask}
 
 
-def task_for(cfg: TrainConfig, init_from: str | None = None) -> Task:
-    """The task of ``cfg.model``'s kind, or of the checkpoint being fine-tuned."""
-    kind = checkpoint.kind(checkpoint.load(init_from)) if init_from else kind_of_config(get_config(cfg.model))
+def task_for(cfg: TrainConfig, start: Start | None = None) -> Task:
+    """The task of ``cfg.model``'s kind, or of the model being fine-tuned."""
+    kind = checkpoint.kind_of(start.model) if start else kind_of_config(get_config(cfg.model))
     return TASKS[kind](cfg)
 
 
@@ -92,8 +92,9 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
     out = Path(cfg.out)
     sets = datasets(cfg, progress=world.main)
     train_set, val_set = sets["train"], sets["val"]
-    task = task_for(cfg, init_from)
-    model = task.build(init_from, train_set).to(world.device)
+    start = Start(str(init_from), checkpoint.load_model(init_from)[0]) if init_from else None
+    task = task_for(cfg, start)
+    model = task.build(start, train_set).to(world.device)
     if cfg.channels_last:
         to_channels_last(model)
     if world.main:

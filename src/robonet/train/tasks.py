@@ -11,6 +11,7 @@ checkpoint's kind.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -20,6 +21,14 @@ from robonet.data.dataset import RoboNetDataset
 from robonet.train.config import TrainConfig
 
 
+@dataclass(frozen=True)
+class Start:
+    """A fine-tune's starting point: its checkpoint's path (for messages) and model, read once."""
+
+    path: str
+    model: nn.Module
+
+
 class Task(ABC):
     """One kind of model trained by :func:`robonet.train.loop.train`."""
 
@@ -27,8 +36,8 @@ class Task(ABC):
         self.cfg = cfg
 
     @abstractmethod
-    def build(self, init_from: str | None, train_set: RoboNetDataset) -> nn.Module:
-        """A fresh model for the run (or the one in ``init_from``), in train mode."""
+    def build(self, start: Start | None, train_set: RoboNetDataset) -> nn.Module:
+        """A fresh model for the run (or the fine-tune's ``start``), in train mode."""
 
     @abstractmethod
     def loss(self, net: nn.Module, batch: dict, device: torch.device, draw: int,

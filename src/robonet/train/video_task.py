@@ -21,10 +21,10 @@ from robonet.models.pixel_maps import expected_pixels, point_maps
 from robonet.models.precision import autocast
 from robonet.models.predictor import VideoPredictor
 from robonet.models.schedule import inverse_sigmoid
-from robonet.train import checkpoint, distributed
+from robonet.train import distributed
 from robonet.train.config import TrainConfig
 from robonet.train.metrics import psnr
-from robonet.train.tasks import Task
+from robonet.train.tasks import Start, Task
 
 
 def clip_tensors(batch: dict, device: torch.device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -99,13 +99,13 @@ def _trainable(model: VideoPredictor, cfg: TrainConfig) -> VideoPredictor:
 class VideoTask(Task):
     """The action-conditioned video predictor (docs/original.md)."""
 
-    def build(self, init_from: str | None, train_set: RoboNetDataset) -> VideoPredictor:
+    def build(self, start: Start | None, train_set: RoboNetDataset) -> VideoPredictor:
         cfg = self.cfg
-        if init_from:
-            model, _ = checkpoint.load_model(init_from)
+        if start:
+            model = start.model
             mc = model.config
             if (mc.action_dim, mc.use_state) != (cfg.target_adim, cfg.use_state):
-                raise RoboNetError(f"{init_from}: model takes {mc.action_dim}-D actions (use_state={mc.use_state}); "
+                raise RoboNetError(f"{start.path}: model takes {mc.action_dim}-D actions (use_state={mc.use_state}); "
                                    f"the run asks for {cfg.target_adim} (use_state={cfg.use_state})")
             # Trained on tracks, the maps get masks of their own; they start as the frame's.
             return _trainable((with_map_masks(model) if cfg.track_weight > 0 else model).train(), cfg)

@@ -1,4 +1,5 @@
-"""The control benchmark: random, oracle-planner and learned-planner pushing on seeded tasks.
+"""The pushing benchmark (``robonet bench push``): random, oracle-planner and learned-planner
+pushing on seeded tasks.
 
 Scored from simulator ground truth: the object's final distance to its goal (cm, mean and
 standard error) and success (within the task's radius at the end).

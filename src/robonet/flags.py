@@ -1,0 +1,106 @@
+"""Command-line options built from a config dataclass: each setting is defined once, on its field.
+
+A field's ``metadata`` may carry ``help``, ``flag`` (the option's name when it is not the
+field's, e.g. ``--minutes`` for ``budget_minutes``) and ``choices``. The option's type and
+default come from the field: ``bool`` becomes a switch (``--x``, or ``--no-x`` where the
+default is on), ``tuple[int, int]`` a frame size ``HxW``, ``list[str]`` a comma-separated
+list, ``X | None`` an optional ``X``. Defaults are given to argparse as the text a user would
+type, so ``--help`` shows them as such and they pass through the same parser.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import types
+import typing
+from collections.abc import Callable, Iterable
+from typing import Any
+
+from robonet.sizes import size_arg
+
+
+def option(help: str = "", *, flag: str | None = None, choices: Iterable[str] | None = None) -> dict:
+    """Field metadata for :func:`add_config_flags`: ``field(default=..., metadata=option("..."))``."""
+    meta: dict[str, object] = {"help": help}
+    if flag is not None:
+        meta["flag"] = flag
+    if choices is not None:
+        meta["choices"] = tuple(choices)
+    return meta
+
+
+def _comma_list(text: str) -> list[str]:
+    return [item.strip() for item in text.split(",") if item.strip()]
+
+
+def _default(f: dataclasses.Field) -> Any:
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return None
+
+
+def _kind(hint: Any) -> tuple[Any, bool]:
+    """The annotation without ``| None``, and whether ``None`` was allowed."""
+    args = typing.get_args(hint)
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        rest = [a for a in args if a is not type(None)]
+        if len(rest) == 1:
+            return rest[0], True
+    return hint, False
+
+
+def _parser_for(hint: Any, name: str) -> tuple[Callable[[str], Any], Callable[[Any], str]]:
+    """How to read the option's text, and how to write a default as such text."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if hint in (int, float, str):
+        return hint, str
+    if origin is tuple and args == (int, int):
+        return size_arg, lambda v: f"{v[0]}x{v[1]}"
+    if origin is list and args == (str,):
+        return _comma_list, ",".join
+    raise TypeError(f"no command-line form for field {name!r} of type {hint!r}")
+
+
+def add_config_flags(parser: argparse.ArgumentParser, cls: type, *, skip: Iterable[str] = (),
+                     required: Iterable[str] = ()) -> None:
+    """Add one option per field of dataclass ``cls`` (except ``skip``); ``required`` ones have
+    no default. Each option's ``dest`` is its field's name (see :func:`config_from_args`)."""
+    skip, required = set(skip), set(required)
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        if f.name in skip:
+            continue
+        meta = f.metadata
+        flag = "--" + meta.get("flag", f.name.replace("_", "-").lower())
+        hint, optional = _kind(hints[f.name])
+        default = _default(f)
+        kwargs: dict[str, Any] = {"dest": f.name, "help": meta.get("help") or None}
+        if hint is bool:
+            if default:
+                flag = "--no-" + flag[2:]
+                kwargs.update(action="store_false", help=f"{kwargs['help'] or f.name}: off (on by default)")
+            else:
+                kwargs.update(action="store_true")
+            parser.add_argument(flag, **kwargs)
+            continue
+        read, write = _parser_for(hint, f.name)
+        kwargs["type"] = read
+        if "choices" in meta:
+            kwargs["choices"] = meta["choices"]
+        if f.name in required:
+            kwargs["required"] = True
+        else:
+            kwargs["default"] = None if default is None and optional else write(default)
+        if "choices" not in meta:  # argparse lists the choices itself
+            kwargs["metavar"] = "HxW" if read is size_arg else flag[2:].replace("-", "_").upper()
+        parser.add_argument(flag, **kwargs)
+
+
+def config_from_args(cls: type, args: argparse.Namespace, **extra: object) -> Any:
+    """``cls`` from the options :func:`add_config_flags` added (and ``extra`` fields)."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    values = {k: v for k, v in vars(args).items() if k in names}
+    return cls(**{**values, **extra})
