@@ -40,6 +40,22 @@ def test_task_geometry_is_seeded_and_in_the_workspace():
         assert 0 <= rc[0] < h and 0 <= rc[1] < w
 
 
+def test_a_task_starts_with_the_object_in_view_of_its_camera():
+    """panda-00 from workspace-close first drew a start with the hand in front of the object:
+    the designated pixel lay on the arm. The task now draws again; the data may keep it."""
+    hidden = PushScene(PushTask("panda", 0, camera="workspace-close", visible_start=False))
+    shown = PushScene(PushTask("panda", 0, camera="workspace-close"))
+    try:
+        assert not hidden.object_visible()
+        assert shown.object_visible()
+        # the same object and goal: only the tool's start was drawn again
+        np.testing.assert_allclose(shown.goal, hidden.goal)
+        assert shown.distance() == pytest.approx(hidden.distance(), abs=0.01)
+    finally:
+        hidden.close()
+        shown.close()
+
+
 def test_oracle_predicts_what_then_happens_and_restores_the_state():
     scene = PushScene(EASY)
     oracle = SimOracle(scene.robot, [scene.body], scene.matrix, scene.plan_size)

@@ -75,6 +75,8 @@ def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> No
           f"{result.final_distance * 100:.1f} cm at the end (success within {task.radius * 100:.0f} cm: "
           f"{'yes' if result.success else 'no'}); {result.replan_seconds:.2f} s per replanning step")
     print(f"wrote {result.gif} (goal green, object blue, the model's belief red, its plan yellow)")
+    print("how often the shipped model's planner succeeds over 30 seeded tasks, against the simulator "
+          "oracle and random actions: docs/benchmarks/planning.md")
 
 
 def _demo(args: argparse.Namespace) -> int:

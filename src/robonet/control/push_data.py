@@ -131,7 +131,10 @@ def collect_push_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_r
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    jobs = [_Job(PushTask(robot, i, seed, camera=cameras[i % len(cameras)] if cameras else None),
+    # Starts with the object hidden stay in the data (version 2, what push-base was trained on):
+    # the model should see the arm cover and uncover objects, even if no task starts so.
+    jobs = [_Job(PushTask(robot, i, seed, camera=cameras[i % len(cameras)] if cameras else None,
+                          visible_start=False),
                  str(out / f"push_{robot}_traj{i:05d}.hdf5"), steps, push_p)
             for robot in robots for i in range(n_per_robot)]
     todo = [job for job in jobs if not os.path.exists(job.path)]

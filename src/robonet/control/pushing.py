@@ -12,6 +12,7 @@ import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -30,6 +31,7 @@ _MARGIN = 0.04  # metres kept between a goal and the workspace edge
 _START_OFFSET = 0.08  # metres from the object to the tool's start
 _START_HEIGHT = 0.3  # of the workspace's z range: below the object tops, above autograsp's closing
 _APPROACH_STEPS, _APPROACH_SPEED = 6, 0.05
+_START_TRIES = 50
 
 
 @dataclass(frozen=True)
@@ -42,6 +44,11 @@ class PushTask:
     goal_distance: float = 0.12
     radius: float = 0.05
     camera: str | None = None  # a named camera instead of the one drawn for the task
+    # Start where the camera sees the object's centre. A designated pixel is where a user sees
+    # the object; from a start with the arm in front of it the pixel lies on the arm, and no
+    # image model can tell the object's motion from the arm's (9 of the 30 benchmark tasks
+    # started so before this rule; docs/models.md, round 5).
+    visible_start: bool = True
 
     @property
     def name(self) -> str:
@@ -99,16 +106,32 @@ class PushScene:
 
     def _approach(self, rng: np.random.Generator) -> None:
         """Bring the tool to a seeded start beside the object, low over the table: the task
-        measures pushing, not searching the table for the object."""
+        measures pushing, not searching the table for the object. With the task's
+        ``visible_start``, starts that hide the object from the camera are drawn again."""
         robot, low, high = self.robot, self.robot.bounds.low, self.robot.bounds.high
-        angle = rng.uniform(-np.pi, np.pi)
-        xy = np.clip(self.object_position()[:2] + _START_OFFSET * np.array([np.cos(angle), np.sin(angle)]),
-                     low[:2], high[:2])
-        height = low[2] + _START_HEIGHT * (high[2] - low[2])
-        for target in ([*xy, robot.commanded_pose[2]], [*xy, height]):
-            for _ in range(_APPROACH_STEPS):
-                delta = np.clip(np.asarray(target) - robot.commanded_pose[:3], -_APPROACH_SPEED, _APPROACH_SPEED)
-                robot.step(np.array([*delta, 0.0, GRIPPER_OPEN]))
+        before = robot.get_state()
+        for _ in range(_START_TRIES):
+            angle = rng.uniform(-np.pi, np.pi)
+            xy = np.clip(self.object_position()[:2] + _START_OFFSET * np.array([np.cos(angle), np.sin(angle)]),
+                         low[:2], high[:2])
+            height = low[2] + _START_HEIGHT * (high[2] - low[2])
+            for target in ([*xy, robot.commanded_pose[2]], [*xy, height]):
+                for _ in range(_APPROACH_STEPS):
+                    delta = np.clip(np.asarray(target) - robot.commanded_pose[:3], -_APPROACH_SPEED,
+                                    _APPROACH_SPEED)
+                    robot.step(np.array([*delta, 0.0, GRIPPER_OPEN]))
+            if not self.task.visible_start or self.object_visible():
+                return
+            robot.set_state(before)
+        raise ValueError(f"{self.task.name}: no start in {_START_TRIES} tries leaves the object in view")
+
+    def object_visible(self) -> bool:
+        """Whether the first surface on the camera's ray to the object's centre is the object's."""
+        model, data = self.robot.model, self.robot.data
+        eye = data.cam_xpos[int(self.robot.scene.cameras[0])]
+        hit = np.array([-1], dtype=np.int32)
+        mujoco.mj_ray(model, data, eye, self.object_position() - eye, None, 1, -1, hit)
+        return hit[0] >= 0 and int(model.geom_bodyid[hit[0]]) == self.body
 
     def object_position(self) -> np.ndarray:
         return self.robot.data.xpos[self.body].copy()
