@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from robonet.collect.robot import GRIPPER_CLOSE, GRIPPER_OPEN
+from robonet.flags import option
 
 
 @dataclass
@@ -182,9 +183,11 @@ class PolicyConfig:
     ``flip_p`` > 0 adds random gripper flips.
     """
 
-    noise: str = "gaussian"
-    autograsp: bool = True
-    flip_p: float = 0.0
+    noise: str = field(default="gaussian", metadata=option(
+        "exploration noise: per-step Gaussian or low-pass with a z bias", choices=("gaussian", "correlated")))
+    autograsp: bool = field(default=True, metadata=option(
+        "the autograsp primitive (without it, a gripper column is stored)"))
+    flip_p: float = field(default=0.0, metadata=option("probability of flipping the gripper command at each step"))
 
     def build(self) -> Policy:
         kinds = {"gaussian": GaussianPolicy, "correlated": CorrelatedPolicy}

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from robonet.collect.policies import PolicyConfig
+from robonet.flags import add_config_flags, config_from_args
 from robonet.sim.names import ROBOT_NAMES
 from robonet.sizes import size_arg
 
@@ -41,12 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="draw viewpoints from the 120 named ones or make free random ones")
     p.add_argument("--img-size", type=size_arg, default="96x128", metavar="HxW", help="frame size")
     p.add_argument("--steps", type=int, default=30, help="actions per trajectory")
-    p.add_argument("--noise", choices=("gaussian", "correlated"), default="gaussian",
-                   help="exploration noise: per-step Gaussian or low-pass with a z bias")
-    p.add_argument("--no-autograsp", action="store_true",
-                   help="store a gripper column instead of the autograsp primitive")
-    p.add_argument("--flip-p", type=float, default=0.0,
-                   help="probability of flipping the gripper command at each step")
+    add_config_flags(p, PolicyConfig)
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, help="output folder")
@@ -54,13 +51,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _collect(args: argparse.Namespace) -> int:
-    from robonet.collect import PolicyConfig
     from robonet.sim.collection import collect_dataset
 
     paths = collect_dataset(args.out, robots=args.robots, n_per_robot=args.n, seed=args.seed,
                             workers=args.workers, cams=args.cams,
                             cameras=args.cameras, image_size=args.img_size, steps=args.steps,
-                            policy=PolicyConfig(args.noise, not args.no_autograsp, args.flip_p),
+                            policy=config_from_args(PolicyConfig, args),
                             progress=True)
     print(f"{len(paths)} trajectories in {args.out}")
     return 0
