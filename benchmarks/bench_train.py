@@ -130,11 +130,14 @@ def main() -> None:
              "of the held-out test split" + (f" and on {args.mixed_lab} mixed-lab trajectories" if args.mixed_lab
                                              else "") + ".")
     # The run's own command: scoring (--eval-only) and shipping do not change what was trained.
-    argv = sys.argv[1:]
-    kept = [a for i, a in enumerate(argv) if a != "--eval-only" and a != "--ship" and
-            (i == 0 or argv[i - 1] != "--ship")]
+    argv, kept = iter(sys.argv[1:]), []
+    for arg in argv:
+        if arg == "--ship":
+            next(argv, None)  # and its NAME
+        elif arg != "--eval-only" and not arg.startswith("--ship="):
+            kept.append(arg)
     detail["command"] = "python " + " ".join(["benchmarks/bench_train.py", *kept])
-    detail["scored_by"] = "python " + " ".join(["benchmarks/bench_train.py", *argv])
+    detail["scored_by"] = "python " + " ".join(["benchmarks/bench_train.py", *sys.argv[1:]])
     write_results("train", summary, detail, table, notes)
     print(json.dumps(summary, indent=2))
     if args.ship:

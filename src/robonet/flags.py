@@ -30,7 +30,8 @@ def option(help: str = "", *, flag: str | None = None, choices: Iterable[str] | 
     return meta
 
 
-def _comma_list(text: str) -> list[str]:
+def comma_list(text: str) -> list[str]:
+    """``"a, b,"`` -> ``["a", "b"]``: an argparse ``type`` for comma-separated names."""
     return [item.strip() for item in text.split(",") if item.strip()]
 
 
@@ -60,7 +61,7 @@ def _parser_for(hint: Any, name: str) -> tuple[Callable[[str], Any], Callable[[A
     if origin is tuple and args == (int, int):
         return size_arg, lambda v: f"{v[0]}x{v[1]}"
     if origin is list and args == (str,):
-        return _comma_list, ",".join
+        return comma_list, ",".join
     raise TypeError(f"no command-line form for field {name!r} of type {hint!r}")
 
 
@@ -99,8 +100,7 @@ def add_config_flags(parser: argparse.ArgumentParser, cls: type, *, skip: Iterab
         parser.add_argument(flag, **kwargs)
 
 
-def config_from_args(cls: type, args: argparse.Namespace, **extra: object) -> Any:
-    """``cls`` from the options :func:`add_config_flags` added (and ``extra`` fields)."""
+def config_from_args(cls: type, args: argparse.Namespace) -> Any:
+    """``cls`` from the options :func:`add_config_flags` added."""
     names = {f.name for f in dataclasses.fields(cls)}
-    values = {k: v for k, v in vars(args).items() if k in names}
-    return cls(**{**values, **extra})
+    return cls(**{k: v for k, v in vars(args).items() if k in names})

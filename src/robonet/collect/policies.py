@@ -175,6 +175,10 @@ class RandomGripperFlips(Policy):
         return f"{self.base.policy_desc}+gripper_flips(p={self.p:g})"
 
 
+# Exploration noise by name: PolicyConfig's choices and what build() makes.
+NOISES: dict[str, type[Policy]] = {"gaussian": GaussianPolicy, "correlated": CorrelatedPolicy}
+
+
 @dataclass(frozen=True)
 class PolicyConfig:
     """A recipe for an exploration policy: plain data, so worker processes can receive it.
@@ -184,16 +188,15 @@ class PolicyConfig:
     """
 
     noise: str = field(default="gaussian", metadata=option(
-        "exploration noise: per-step Gaussian or low-pass with a z bias", choices=("gaussian", "correlated")))
+        "exploration noise: per-step Gaussian or low-pass with a z bias", choices=NOISES))
     autograsp: bool = field(default=True, metadata=option(
         "the autograsp primitive (without it, a gripper column is stored)"))
     flip_p: float = field(default=0.0, metadata=option("probability of flipping the gripper command at each step"))
 
     def build(self) -> Policy:
-        kinds = {"gaussian": GaussianPolicy, "correlated": CorrelatedPolicy}
-        if self.noise not in kinds:
-            raise ValueError(f"noise must be one of {sorted(kinds)}, got {self.noise!r}")
-        policy: Policy = kinds[self.noise]()
+        if self.noise not in NOISES:
+            raise ValueError(f"noise must be one of {sorted(NOISES)}, got {self.noise!r}")
+        policy: Policy = NOISES[self.noise]()
         if self.autograsp:
             policy = Autograsp(policy)
         if self.flip_p > 0:

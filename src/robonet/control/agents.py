@@ -17,6 +17,7 @@ from robonet.collect import GaussianPolicy, Observation
 from robonet.control.learned import LearnedPredictor, load_predictor
 from robonet.control.oracle import SimOracle
 from robonet.control.pushing import PushScene
+from robonet.errors import ConfigError
 from robonet.planning import PixelMPC, PlannerConfig, expected_pixels, point_maps
 
 POLICIES = ("random", "oracle", "learned", "learned-tracked")
@@ -45,6 +46,11 @@ class RandomAgent:
         return Choice(self.policy.act(obs)[:4])
 
 
+def _observed(scene: PushScene) -> torch.Tensor:
+    """The designated-pixel map where the object is seen now: its projected centre."""
+    return point_maps(torch.from_numpy(scene.object_pixel()), scene.plan_size)
+
+
 class PlanningAgent:
     """Designated-pixel visual MPC: replan every step; between steps the pixel is carried by
     the predicted transport of the executed action or, with ``tracked``, re-read where a
@@ -55,12 +61,12 @@ class PlanningAgent:
     def __init__(self, scene: PushScene, predictor, config: PlannerConfig, context: int, tracked: bool = False):
         goals = torch.from_numpy(scene.goal_pixel()).float()
         self.mpc = PixelMPC(predictor, goals, config)
-        self.maps = point_maps(torch.from_numpy(scene.object_pixel()), scene.plan_size)
+        self.maps = _observed(scene)
         self.context, self.tracked = context, tracked
 
     def act(self, scene: PushScene, frames: list[torch.Tensor], actions: list[np.ndarray], t: int) -> Choice:
         if self.tracked:
-            self.maps = point_maps(torch.from_numpy(scene.object_pixel()), scene.plan_size)
+            self.maps = _observed(scene)
         n = self.context
         context_frames = torch.stack(frames[-n:])
         context_actions = torch.from_numpy(np.stack(actions[-(n - 1):])[:, :4]).float() if n > 1 \
@@ -88,9 +94,9 @@ class AgentSpec:
 
     def __post_init__(self) -> None:
         if self.policy not in POLICIES:
-            raise ValueError(f"policy must be one of {POLICIES}, got {self.policy!r}")
+            raise ConfigError(f"unknown {self.policy} policy; known: {', '.join(POLICIES)}")
         if self.policy in LEARNED and not self.ckpt:
-            raise ValueError("the learned policy needs a video-model checkpoint (ckpt)")
+            raise ConfigError(f"the {self.policy} policy needs a video-model checkpoint (--ckpt, from robonet train)")
 
     def build(self, scene: PushScene) -> RandomAgent | PlanningAgent:
         if self.policy == "random":

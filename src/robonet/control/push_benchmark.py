@@ -19,6 +19,7 @@ from robonet.atomic import atomic_path
 from robonet.control.agents import LEARNED, AgentSpec
 from robonet.control.episode import EpisodeResult, run_push_episode
 from robonet.control.pushing import PushTask, push_tasks
+from robonet.errors import ConfigError
 from robonet.parallel import map_progress
 from robonet.planning import PlannerConfig
 
@@ -55,9 +56,12 @@ class ControlBenchConfig:
     out: str = "bench_control"
 
     def specs(self) -> list[AgentSpec]:
-        planners = {"random": PlannerConfig(), "oracle": self.oracle,
-                    **{learned: self.learned for learned in LEARNED}}
-        return [AgentSpec(p, planners[p], self.ckpt if p in LEARNED else None, self.precision)
+        if not self.policies:
+            raise ConfigError("no policies to run")
+        def planner(policy: str) -> PlannerConfig:  # random actions plan nothing; AgentSpec rejects unknowns
+            return self.oracle if policy == "oracle" else self.learned if policy in LEARNED else PlannerConfig()
+
+        return [AgentSpec(p, planner(p), self.ckpt if p in LEARNED else None, self.precision)
                 for p in self.policies]
 
     def tasks(self) -> list[PushTask]:
@@ -95,11 +99,12 @@ def summarize(results: list[EpisodeResult]) -> dict[str, float]:
 
 def run_control_benchmark(cfg: ControlBenchConfig, progress: bool = True) -> dict:
     """Run every policy on every task; write per-task GIFs and ``control.json`` into ``cfg.out``."""
+    specs = cfg.specs()  # a bad policy or a missing checkpoint fails here, before any output
     out = Path(cfg.out)
     (out / "gifs").mkdir(parents=True, exist_ok=True)
     threads = max(1, (os.cpu_count() or 1) // max(cfg.workers, 1))
     results: dict[str, list[EpisodeResult]] = {}
-    for spec in cfg.specs():
+    for spec in specs:
         jobs = [_Job(task, spec, cfg.steps, str(out / "gifs" / f"{spec.policy}_{task.name}.gif"), threads)
                 for task in cfg.tasks()]
         results[spec.policy] = list(map_progress(_run_job, jobs, workers=cfg.workers, desc=spec.policy,

@@ -4,22 +4,15 @@ from __future__ import annotations
 
 import argparse
 
-from robonet.errors import RoboNetError
+from robonet.flags import comma_list
 
 
 def _run(args: argparse.Namespace) -> int:
-    from robonet.control.agents import LEARNED, POLICIES
     from robonet.control.push_benchmark import ControlBenchConfig, format_report, push_planner, run_control_benchmark
 
-    policies = tuple(p.strip() for p in args.policies.split(",") if p.strip())
-    unknown = [p for p in policies if p not in POLICIES]
-    if unknown or not policies:
-        raise RoboNetError(f"--policies: unknown {', '.join(unknown) or '(none given)'}; known: {', '.join(POLICIES)}")
-    if set(policies) & set(LEARNED) and not args.ckpt:
-        raise RoboNetError("the learned policy needs --ckpt (a video-model checkpoint from robonet train)")
     cfg = ControlBenchConfig(
         robots=tuple(args.robots.split(",")), per_robot=args.tasks, seed=args.seed, steps=args.steps,
-        policies=policies, ckpt=args.ckpt,
+        policies=tuple(args.policies), ckpt=args.ckpt,
         oracle=push_planner(args.oracle_samples, args.horizon, args.iterations, args.seed),
         learned=push_planner(args.learned_samples, args.horizon, args.iterations, args.seed),
         precision=args.precision, goal_distance=args.goal_cm / 100, radius=args.radius_cm / 100,
@@ -34,7 +27,7 @@ def register(benches: argparse._SubParsersAction) -> None:
     p = benches.add_parser("push", help="object pushing by visual MPC: random / oracle / learned")
     p.add_argument("--robots", default="sawyer,panda,widowx", help="comma-separated simulated robots")
     p.add_argument("--tasks", type=int, default=10, help="seeded tasks per robot")
-    p.add_argument("--policies", default="random,oracle,learned",
+    p.add_argument("--policies", type=comma_list, default="random,oracle,learned",
                    help="random, oracle (the simulator as the planner's model), learned (the video model, the "
                         "object's pixel carried by its own predictions) and learned-tracked (re-read every step)")
     p.add_argument("--ckpt", default=None, help="video-model checkpoint for the learned planner")

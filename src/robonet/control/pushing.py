@@ -109,12 +109,12 @@ class PushScene:
         measures pushing, not searching the table for the object. With the task's
         ``visible_start``, starts that hide the object from the camera are drawn again."""
         robot, low, high = self.robot, self.robot.bounds.low, self.robot.bounds.high
+        height = low[2] + _START_HEIGHT * (high[2] - low[2])
         before = robot.get_state()
         for _ in range(_START_TRIES):
             angle = rng.uniform(-np.pi, np.pi)
             xy = np.clip(self.object_position()[:2] + _START_OFFSET * np.array([np.cos(angle), np.sin(angle)]),
                          low[:2], high[:2])
-            height = low[2] + _START_HEIGHT * (high[2] - low[2])
             for target in ([*xy, robot.commanded_pose[2]], [*xy, height]):
                 for _ in range(_APPROACH_STEPS):
                     delta = np.clip(np.asarray(target) - robot.commanded_pose[:3], -_APPROACH_SPEED,
