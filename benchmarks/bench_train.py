@@ -63,6 +63,8 @@ def main() -> None:
     parser.add_argument("--lr", type=float, default=PUSH_RECIPE.lr, help="peak learning rate (annealed to 0)")
     parser.add_argument("--object-track-weight", type=float, default=PUSH_RECIPE.object_track_weight,
                         help="the objects' designated pixels against the tool's in the track loss")
+    parser.add_argument("--moved-track-weight", type=float, default=PUSH_RECIPE.moved_track_weight,
+                        help="a further factor on an object's points in clips where it moved more than 1 px")
     parser.add_argument("--ship", default=None, metavar="NAME",
                         help="also write the model into the package as robonet.models.pretrained(NAME)")
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
@@ -83,10 +85,13 @@ def main() -> None:
     run = f"push-{args.model}" + ("" if tag == "all" else f"-{tag}")
     if args.object_track_weight != PUSH_RECIPE.object_track_weight:
         run += f"-obj{args.object_track_weight:g}"
+    if args.moved_track_weight != PUSH_RECIPE.moved_track_weight:
+        run += f"-moved{args.moved_track_weight:g}"
     if args.init_from:
         run += "-from-" + Path(args.init_from).parent.name
     cfg = dataclasses.replace(PUSH_RECIPE, data=str(data), out=str(out / run), model=args.model,
-                              budget_minutes=args.minutes, object_track_weight=args.object_track_weight, lr=args.lr)
+                              budget_minutes=args.minutes, object_track_weight=args.object_track_weight,
+                              moved_track_weight=args.moved_track_weight, lr=args.lr)
     t1 = time.time()
     if args.eval_only:
         ckpt = Path(cfg.out) / "last.pt"

@@ -113,6 +113,25 @@ def test_track_loss_weighs_points_against_each_other():
     assert track_loss(maps, tracks, torch.zeros_like(valid)).item() == 0.0
 
 
+def test_objects_that_moved_in_the_clip_weigh_more():
+    from robonet.train import TrainConfig
+    from robonet.train.video_task import Tracked
+
+    start = torch.tensor([[[5.0, 5.0], [10.0, 10.0], [20.0, 20.0]]] * 2)  # (B=2, M=3: tool, two objects)
+    future = start[:, None].repeat(1, 4, 1, 1)
+    future[0, 2:, 1] += torch.tensor([3.0, 0.0])  # clip 0: the first object pushed 3 px
+    future[1, :, 0] += 5.0  # clip 1: only the tool moves
+    valid = torch.ones(2, 4, 3, dtype=torch.bool)
+    valid[1, 3, 2] = False
+    future[1, 3, 2] += 9.0  # a jump where the point is not in view does not count as motion
+    cfg = TrainConfig(track_weight=0.05, object_track_weight=2.0, moved_track_weight=4.0)
+    weights = Tracked(start, future, valid).weights(cfg)
+    assert weights.shape == (2, 1, 3)
+    assert weights[:, 0].tolist() == [[1.0, 8.0, 2.0], [1.0, 2.0, 2.0]]
+    maps = point_maps(start, (32, 32))[:, None].repeat(1, 4, 1, 1, 1)  # copy-last
+    plain = track_loss(maps, future, valid, torch.tensor([1.0, 2.0, 2.0]))
+    assert track_loss(maps, future, valid, weights) > plain  # the moved object's error counts 4x
+
 def test_maps_own_masks_start_as_the_frames_and_learn_only_from_tracks():
     from robonet.models.loading import with_map_masks
 

@@ -53,7 +53,7 @@ def track_loss(maps: Tensor, tracks: Tensor, valid: Tensor, point_weights: Tenso
 
     ``maps`` (B, T, M, H, W) as the predictor transports them; ``tracks`` (B, T, M, 2) true
     (row, col); ``valid`` (B, T, M) marks the points that count (zero when none does);
-    ``point_weights`` (M,) weighs the points against each other (the mean is over the
+    ``point_weights``, (M,) or per clip (B, 1, M), weighs the points against each other (the mean is over the
     weights). The distance is smoothed at zero (``sqrt(d^2 + 0.01)``) so a perfect track has
     a gradient.
     """

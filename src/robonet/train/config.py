@@ -23,7 +23,10 @@ class TrainConfig:
     spent (``steps`` is then only an upper bound). ``track_weight`` > 0 adds, per pixel of
     error, the distance between where the model carries the tool's and objects' designated
     pixels and where they went, on files that carry pixel tracks (:mod:`robonet.data.tracks`);
-    ``object_track_weight`` weighs the objects' points against the tool's.
+    ``object_track_weight`` weighs the objects' points against the tool's, and
+    ``moved_track_weight`` multiplies that again for an object the world moved more than a
+    pixel within the clip (most clips leave the objects at rest, and an L1 on where they end
+    rewards predicting little motion when unsure).
     """
 
     data: str = field(default="", metadata=option("collection directory or fsspec URL"))
@@ -44,6 +47,8 @@ class TrainConfig:
         "weight per pixel of designated-pixel error, on files with simulator tracks"))
     object_track_weight: float = field(default=1.0, metadata=option("the objects' points against the tool's in "
                                                                     "that error"))
+    moved_track_weight: float = field(default=1.0, metadata=option(
+        "a further factor on an object's points in clips where the object moved more than 1 px"))
     schedule_k: float = field(default=900.0, metadata=option("scheduled sampling's k"))
     precision: str = field(default="auto", metadata=option(
         "auto: bf16 where the CPU has native bf16 (AMX, AVX-512 BF16), else fp32", choices=PRECISIONS))
@@ -64,8 +69,9 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.loss not in LOSSES:
             raise ConfigError(f"loss must be one of {sorted(LOSSES)}, got {self.loss!r}")
-        if self.track_weight < 0 or self.object_track_weight < 0:
-            raise ConfigError(f"track weights must be >= 0, got {self.track_weight}, {self.object_track_weight}")
+        weights = (self.track_weight, self.object_track_weight, self.moved_track_weight)
+        if min(weights) < 0:
+            raise ConfigError(f"track weights must be >= 0, got {', '.join(f'{w:g}' for w in weights)}")
         if self.steps < 1 or self.batch_size < 1:
             raise ConfigError("steps and batch_size must be positive")
         self.img_size = tuple(self.img_size)  # type: ignore[assignment]

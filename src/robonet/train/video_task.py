@@ -66,6 +66,14 @@ class Tracked:
     def start_maps(self, size: tuple[int, int]) -> Tensor:
         return point_maps(self.start, tuple(size))
 
+    def weights(self, cfg: TrainConfig) -> Tensor:
+        """(B, 1, M) weights of the points in the track loss: 1 for the tool, the config's
+        object weight for each object, times ``moved_track_weight`` where it moved over 1 px."""
+        moved = ((self.future - self.start[:, None]).norm(dim=-1) * self.valid).amax(dim=1) > 1.0
+        weights = torch.where(moved, cfg.object_track_weight * cfg.moved_track_weight, cfg.object_track_weight)
+        weights[:, 0] = 1.0  # robonet.data.tracks: the tool first, then the objects
+        return weights[:, None]
+
     def final_errors(self, maps: Tensor) -> np.ndarray:
         """(2, 3): for the tool, then the objects, the summed last-step error and true
         displacement (pixels) of ``maps`` (B, T, M, H, W), and the number of points counted."""
@@ -126,10 +134,7 @@ class VideoTask(Task):
         loss = LOSSES[cfg.loss](rollout.frames.float(), frames[:, n:])
         scalars = {"ground_truth_prob": prob}
         if tracked is not None:
-            # robonet.data.tracks: the tool first, then the objects
-            weights = torch.full((tracked.valid.shape[-1],), cfg.object_track_weight, device=device)
-            weights[0] = 1.0
-            track = track_loss(rollout.maps, tracked.future, tracked.valid, weights)
+            track = track_loss(rollout.maps, tracked.future, tracked.valid, tracked.weights(cfg))
             loss = loss + cfg.track_weight * track
             scalars["track_px"] = float(track.detach())
         return loss, scalars
