@@ -32,8 +32,8 @@ from pathlib import Path
 import torch
 from common import DOCS, RESULTS, bar_chart, interleaved_medians, markdown_table, write_results
 
-from robonet.control.agents import LEARNED, POLICIES
 from robonet.control.learned import LearnedPredictor
+from robonet.control.policies.push import LEARNED, POLICIES
 from robonet.control.push_benchmark import (
     ControlBenchConfig,
     build_report,

@@ -24,15 +24,9 @@ import torch
 from common import DOCS, bar_chart, markdown_table, write_results
 
 from robonet.catalog import Catalog
-from robonet.control.reach import (
-    HELDOUT_CAMERA,
-    SCENES,
-    TRAIN_CAMERAS,
-    ReachConfig,
-    collect_training_data,
-    evaluate_reaching,
-    format_rows,
-)
+from robonet.control.reach_benchmark import evaluate_reaching, format_rows
+from robonet.control.reach_data import collect_training_data
+from robonet.control.tasks.reach import HELDOUT_CAMERA, SCENES, TRAIN_CAMERAS, ReachConfig
 from robonet.data import FrameCache
 from robonet.train import TrainConfig, checkpoint, train
 
@@ -102,9 +96,9 @@ def main() -> None:
               "train_cameras": list(TRAIN_CAMERAS), "heldout_camera": HELDOUT_CAMERA,
               "trajectories": len(robots) * args.n_per_robot, "collect_s": collect_s, "train_s": train_s,
               "episodes_s": episodes_s, "batch_size": args.batch_size, "threads": args.threads}
-    table = markdown_table(["policy", "view", "robot", "episodes", "success", "final distance (m)", "s.e."],
-                           [[r["policy"], r["view"], r["robot"], r["episodes"], r["success"], r["distance_mean"],
-                             r["distance_se"]] for r in rows])
+    table = markdown_table(["policy", "view", "robot", "episodes", "success", "final distance (cm)", "s.e."],
+                           [[r["policy"], r["view"], r["robot"], r["tasks"], r["success"], r["final_distance_cm"],
+                             r["final_distance_se_cm"]] for r in rows])
     table += "\n\n" + markdown_table(["model", f"training samples/s (batch {args.batch_size})"],
                                      [["inverse", speed["inverse"]], ["video base", speed["base"]]])
     scene = ("the plain reaching lab: one fixed dressing of table, walls and lights, no distractor objects, "

@@ -13,6 +13,7 @@ benchmarks/results/transport.json and docs/benchmarks/transport.md.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 
 import numpy as np
@@ -20,19 +21,18 @@ import torch
 from bench_planning import DEFAULT_CKPT, camera_of
 from common import markdown_table, write_results
 
-from robonet.control.agents import AgentSpec
-from robonet.control.episode import start_still
-from robonet.control.execute import step_autograsp
 from robonet.control.learned import load_predictor
 from robonet.control.oracle import pixel_rc
+from robonet.control.policies.base import Observation
+from robonet.control.policies.push import PushPolicySpec
 from robonet.control.push_benchmark import push_planner
-from robonet.control.pushing import PushScene, push_tasks
+from robonet.control.tasks.push import PushScene, push_tasks
 from robonet.planning import expected_pixels, point_maps
 
 
 def _open_loop(task, predictor, act) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Execute ``act(scene, first, second, still)`` (it steps the robot and returns the actions
-    it took) in the task's scene, then replay those actions open-loop through the model from
+    """Execute ``act(scene, frames, actions)`` (it steps the robot from the task's start and
+    returns the actions it took) in the task's scene, then replay those actions open-loop through the model from
     the same start: (start, true, predicted) pixels of the object and of the tool."""
     scene = PushScene(task)
     try:
@@ -41,10 +41,9 @@ def _open_loop(task, predictor, act) -> tuple[np.ndarray, np.ndarray, np.ndarray
         def pixels() -> np.ndarray:
             return pixel_rc(scene.matrix, scene.robot.data.xpos[tracked])
 
-        raw_first, raw_second, still = start_still(scene)
-        first, second = scene.planner_frame(raw_first), scene.planner_frame(raw_second)
+        (first, second), (still,) = scene.start()
         start = pixels()
-        actions = act(scene, first, second, still)
+        actions = act(scene, [first, second], [still])
         true = pixels()
         out = predictor.predict(torch.stack([first, second])[None], torch.tensor(still[:4])[None, None].float(),
                                 torch.tensor(np.stack(actions))[None].float(),
@@ -77,10 +76,10 @@ def _moves(prefix: str, start: np.ndarray, true: np.ndarray, predicted: np.ndarr
 
 def replay(task, predictor, steps: int) -> dict[str, float]:
     """The oracle planner pushes for ``steps`` actions."""
-    def push(scene, first, second, still) -> list[np.ndarray]:
-        agent = AgentSpec("oracle", push_planner()).build(scene)
-        return [step_autograsp(scene.robot, agent.act(scene, [first, second], [still], t).action, t)[:4]
-                for t in range(1, steps + 1)]
+    def push(scene, frames, actions) -> list[np.ndarray]:
+        oracle = PushPolicySpec("oracle", push_planner()).build(scene)
+        obs = Observation(frames, actions, 0, scene, scene.rng)  # the oracle plans in the physics: no frames read
+        return [scene.step(oracle.act(dataclasses.replace(obs, t=t)).action, t)[:4] for t in range(1, steps + 1)]
 
     return {"task": task.name, **_moves("", *_open_loop(task, predictor, push))}
 
@@ -89,10 +88,10 @@ def retreat(task, predictor, steps: int, speed: float = 0.03) -> dict[str, float
     """The tool moves straight away from the object, which stays: any motion the model gives
     the object's pixel is drag (a model whose flows follow the tool without contact predicts
     pulls that do not happen, which a planner then exploits)."""
-    def away(scene, first, second, still) -> list[np.ndarray]:
+    def away(scene, frames, actions) -> list[np.ndarray]:
         direction = scene.robot.data.xpos[int(scene.robot.scene.tool_body)][:2] - scene.object_position()[:2]
         direction = speed * direction / max(float(np.linalg.norm(direction)), 1e-6)
-        return [step_autograsp(scene.robot, np.array([*direction, 0.0, 0.0]), t)[:4] for t in range(1, steps + 1)]
+        return [scene.step(np.array([*direction, 0.0, 0.0]), t)[:4] for t in range(1, steps + 1)]
 
     return {"task": task.name, **_moves("retreat_", *_open_loop(task, predictor, away), errors=False)}
 

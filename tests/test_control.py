@@ -15,13 +15,13 @@ if importlib.util.find_spec("robosuite") is None:  # its model files, not its co
     pytest.skip("needs: pip install --no-deps robosuite==1.5.2", allow_module_level=True)
 
 from robonet.cli import main  # noqa: E402
-from robonet.control.agents import AgentSpec, PlanningAgent  # noqa: E402
-from robonet.control.episode import run_push_episode  # noqa: E402
 from robonet.control.execute import step_autograsp  # noqa: E402
 from robonet.control.learned import LearnedPredictor  # noqa: E402
 from robonet.control.oracle import SimOracle  # noqa: E402
-from robonet.control.push_benchmark import push_planner  # noqa: E402
-from robonet.control.pushing import PushScene, PushTask  # noqa: E402
+from robonet.control.policies.base import Observation  # noqa: E402
+from robonet.control.policies.push import PixelPlanner, PushPolicySpec  # noqa: E402
+from robonet.control.push_benchmark import push_episode, push_planner  # noqa: E402
+from robonet.control.tasks.push import PushScene, PushTask  # noqa: E402
 from robonet.models import build  # noqa: E402
 from robonet.planning import expected_pixels, point_maps  # noqa: E402
 
@@ -77,8 +77,8 @@ def test_oracle_predicts_what_then_happens_and_restores_the_state():
 @pytest.mark.slow
 def test_oracle_mpc_pushes_the_object_closer_than_random(tmp_path):
     planner = push_planner(samples=30, horizon=6, iterations=2)
-    oracle = run_push_episode(EASY, AgentSpec("oracle", planner), steps=10, gif=tmp_path / "oracle.gif")
-    random = run_push_episode(EASY, AgentSpec("random"), steps=10)
+    oracle = push_episode(EASY, PushPolicySpec("oracle", planner), steps=10, gif=tmp_path / "oracle.gif")
+    random = push_episode(EASY, PushPolicySpec("random"), steps=10)
     assert oracle.initial_distance == pytest.approx(random.initial_distance)
     assert oracle.final_distance < oracle.initial_distance - 0.04
     assert oracle.final_distance < random.final_distance - 0.03
@@ -88,11 +88,11 @@ def test_oracle_mpc_pushes_the_object_closer_than_random(tmp_path):
 def test_learned_planner_carries_the_pixel_by_predicted_transport():
     torch.manual_seed(0)
     scene = PushScene(EASY)
-    agent = PlanningAgent(scene, LearnedPredictor(build("tiny")), push_planner(samples=8, horizon=3, iterations=1),
-                          context=2)
+    agent = PixelPlanner(scene, LearnedPredictor(build("tiny")), push_planner(samples=8, horizon=3, iterations=1),
+                         context=2)
     frame = scene.planner_frame(scene.frame())
     assert frame.shape == (3, *scene.plan_size) and 0 <= float(frame.min()) <= float(frame.max()) <= 1
-    choice = agent.act(scene, [frame, frame], [np.zeros(5)], 1)
+    choice = agent.act(Observation([frame, frame], [np.zeros(5)], 1, scene, scene.rng))
     assert choice.action.shape == (4,)
     assert np.all(np.abs(choice.action) <= [0.06, 0.06, 0.08, 1e-12])
     assert choice.track.shape == (3, 1, 2)
@@ -106,10 +106,10 @@ def test_tracked_planner_rereads_the_pixel_the_propagating_one_keeps_its_belief(
     elsewhere = point_maps(torch.tensor([[2.0, 3.0]]), scene.plan_size)
     beliefs = {}
     for tracked in (False, True):
-        agent = PlanningAgent(scene, LearnedPredictor(build("tiny")), push_planner(samples=4, horizon=2, iterations=1),
-                              context=2, tracked=tracked)
+        agent = PixelPlanner(scene, LearnedPredictor(build("tiny")), push_planner(samples=4, horizon=2, iterations=1),
+                             context=2, tracked=tracked)
         agent.maps = elsewhere.clone()  # as if the model had carried the pixel away from the object
-        beliefs[tracked] = agent.act(scene, [frame, frame], [np.zeros(5)], 1).belief
+        beliefs[tracked] = agent.act(Observation([frame, frame], [np.zeros(5)], 1, scene, scene.rng)).belief
     np.testing.assert_allclose(beliefs[False], [[2.0, 3.0]], atol=1e-4)
     np.testing.assert_allclose(beliefs[True], scene.object_pixel(), atol=1e-4)
 
@@ -134,7 +134,7 @@ def test_push_data_is_recorded_from_task_starts_and_resumes(tmp_path):
     import h5py
 
     from robonet.control.push_data import collect_push_data
-    from robonet.control.pushing import MIN_ELEVATION
+    from robonet.control.tasks.push import MIN_ELEVATION
     from robonet.format import read
     from robonet.sim.cameras import NAMED_CAMERAS
 

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from robonet.cli import main
-from robonet.control.reach import collect_training_data
+from robonet.control.reach_data import collect_training_data
 from robonet.errors import RoboNetError
 from robonet.models import InverseConfig
 from robonet.models.inverse import InverseModel

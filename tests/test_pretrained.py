@@ -9,10 +9,9 @@ import torch
 
 pytest.importorskip("robonet.sim.env")  # sets MUJOCO_GL before MuJoCo loads
 
-from robonet.control.episode import start_still  # noqa: E402
 from robonet.control.execute import step_autograsp  # noqa: E402
 from robonet.control.oracle import pixel_rc  # noqa: E402
-from robonet.control.pushing import PushScene, PushTask  # noqa: E402
+from robonet.control.tasks.push import PushScene, PushTask  # noqa: E402
 from robonet.models import ModelError, VideoPredictor  # noqa: E402
 from robonet.models.pixel_maps import expected_pixels, point_maps  # noqa: E402
 from robonet.models.shipped import card, pretrained, pretrained_names, pretrained_path  # noqa: E402
@@ -45,13 +44,13 @@ def test_the_tool_pixel_follows_a_push_on_an_unseen_task(robot):
     scene = PushScene(task)
     try:
         tool = int(scene.robot.scene.tool_body)
-        first, second, still = start_still(scene)
+        (first, second), (still,) = scene.start()
         start = pixel_rc(scene.matrix, scene.robot.data.xpos[[tool]])
         heading = scene.object_position()[:2] - scene.robot.data.xpos[tool][:2]
         step = 0.03 * heading / np.linalg.norm(heading)
         actions = [step_autograsp(scene.robot, np.array([*step, 0.0, 0.0]), t)[:4] for t in range(1, 7)]
         true = pixel_rc(scene.matrix, scene.robot.data.xpos[[tool]])
-        context = torch.stack([scene.planner_frame(first), scene.planner_frame(second)])[None]
+        context = torch.stack([first, second])[None]
     finally:
         scene.close()
     out = model.predict(context, torch.tensor(still[:4])[None, None].float(),

@@ -7,19 +7,13 @@ import pytest
 import torch
 
 from robonet.catalog import Catalog
-from robonet.control.reach import (
-    InverseController,
-    Lab,
-    OraclePolicy,
-    RandomPolicy,
-    ReachConfig,
-    ReachTask,
-    collect_training_data,
-    prepare,
-    run_episodes,
-    summarise,
-)
+from robonet.control.episode import summarize
+from robonet.control.policies.reach import InverseController, RandomReacher, StraightReacher
+from robonet.control.reach_benchmark import run_reach_episodes
+from robonet.control.reach_data import collect_training_data
+from robonet.control.tasks.reach import ReachConfig, ReachTask, open_scene
 from robonet.data import FrameCache
+from robonet.sim.env import RobotCache
 from robonet.train import TrainConfig, checkpoint, train
 
 # An easy fixed task family: the small WidowX, one camera, the data's own viewpoint.
@@ -28,27 +22,28 @@ EASY = [ReachTask("widowx", "sim103", seed) for seed in range(4)]
 
 def test_goal_image_is_rendered_at_the_goal_and_the_start_restored():
     config = ReachConfig()
-    lab = Lab(config)
-    sim = lab.robot(EASY[0])
-    goal_pose, goal_image, _ = prepare(sim, EASY[0], config)
-    start, start_image = sim.tool_pose(), sim.images()[0]
-    assert np.linalg.norm(goal_pose[:3] - start[:3]) >= config.min_distance
-    changed = np.abs(goal_image.astype(int) - start_image.astype(int)).max(axis=-1) > 20
+    robots = RobotCache()
+    scene = open_scene(robots, EASY[0], config)
+    start, start_image = scene.robot.tool_pose(), scene.observe()
+    assert np.linalg.norm(scene.goal_pose[:3] - start[:3]) >= config.min_distance
+    assert scene.distance() == pytest.approx(float(np.linalg.norm(scene.goal_pose[:3] - start[:3])))
+    changed = np.abs(scene.goal_image.astype(int) - start_image.astype(int)).max(axis=-1) > 20
     assert changed.sum() >= 10  # the arm moved in the picture
-    again, again_image, _ = prepare(sim, EASY[0], config)
-    np.testing.assert_allclose(again, goal_pose)  # seeded: the same task every time
-    np.testing.assert_array_equal(again_image, goal_image)
-    lab.close()
+    again = open_scene(robots, EASY[0], config)
+    assert again.robot is scene.robot  # one compiled robot per (robot, camera)
+    np.testing.assert_allclose(again.goal_pose, scene.goal_pose)  # seeded: the same task every time
+    np.testing.assert_array_equal(again.goal_image, scene.goal_image)
+    robots.close()
 
 
 def test_oracle_reaches_and_random_actions_do_not():
     config = ReachConfig()
-    lab = Lab(config)
-    oracle = summarise(run_episodes(lab, EASY, OraclePolicy(config), progress=False))
-    random = summarise(run_episodes(lab, EASY, RandomPolicy(config), progress=False))
-    lab.close()
-    assert oracle["success"] == 1.0 and oracle["distance_mean"] < 0.01
-    assert random["success"] <= 0.25 and random["distance_mean"] > 3 * oracle["distance_mean"]
+    robots = RobotCache()
+    oracle = summarize(run_reach_episodes(robots, EASY, StraightReacher(config), config, progress=False))
+    random = summarize(run_reach_episodes(robots, EASY, RandomReacher(config), config, progress=False))
+    robots.close()
+    assert oracle["success"] == 1.0 and oracle["final_distance_cm"] < 1.0
+    assert random["success"] <= 0.25 and random["final_distance_cm"] > 3 * oracle["final_distance_cm"]
 
 
 # The learned controller's fast path: the large Sawyer seen by one oblique camera in the plain
@@ -75,14 +70,14 @@ def test_the_learned_controller_reaches_better_than_random(tmp_path):
                           checkpoint_every=10**6, gif_every=10**6, cache=True)
         model, _ = checkpoint.load_model(train(cfg))
         config = ReachConfig(image_size=FAST_SIZE)
-        lab = Lab(config)
-        learned = run_episodes(lab, FAST, InverseController(model, config), progress=False)
-        random = summarise(run_episodes(lab, FAST, RandomPolicy(config), progress=False))
-        lab.close()
+        robots = RobotCache()
+        learned = run_reach_episodes(robots, FAST, InverseController(model, config), config, progress=False)
+        random = summarize(run_reach_episodes(robots, FAST, RandomReacher(config), config, progress=False))
+        robots.close()
     finally:
         torch.set_num_threads(threads)
-    start = np.mean([e.start_distance for e in learned])
-    learned_summary = summarise(learned)
-    assert learned_summary["distance_mean"] < 0.6 * start, learned_summary  # it moved towards the goals
-    assert learned_summary["distance_mean"] < 0.75 * random["distance_mean"], (learned_summary, random)
+    learned_summary = summarize(learned)
+    start = learned_summary["initial_distance_cm"]
+    assert learned_summary["final_distance_cm"] < 0.6 * start, learned_summary  # it moved towards the goals
+    assert learned_summary["final_distance_cm"] < 0.75 * random["final_distance_cm"], (learned_summary, random)
     assert learned_summary["success"] >= random["success"]

@@ -23,10 +23,9 @@ PUSH_MODEL = "push-base"
 
 
 def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> None:
-    from robonet.control.agents import AgentSpec
-    from robonet.control.episode import run_push_episode
-    from robonet.control.push_benchmark import push_planner
-    from robonet.control.pushing import PushTask
+    from robonet.control.policies.push import PushPolicySpec
+    from robonet.control.push_benchmark import push_episode, push_planner
+    from robonet.control.tasks.push import PushTask
     from robonet.data.splits import split
     from robonet.models.shipped import card, card_camera, pretrained_path
     from robonet.sim import collect_dataset
@@ -69,8 +68,8 @@ def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> No
           f"(trained on {', '.join(info.get('robots', []))}{f', camera {camera}' if camera else ''})")
     task = PushTask("panda", 0, seed, camera=camera)
     planner = push_planner(samples=100, horizon=8, iterations=2, seed=seed)
-    result = run_push_episode(task, AgentSpec("learned", planner, ckpt=str(pretrained_path(PUSH_MODEL))),
-                              steps=15, gif=out / "push.gif")
+    result = push_episode(task, PushPolicySpec("learned", planner, ckpt=str(pretrained_path(PUSH_MODEL))),
+                          steps=15, gif=out / "push.gif")
     print(f"{task.name}: object {result.initial_distance * 100:.1f} cm from its goal at the start, "
           f"{result.final_distance * 100:.1f} cm at the end (success within {task.radius * 100:.0f} cm: "
           f"{'yes' if result.success else 'no'}); {result.replan_seconds:.2f} s per replanning step")

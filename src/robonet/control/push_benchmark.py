@@ -13,12 +13,10 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from robonet.atomic import atomic_path
-from robonet.control.agents import LEARNED, AgentSpec
-from robonet.control.episode import EpisodeResult, run_push_episode
-from robonet.control.pushing import PushTask, push_tasks
+from robonet.control.episode import EpisodeResult, run_episode, summarize
+from robonet.control.policies.push import LEARNED, PushPolicySpec
+from robonet.control.tasks.push import PushScene, PushTask, push_tasks
 from robonet.errors import ConfigError
 from robonet.parallel import map_progress
 from robonet.planning import PlannerConfig
@@ -55,13 +53,13 @@ class ControlBenchConfig:
     workers: int = 2
     out: str = "bench_control"
 
-    def specs(self) -> list[AgentSpec]:
+    def specs(self) -> list[PushPolicySpec]:
         if not self.policies:
             raise ConfigError("no policies to run")
-        def planner(policy: str) -> PlannerConfig:  # random actions plan nothing; AgentSpec rejects unknowns
+        def planner(policy: str) -> PlannerConfig:  # random actions plan nothing; PushPolicySpec rejects unknowns
             return self.oracle if policy == "oracle" else self.learned if policy in LEARNED else PlannerConfig()
 
-        return [AgentSpec(p, planner(p), self.ckpt if p in LEARNED else None, self.precision)
+        return [PushPolicySpec(p, planner(p), self.ckpt if p in LEARNED else None, self.precision)
                 for p in self.policies]
 
     def tasks(self) -> list[PushTask]:
@@ -69,10 +67,20 @@ class ControlBenchConfig:
                           radius=self.radius, camera=self.camera)
 
 
+def push_episode(task: PushTask, spec: PushPolicySpec, steps: int = 15, image_size: tuple[int, int] = (96, 128),
+                 plan_size: tuple[int, int] = (48, 64), gif: str | os.PathLike | None = None) -> EpisodeResult:
+    """One episode of the policy ``spec`` builds, on the task's own scene (closed after it)."""
+    scene = PushScene(task, image_size, plan_size)
+    try:
+        return run_episode(scene, spec.build(scene), steps, gif)
+    finally:
+        scene.close()
+
+
 @dataclass(frozen=True)
 class _Job:
     task: PushTask
-    spec: AgentSpec
+    spec: PushPolicySpec
     steps: int
     gif: str
     threads: int
@@ -82,19 +90,7 @@ def _run_job(job: _Job) -> EpisodeResult:
     import torch
 
     torch.set_num_threads(job.threads)
-    return run_push_episode(job.task, job.spec, job.steps, gif=job.gif)
-
-
-def summarize(results: list[EpisodeResult]) -> dict[str, float]:
-    final = np.array([r.final_distance for r in results]) * 100
-    return {
-        "tasks": len(results),
-        "success": float(np.mean([r.success for r in results])),
-        "final_distance_cm": float(final.mean()),
-        "final_distance_se_cm": float(final.std(ddof=1) / np.sqrt(len(final))) if len(final) > 1 else 0.0,
-        "initial_distance_cm": float(np.mean([r.initial_distance for r in results]) * 100),
-        "replan_seconds": float(np.median([r.replan_seconds for r in results])),
-    }
+    return push_episode(job.task, job.spec, job.steps, gif=job.gif)
 
 
 def run_control_benchmark(cfg: ControlBenchConfig, progress: bool = True) -> dict:

@@ -4,7 +4,7 @@ looks like what the planner will face.
 RoboNet's data is random exploration over the whole table, where the arm touches an object
 now and then; the pushing tasks start with the tool low beside one object, seen from the
 task cameras (elevation >= 40 degrees). Each trajectory here is recorded from such a start
-(a :class:`~robonet.control.pushing.PushScene` of a data seed, never a benchmark seed), in
+(a :class:`~robonet.control.tasks.push.PushScene` of a data seed, never a benchmark seed), in
 segments: the tool heads at the object and on through it, or goes a random way, and now
 and then turns to a new heading, always at a pushing height, the gripper left to autograsp.
 The exploration knows where the object is (as a lab's scripted collection would); what is
@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from robonet.collect import Autograsp, Observation, Policy, RecordConfig, record
-from robonet.control.pushing import PushScene, PushTask
+from robonet.control.tasks.push import PushScene, PushTask
 from robonet.format import write
 from robonet.parallel import map_progress
 

@@ -9,7 +9,8 @@ import dataclasses
 def _run(args: argparse.Namespace) -> int:
     import torch
 
-    from robonet.control.reach import HELDOUT_CAMERA, TRAIN_CAMERAS, ReachConfig, evaluate_reaching, format_rows
+    from robonet.control.reach_benchmark import evaluate_reaching, format_rows
+    from robonet.control.tasks.reach import HELDOUT_CAMERA, TRAIN_CAMERAS, ReachConfig
     from robonet.train import checkpoint
 
     torch.set_num_threads(args.threads)

@@ -18,7 +18,7 @@ from robonet.errors import RoboNetError
 from robonet.format.hdf5 import TrajectoryFile
 from robonet.parallel import unguarded_script_safe
 from robonet.progress import progress_bar
-from robonet.sim.env import SimConfig, SimRobot
+from robonet.sim.env import RobotCache, SimConfig
 from robonet.sim.randomize import SceneRandomization
 from robonet.sim.robots import ROBOTS, robot_spec
 
@@ -60,20 +60,17 @@ class Lab:
 
     def __init__(self, config: CollectConfig):
         self.config = config
-        self.robots: dict[tuple[str, str], SimRobot] = {}
+        self.robots = RobotCache()
 
     def run(self, job: Job) -> str:
         """Record the job's trajectory and write its file."""
         rng = self.config.rng(job)
         grippers = ROBOTS[job.robot].grippers
         gripper = grippers[int(rng.integers(len(grippers)))]
-        key = (job.robot, gripper)
-        if key not in self.robots:
-            sim = SimConfig(robot=job.robot, gripper=gripper, image_size=self.config.image_size,
-                            randomization=self.config.randomization)
-            self.robots[key] = SimRobot(sim)
-        record_file(job.path, self.robots[key], self.config.policy.build(), rng,
-                    RecordConfig(self.config.steps))
+        robot = self.robots.get((job.robot, gripper), lambda: SimConfig(
+            robot=job.robot, gripper=gripper, image_size=self.config.image_size,
+            randomization=self.config.randomization))
+        record_file(job.path, robot, self.config.policy.build(), rng, RecordConfig(self.config.steps))
         return job.path
 
 

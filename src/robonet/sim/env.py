@@ -7,6 +7,7 @@ the physics for ``control_dt`` seconds while the target glides to the commanded 
 
 from __future__ import annotations
 
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -219,3 +220,22 @@ class SimRobot(Robot):
         self._command = state.command.copy()
         self._gripper_command = state.gripper_command
         self._target_yaw = state.target_yaw
+
+
+class RobotCache:
+    """Simulated robots built on first use, one per key, and kept: a compile costs 0.1-1 s,
+    a reset nothing."""
+
+    def __init__(self) -> None:
+        self._robots: dict[Hashable, SimRobot] = {}
+
+    def get(self, key: Hashable, config: Callable[[], SimConfig]) -> SimRobot:
+        """The robot of ``key``, built from ``config()`` the first time it is asked for."""
+        if key not in self._robots:
+            self._robots[key] = SimRobot(config())
+        return self._robots[key]
+
+    def close(self) -> None:
+        for robot in self._robots.values():
+            robot.close()
+        self._robots.clear()

@@ -1,9 +1,14 @@
-"""Object-relocation tasks in the simulated lab: seeded scenes, goals, and ground-truth scoring.
+"""Pushing (object relocation) in the simulated lab: seeded scenes, goals, and ground-truth scoring.
 
 A task is one robot, one scene seed and one named camera. The scene holds a single object;
 its goal lies ``goal_distance`` away on the table, inside the workspace. The designated
 pixel is the object's centre in the image and the goal pixel the projected goal, so the
 task can be posed to a planner that sees only images, and scored from the simulator.
+Policies see the frames at the planner's size, as (3, h, w) float tensors in [0, 1].
+
+Its goal is an object position on the table a fixed distance away; the reaching task's
+(:mod:`robonet.control.tasks.reach`) is an end-effector pose anywhere in the workspace,
+shown as an image. The two draw their goals differently because they are different goals.
 """
 
 from __future__ import annotations
@@ -18,7 +23,11 @@ import torch
 import torch.nn.functional as F
 
 from robonet.collect import GRIPPER_OPEN
+from robonet.control.execute import step_autograsp
 from robonet.control.oracle import pixel_rc
+from robonet.control.policies.base import Choice
+from robonet.control.tasks.base import TaskScene
+from robonet.media import draw_points
 from robonet.sim.annotate import camera_matrix
 from robonet.sim.cameras import DRAWN_CAMERAS
 from robonet.sim.env import SimConfig, SimRobot
@@ -32,6 +41,8 @@ _START_OFFSET = 0.08  # metres from the object to the tool's start
 _START_HEIGHT = 0.3  # of the workspace's z range: below the object tops, above autograsp's closing
 _APPROACH_STEPS, _APPROACH_SPEED = 6, 0.05
 _START_TRIES = 50
+GOAL, OBJECT, BELIEF, PLAN = (40, 220, 40), (40, 120, 255), (255, 40, 40), (255, 220, 0)  # GIF colours
+_GIF_SCALE = 2
 
 
 @dataclass(frozen=True)
@@ -69,17 +80,21 @@ def task_camera(rng: np.random.Generator) -> str:
     return str(rng.choice(names))
 
 
-class PushScene:
+class PushScene(TaskScene):
     """A task's live simulation: the arm, its one object, the goal, and views of them.
 
     ``image_size`` is what the camera renders (the data's size); ``plan_size`` the size the
-    planner works at (the video model's), where the designated and goal pixels live.
+    planner works at (the video model's), where the designated and goal pixels live. Its
+    GIF frames show the goal (green), the object (blue), the policy's belief (red) and its
+    planned track (yellow).
     """
 
     def __init__(self, task: PushTask, image_size: tuple[int, int] = (96, 128),
                  plan_size: tuple[int, int] = (48, 64), scene: Scene | None = None):
         """``scene``: the robot's compiled MuJoCo scene, to reuse one across many tasks."""
         self.task, self.image_size, self.plan_size = task, tuple(image_size), tuple(plan_size)
+        self.name, self.radius = task.name, task.radius
+        self.rng = np.random.default_rng([task.seed, task.index, 7])
         rng = task.rng()
         drawn = task_camera(rng)  # drawn even when overridden: the goal and start stay the task's
         camera = task.camera or drawn
@@ -93,6 +108,7 @@ class PushScene:
         self._approach(rng)
         cam = int(self.robot.scene.cameras[0])
         self.matrix = camera_matrix(self.robot.model, self.robot.data, cam, *self.plan_size)
+        self._last: np.ndarray | None = None
 
     def _goal(self, rng: np.random.Generator) -> np.ndarray:
         low, high = self.robot.bounds.low[:2] + _MARGIN, self.robot.bounds.high[:2] - _MARGIN
@@ -155,6 +171,35 @@ class PushScene:
         """(3, h, w) float in [0, 1] at ``plan_size``: the area filter the data loader shrinks with."""
         image = torch.from_numpy(frame).permute(2, 0, 1).float().div_(255)[None]
         return F.interpolate(image, size=self.plan_size, mode="area")[0]
+
+    def start(self) -> tuple[list[torch.Tensor], list[np.ndarray]]:
+        """One still step first, so that every policy has two context frames."""
+        first = self.frame()
+        still = self.step(np.zeros(4), 0)
+        return [self.planner_frame(first), self.observe()], [still]
+
+    def step(self, action: np.ndarray, t: int) -> np.ndarray:
+        """The Cartesian part of ``action``, the gripper left to autograsp as in the data."""
+        return step_autograsp(self.robot, action, t)
+
+    def observe(self) -> torch.Tensor:
+        self._last = self.frame()
+        return self.planner_frame(self._last)
+
+    def view(self, choice: Choice | None) -> np.ndarray:
+        """The frame enlarged, with the goal, the object's true centre, the policy's belief of
+        it and its planned track (plan-size pixels mapped onto the frame)."""
+        frame = self._last if self._last is not None else self.frame()
+        big = frame.repeat(_GIF_SCALE, axis=0).repeat(_GIF_SCALE, axis=1)
+        scale = np.array(frame.shape[:2]) * _GIF_SCALE / np.array(self.plan_size)
+        to_frame = lambda rc: (np.asarray(rc).reshape(-1, 2) + 0.5) * scale  # noqa: E731
+        if choice is not None and choice.track is not None:
+            big = draw_points(big, to_frame(choice.track), PLAN, radius=1)
+        big = draw_points(big, to_frame(self.goal_pixel()), GOAL, radius=4)
+        big = draw_points(big, to_frame(self.object_pixel()), OBJECT, radius=3)
+        if choice is not None and choice.belief is not None:
+            big = draw_points(big, to_frame(choice.belief), BELIEF, radius=1)
+        return big
 
     def close(self) -> None:
         self.robot.close()

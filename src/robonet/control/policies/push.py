@@ -1,8 +1,8 @@
-"""What chooses the pushing actions: random exploration, or visual MPC behind a predictor.
+"""The pushing task's policies: random exploration, or visual MPC behind a predictor.
 
-Every agent sees what a real robot would give it (the camera frames at the planner's size
+Every policy sees what a real robot would give it (the camera frames at the planner's size
 and the actions executed so far) plus the task's designated and goal pixels; only the
-oracle's predictor looks inside the simulator.
+oracle's predictor and the tracked planner's tracker look inside the simulator.
 """
 
 from __future__ import annotations
@@ -13,10 +13,12 @@ from functools import lru_cache
 import numpy as np
 import torch
 
-from robonet.collect import GaussianPolicy, Observation
+from robonet.collect import GaussianPolicy
+from robonet.collect import Observation as StateObservation
 from robonet.control.learned import LearnedPredictor, load_predictor
 from robonet.control.oracle import SimOracle
-from robonet.control.pushing import PushScene
+from robonet.control.policies.base import Choice, Observation, Policy
+from robonet.control.tasks.push import PushScene
 from robonet.errors import ConfigError
 from robonet.planning import PixelMPC, PlannerConfig, expected_pixels, point_maps
 
@@ -26,24 +28,19 @@ POLICIES = ("random", "oracle", "learned", "learned-tracked")
 LEARNED = ("learned", "learned-tracked")
 
 
-@dataclass
-class Choice:
-    action: np.ndarray  # (4,) Cartesian delta
-    belief: np.ndarray | None = None  # (M, 2) where the agent thinks the designated pixels are
-    track: np.ndarray | None = None  # (T, M, 2) their planned future positions
-
-
-class RandomAgent:
+class RandomPusher(Policy):
     """RoboNet's exploration noise (truncated Gaussian deltas), as the floor of the benchmark."""
+
+    name = "random"
 
     def __init__(self, scene: PushScene):
         self.policy = GaussianPolicy()
-        self.policy.reset(np.random.default_rng([scene.task.seed, scene.task.index, 7]))
+        self.policy.reset(scene.rng)
 
-    def act(self, scene: PushScene, frames: list[torch.Tensor], actions: list[np.ndarray], t: int) -> Choice:
-        robot = scene.robot
-        obs = Observation(robot.state(), robot.finger_sensor(), robot.gripper_command, t)
-        return Choice(self.policy.act(obs)[:4])
+    def act(self, obs: Observation) -> Choice:
+        robot = obs.scene.robot
+        state = StateObservation(robot.state(), robot.finger_sensor(), robot.gripper_command, obs.t)
+        return Choice(self.policy.act(state)[:4])
 
 
 def _observed(scene: PushScene) -> torch.Tensor:
@@ -51,25 +48,26 @@ def _observed(scene: PushScene) -> torch.Tensor:
     return point_maps(torch.from_numpy(scene.object_pixel()), scene.plan_size)
 
 
-class PlanningAgent:
+class PixelPlanner(Policy):
     """Designated-pixel visual MPC: replan every step; between steps the pixel is carried by
     the predicted transport of the executed action or, with ``tracked``, re-read where a
     tracker sees it. The simulator is that tracker here (the object's projected centre, as a
     perfect point tracker would report it); on a robot it would be one that follows the
     object in the camera's frames."""
 
-    def __init__(self, scene: PushScene, predictor, config: PlannerConfig, context: int, tracked: bool = False):
+    def __init__(self, scene: PushScene, predictor, config: PlannerConfig, context: int, tracked: bool = False,
+                 name: str = "planner"):
         goals = torch.from_numpy(scene.goal_pixel()).float()
         self.mpc = PixelMPC(predictor, goals, config)
         self.maps = _observed(scene)
-        self.context, self.tracked = context, tracked
+        self.context, self.tracked, self.name = context, tracked, name
 
-    def act(self, scene: PushScene, frames: list[torch.Tensor], actions: list[np.ndarray], t: int) -> Choice:
+    def act(self, obs: Observation) -> Choice:
         if self.tracked:
-            self.maps = _observed(scene)
+            self.maps = _observed(obs.scene)
         n = self.context
-        context_frames = torch.stack(frames[-n:])
-        context_actions = torch.from_numpy(np.stack(actions[-(n - 1):])[:, :4]).float() if n > 1 \
+        context_frames = torch.stack(obs.frames[-n:])
+        context_actions = torch.from_numpy(np.stack(obs.actions[-(n - 1):])[:, :4]).float() if n > 1 \
             else torch.zeros(0, 4)
         belief = expected_pixels(self.maps).numpy()
         decision = self.mpc.act(context_frames, context_actions, self.maps)
@@ -84,8 +82,8 @@ def _learned(ckpt: str, precision: str) -> LearnedPredictor:
 
 
 @dataclass(frozen=True)
-class AgentSpec:
-    """A recipe for an agent: plain data, so worker processes can receive it."""
+class PushPolicySpec:
+    """A recipe for a pushing policy, built per task: plain data, so worker processes can receive it."""
 
     policy: str
     planner: PlannerConfig = field(default_factory=PlannerConfig)
@@ -98,15 +96,15 @@ class AgentSpec:
         if self.policy in LEARNED and not self.ckpt:
             raise ConfigError(f"the {self.policy} policy needs a video-model checkpoint (--ckpt, from robonet train)")
 
-    def build(self, scene: PushScene) -> RandomAgent | PlanningAgent:
+    def build(self, scene: PushScene) -> Policy:
         if self.policy == "random":
-            return RandomAgent(scene)
+            return RandomPusher(scene)
         if self.policy == "oracle":
             oracle = SimOracle(scene.robot, [scene.body], scene.matrix, scene.plan_size)
-            return PlanningAgent(scene, oracle, self.planner, context=1)
+            return PixelPlanner(scene, oracle, self.planner, context=1, name=self.policy)
         predictor = _learned(self.ckpt, self.precision)
         if predictor.image_size != scene.plan_size:
             raise ValueError(f"{self.ckpt}: the model predicts {predictor.image_size} frames, "
                              f"the task plans at {scene.plan_size}")
-        return PlanningAgent(scene, predictor, self.planner, context=predictor.model.config.context_frames,
-                             tracked=self.policy == "learned-tracked")
+        return PixelPlanner(scene, predictor, self.planner, context=predictor.model.config.context_frames,
+                            tracked=self.policy == "learned-tracked", name=self.policy)

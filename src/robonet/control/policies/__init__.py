@@ -1,0 +1,1 @@
+"""Control policies, one file per task, on the contract of :mod:`.base`."""

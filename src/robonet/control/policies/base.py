@@ -1,0 +1,54 @@
+"""The one contract of every control policy: what it sees at a step and what it chooses.
+
+Exploration policies that record training data (:mod:`robonet.collect.policies`) are a
+different thing: they see the robot's state only and describe themselves for the files'
+metadata. A control policy sees camera frames and a goal, as a deployed one would.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from robonet.control.tasks.base import TaskScene
+
+
+@dataclass
+class Observation:
+    """What a policy may use at its ``t``-th decision (from 1): the camera's frames so far in
+    the task's form (the latest is the current one), the actions executed between them
+    (as executed, 5-D with the gripper), the episode's random stream (the same for every
+    policy on a task), and the task's live scene. The scene gives the goal as a user would
+    pose it (a goal image, goal pixels); only an oracle or a tracker looks inside its
+    simulator."""
+
+    frames: list[Any]
+    actions: list[np.ndarray]
+    t: int
+    scene: TaskScene
+    rng: np.random.Generator
+
+
+@dataclass
+class Choice:
+    """A policy's decision: the command (4-D Cartesian delta, or 5-D with the gripper), and
+    for planners where they believe the designated pixels are (M, 2) and their planned
+    future positions (T, M, 2), for the episode's GIF."""
+
+    action: np.ndarray
+    belief: np.ndarray | None = None
+    track: np.ndarray | None = None
+
+
+class Policy(ABC):
+    """Maps an :class:`Observation` to a :class:`Choice`; ``name`` labels its results."""
+
+    name: str
+
+    @abstractmethod
+    def act(self, obs: Observation) -> Choice:
+        """The decision for this step."""

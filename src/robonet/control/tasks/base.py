@@ -1,0 +1,48 @@
+"""The base of every control task's live scene: what the episode runner resets, steps,
+observes and scores (:func:`robonet.control.episode.run_episode`)."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any
+
+import numpy as np
+
+from robonet.control.policies.base import Choice
+from robonet.sim.env import SimRobot
+
+
+class TaskScene(ABC):
+    """One task, set up in its simulator: a robot filmed by one camera, a goal, and the
+    distance that success is measured by (metres, success within ``radius``)."""
+
+    name: str  # the task's, e.g. "panda-03"
+    robot: SimRobot
+    camera_name: str
+    radius: float
+    rng: np.random.Generator  # the episode's random stream
+
+    @abstractmethod
+    def start(self) -> tuple[list[Any], list[np.ndarray]]:
+        """The frames and executed actions a policy sees before its first decision."""
+
+    @abstractmethod
+    def step(self, action: np.ndarray, t: int) -> np.ndarray:
+        """Execute the ``t``-th decision's action; return it as executed (5-D)."""
+
+    @abstractmethod
+    def observe(self) -> Any:
+        """The current camera frame in the form the task's policies take."""
+
+    @abstractmethod
+    def distance(self) -> float:
+        """What success is measured by, metres (e.g. the object's distance to its goal)."""
+
+    @abstractmethod
+    def view(self, choice: Choice | None) -> np.ndarray:
+        """(H, W, 3) uint8: the last observed frame as a GIF shows it, with the goal and,
+        where given, the policy's choice drawn on it."""
+
+    @abstractmethod
+    def close(self) -> None:
+        """Free what the scene alone holds (a robot shared between tasks stays open)."""
