@@ -46,6 +46,7 @@ from robonet.models import build
 from robonet.models.precision import autocast, to_channels_last
 from robonet.models.shipped import card_camera, checkpoint_card, pretrained_path
 from robonet.planning import PixelMPC, PlannerConfig, point_maps
+from robonet.sim.names import robot_list
 
 DEFAULT_CKPT = pretrained_path("push-base")  # shipped; benchmarks/bench_train.py --ship push-base made it
 
@@ -91,7 +92,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--samples", default="large=60",
                         help="CONFIG=N,...: fewer than 600 samples for configs too slow to time at full size")
-    parser.add_argument("--robots", default="sawyer,panda,widowx")
+    parser.add_argument("--robots", type=robot_list, default="sawyer,panda,widowx")
     parser.add_argument("--tasks", type=int, default=10, help="per robot")
     parser.add_argument("--steps", type=int, default=15)
     parser.add_argument("--oracle-samples", type=int, default=60)
@@ -135,7 +136,7 @@ def main() -> None:
                       "## Replanning time\n\n" + timing_table)
         return
     out = Path(tempfile.gettempdir()) / "robonet-bench-control"
-    cfg = ControlBenchConfig(robots=tuple(args.robots.split(",")), per_robot=args.tasks, steps=args.steps,
+    cfg = ControlBenchConfig(robots=args.robots, per_robot=args.tasks, steps=args.steps,
                              ckpt=args.ckpt, oracle=push_planner(args.oracle_samples, args.horizon),
                              learned=push_planner(args.learned_samples, args.horizon),
                              camera=camera_of(args.ckpt, args.camera), policies=POLICIES,

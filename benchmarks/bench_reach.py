@@ -26,8 +26,10 @@ from common import DOCS, bar_chart, markdown_table, write_results
 from robonet.catalog import Catalog
 from robonet.control.reach_benchmark import evaluate_reaching, format_rows
 from robonet.control.reach_data import collect_training_data
-from robonet.control.tasks.reach import HELDOUT_CAMERA, SCENES, TRAIN_CAMERAS, ReachConfig
+from robonet.control.tasks.reach import HELDOUT_CAMERA, TRAIN_CAMERAS, ReachConfig
 from robonet.data import FrameCache
+from robonet.sim.names import robot_list
+from robonet.sim.randomize import SCENES
 from robonet.train import TrainConfig, checkpoint, train
 
 
@@ -50,7 +52,7 @@ def throughput(data: Path, out: Path, model: str, batch_size: int, steps: int) -
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--robots", default="sawyer,widowx")
+    parser.add_argument("--robots", type=robot_list, default="sawyer,widowx")
     parser.add_argument("--n-per-robot", type=int, default=300)
     parser.add_argument("--minutes", type=float, default=12.0, help="training budget of the inverse model")
     parser.add_argument("--batch-size", type=int, default=32)
@@ -61,7 +63,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    robots = [r.strip() for r in args.robots.split(",")]
+    robots = list(args.robots)
     root = Path(tempfile.gettempdir()) / f"robonet-bench-reach-{'-'.join(robots)}-{args.n_per_robot}-{args.scene}"
     t0 = time.time()
     collect_training_data(root / "data", robots, args.n_per_robot, TRAIN_CAMERAS, seed=0, workers=args.workers,

@@ -32,13 +32,13 @@ from common import markdown_table, write_results
 from robonet.catalog import Catalog
 from robonet.control.push_data import DATA_VERSION, collect_push_data
 from robonet.data import FrameCache
+from robonet.flags import comma_list
 from robonet.models.shipped import weights_dir, write_pretrained
 from robonet.sim import collect_dataset
+from robonet.sim.names import ROBOT_NAMES, robot_list
 from robonet.train import TrainConfig, train
 from robonet.train.evaluate import evaluate
 from robonet.train.recipes import PUSH_RECIPE
-
-ROBOTS = ("sawyer", "panda", "kuka", "baxter", "ur5e", "widowx")
 
 
 def scores(result: dict) -> dict[str, float]:
@@ -55,8 +55,9 @@ def main() -> None:
     parser.add_argument("--mixed-lab", type=int, default=0, help="also score on this many mixed-lab trajectories")
     parser.add_argument("--out", default=str(Path(tempfile.gettempdir()) / "robonet-bench-train"))
     parser.add_argument("--eval-only", action="store_true", help="score the run's last checkpoint as it stands")
-    parser.add_argument("--robots", default=",".join(ROBOTS))
-    parser.add_argument("--cameras", default="", help="named cameras instead of the tasks' own (e.g. sim055)")
+    parser.add_argument("--robots", type=robot_list, default="all", help="comma-separated simulated robots, or all")
+    parser.add_argument("--cameras", type=comma_list, default="",
+                        help="named cameras instead of the tasks' own (e.g. sim055)")
     parser.add_argument("--model", default=PUSH_RECIPE.model)
     parser.add_argument("--init-from", default=None, metavar="CKPT",
                         help="start from this checkpoint's weights (a second stage of training)")
@@ -73,9 +74,8 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     out = Path(args.out)
-    robots = tuple(args.robots.split(","))
-    cameras = tuple(c for c in args.cameras.split(",") if c)
-    tag = f"{'-'.join(robots) if robots != ROBOTS else 'all'}{'-' + '-'.join(cameras) if cameras else ''}"
+    robots, cameras = args.robots, tuple(args.cameras)
+    tag = f"{'-'.join(robots) if robots != ROBOT_NAMES else 'all'}{'-' + '-'.join(cameras) if cameras else ''}"
     data = out / (f"push-data-v{DATA_VERSION}-{args.per_robot}" + ("" if tag == "all" else f"-{tag}"))
     t0 = time.time()
     collect_push_data(data, robots, args.per_robot, progress=True, cameras=cameras)
@@ -114,8 +114,8 @@ def main() -> None:
               "evaluation": result}
     if args.mixed_lab:
         mixed = out / f"mixed-lab-{args.mixed_lab}"
-        collect_dataset(mixed, robots=ROBOTS, n_per_robot=-(-args.mixed_lab // len(ROBOTS)), seed=77, workers=2,
-                        cams=1, image_size=(96, 128), steps=30, progress=True)
+        collect_dataset(mixed, robots=ROBOT_NAMES, n_per_robot=-(-args.mixed_lab // len(ROBOT_NAMES)), seed=77,
+                        workers=2, cams=1, image_size=(96, 128), steps=30, progress=True)
         mixed_result = evaluate(ckpt, data=str(mixed), split="train", out=mixed)  # unseen: all of it is held out
         m = mixed_result["per_step"]
         rows += [["mixed lab", t, m["psnr"][t - 1], m["copy_last_psnr"][t - 1], m["ssim"][t - 1],

@@ -28,6 +28,7 @@ from robonet.control.policies.push import PushPolicySpec
 from robonet.control.push_benchmark import push_planner
 from robonet.control.tasks.push import PushScene, push_tasks
 from robonet.planning import expected_pixels, point_maps
+from robonet.sim.names import robot_list
 
 
 def _open_loop(task, predictor, act) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -99,7 +100,7 @@ def retreat(task, predictor, steps: int, speed: float = 0.03) -> dict[str, float
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ckpt", default=str(DEFAULT_CKPT))
-    parser.add_argument("--robots", default="sawyer,panda,widowx")
+    parser.add_argument("--robots", type=robot_list, default="sawyer,panda,widowx")
     parser.add_argument("--tasks", type=int, default=5, help="per robot")
     parser.add_argument("--steps", type=int, default=8)
     parser.add_argument("--camera", default=None, help="one named camera for every task; default: the camera on "
@@ -108,7 +109,7 @@ def main() -> None:
     torch.set_num_threads(os.cpu_count() or 1)
     predictor = load_predictor(args.ckpt)
     args.camera = camera_of(args.ckpt, args.camera)
-    tasks = push_tasks(args.robots.split(","), args.tasks, camera=args.camera)
+    tasks = push_tasks(args.robots, args.tasks, camera=args.camera)
     rows = [replay(task, predictor, args.steps) for task in tasks]
     retreats = [retreat(task, predictor, args.steps // 2) for task in tasks]
     keys = [k for k in rows[0] if k != "task"]

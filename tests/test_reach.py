@@ -16,6 +16,29 @@ from robonet.data import FrameCache
 from robonet.sim.env import RobotCache
 from robonet.train import TrainConfig, checkpoint, train
 
+
+def test_the_collect_command_makes_the_reaching_data(tmp_path, capsys):
+    """`robonet collect --scene plain --cameras ...` (the README's) writes what
+    collect_training_data writes: a rerun of either on the folder resumes, nothing rewritten."""
+    from robonet.cli import main
+    from robonet.control.tasks.reach import TRAIN_CAMERAS
+    from robonet.format import read
+
+    out = tmp_path / "reach"
+    assert main(["collect", "--scene", "plain", "--cameras", ",".join(TRAIN_CAMERAS), "--robots", "widowx",
+                 "--n", "1", "--steps", "3", "--img-size", "48x64", "--out", str(out)]) == 0
+    (path,) = out.glob("*.hdf5")
+    stamp = path.stat().st_mtime_ns
+    assert collect_training_data(out, ["widowx"], 1, TRAIN_CAMERAS, steps=3, progress=False) == [str(path)]
+    assert path.stat().st_mtime_ns == stamp  # same settings: kept, not refused or rewritten
+    traj = read(path)
+    assert len(traj.images) == len(TRAIN_CAMERAS) and traj.images[0].shape == (4, 48, 64, 3)
+    with pytest.raises(SystemExit) as exit_:
+        main(["collect", "--cameras", "sim081,nosuchcam", "--out", str(tmp_path / "x")])
+    assert exit_.value.code == 2
+    assert "unknown camera nosuchcam" in capsys.readouterr().err
+
+
 # An easy fixed task family: the small WidowX, one camera, the data's own viewpoint.
 EASY = [ReachTask("widowx", "sim103", seed) for seed in range(4)]
 

@@ -5,13 +5,14 @@ from __future__ import annotations
 import argparse
 
 from robonet.flags import comma_list
+from robonet.sim.names import robot_list
 
 
 def _run(args: argparse.Namespace) -> int:
     from robonet.control.push_benchmark import ControlBenchConfig, format_report, push_planner, run_control_benchmark
 
     cfg = ControlBenchConfig(
-        robots=tuple(args.robots.split(",")), per_robot=args.tasks, seed=args.seed, steps=args.steps,
+        robots=args.robots, per_robot=args.tasks, seed=args.seed, steps=args.steps,
         policies=tuple(args.policies), ckpt=args.ckpt,
         oracle=push_planner(args.oracle_samples, args.horizon, args.iterations, args.seed),
         learned=push_planner(args.learned_samples, args.horizon, args.iterations, args.seed),
@@ -25,7 +26,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def register(benches: argparse._SubParsersAction) -> None:
     p = benches.add_parser("push", help="object pushing by visual MPC: random / oracle / learned")
-    p.add_argument("--robots", default="sawyer,panda,widowx", help="comma-separated simulated robots")
+    p.add_argument("--robots", type=robot_list, default="sawyer,panda,widowx", help="comma-separated simulated robots")
     p.add_argument("--tasks", type=int, default=10, help="seeded tasks per robot")
     p.add_argument("--policies", type=comma_list, default="random,oracle,learned",
                    help="random, oracle (the simulator as the planner's model), learned (the video model, the "

@@ -5,6 +5,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
+from robonet.flags import comma_list
+from robonet.sim.names import robot_list
+
 
 def _run(args: argparse.Namespace) -> int:
     import torch
@@ -25,8 +28,7 @@ def _run(args: argparse.Namespace) -> int:
     if model is not None:
         given["image_size"] = tuple(model.config.image_size)
     config = ReachConfig(**given)
-    rows = evaluate_reaching(model, [r.strip() for r in args.robots.split(",")], args.tasks,
-                             seen_cameras=args.seen_cams.split(",") if args.seen_cams else TRAIN_CAMERAS,
+    rows = evaluate_reaching(model, args.robots, args.tasks, seen_cameras=args.seen_cams or TRAIN_CAMERAS,
                              heldout_camera=args.heldout_cam or HELDOUT_CAMERA, config=config, seed=args.seed,
                              gif_dir=args.gifs)
     print(format_rows(rows))
@@ -37,13 +39,14 @@ def _run(args: argparse.Namespace) -> int:
 def register(benches: argparse._SubParsersAction) -> None:
     p = benches.add_parser("reach", help="goal-image reaching: random / oracle / inverse model, seen and held-out view")
     p.add_argument("--ckpt", default=None, help="inverse model checkpoint (without: random and oracle rows only)")
-    p.add_argument("--robots", default="sawyer,widowx")
+    p.add_argument("--robots", type=robot_list, default="sawyer,widowx", help="comma-separated simulated robots")
     p.add_argument("--tasks", type=int, default=10, help="tasks per robot")
     p.add_argument("--steps", type=int, default=None, help="actions per episode (default 15)")
     p.add_argument("--radius", type=float, default=None, help="success radius in metres (default 0.05)")
     p.add_argument("--max-step", type=float, default=None, dest="max_step",
                    help="xyz metres per step, at most (default 0.05)")
-    p.add_argument("--seen-cams", default=None, help="named cameras of the training data (comma-separated)")
+    p.add_argument("--seen-cams", type=comma_list, default=None,
+                   help="named cameras of the training data (comma-separated)")
     p.add_argument("--heldout-cam", default=None, help="a named camera the model never saw")
     p.add_argument("--scene", choices=("plain", "random"), default=None,
                    help="plain: one fixed dressing, no distractors (default; what bench_reach trains on); "

@@ -5,20 +5,9 @@ from __future__ import annotations
 import argparse
 
 from robonet.collect.policies import PolicyConfig
-from robonet.flags import add_config_flags, config_from_args
-from robonet.sim.names import ROBOT_NAMES
+from robonet.flags import add_config_flags, comma_list, config_from_args
+from robonet.sim.names import ROBOT_NAMES, robot_list
 from robonet.sizes import size_arg
-
-
-def _robots(text: str) -> tuple[str, ...]:
-    if text.strip() == "all":
-        return ROBOT_NAMES
-    names = tuple(name.strip() for name in text.split(",") if name.strip())
-    unknown = [name for name in names if name not in ROBOT_NAMES]
-    if unknown or not names:
-        raise argparse.ArgumentTypeError(f"unknown robot {', '.join(unknown) or repr(text)} "
-                                         f"(known: {', '.join(ROBOT_NAMES)}, or all)")
-    return names
 
 
 def _cams(text: str) -> tuple[int, int]:
@@ -32,15 +21,32 @@ def _cams(text: str) -> tuple[int, int]:
     return bounds
 
 
+def _cameras(text: str) -> str | tuple[str, ...]:
+    if text in ("named", "random"):
+        return text
+    from robonet.sim.cameras import NAMED_CAMERAS
+
+    names = tuple(comma_list(text))
+    unknown = [name for name in names if name not in NAMED_CAMERAS]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(f"expected named, random or camera names; unknown camera "
+                                         f"{', '.join(unknown) or repr(text)} (robonet.sim.cameras.NAMED_CAMERAS)")
+    return names
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("collect", help="collect simulated trajectories (MuJoCo)")
-    p.add_argument("--robots", type=_robots, default="panda", metavar="NAMES",
+    p.add_argument("--robots", type=robot_list, default="panda", metavar="NAMES",
                    help=f"comma-separated arms ({','.join(ROBOT_NAMES)}) or 'all'; --n of each")
     p.add_argument("--n", type=int, default=10, help="trajectories per robot")
     p.add_argument("--cams", type=_cams, default="1",
                    help="cameras per trajectory: N or MIN-MAX (1-5)")
-    p.add_argument("--cameras", choices=("named", "random"), default="named",
-                   help="draw viewpoints from the 120 named ones or make free random ones")
+    p.add_argument("--cameras", type=_cameras, default="named", metavar="named|random|NAMES",
+                   help="draw viewpoints from the 120 named ones, make free random ones, or film every "
+                        "trajectory with these named cameras (comma-separated, e.g. sim081,sim008)")
+    p.add_argument("--scene", choices=("random", "plain"), default="random",
+                   help="random: the table, walls, lights and objects vary per trajectory; plain: one fixed "
+                        "dressing and no objects (the reaching lab's)")
     p.add_argument("--img-size", type=size_arg, default="96x128", metavar="HxW", help="frame size")
     p.add_argument("--steps", type=int, default=30, help="actions per trajectory")
     add_config_flags(p, PolicyConfig)
@@ -52,10 +58,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _collect(args: argparse.Namespace) -> int:
     from robonet.sim.collection import collect_dataset
+    from robonet.sim.randomize import scene_randomization
 
     paths = collect_dataset(args.out, robots=args.robots, n_per_robot=args.n, seed=args.seed,
-                            workers=args.workers, cams=args.cams,
-                            cameras=args.cameras, image_size=args.img_size, steps=args.steps,
+                            workers=args.workers, image_size=args.img_size, steps=args.steps,
+                            randomization=scene_randomization(args.scene, args.cameras, args.cams),
                             policy=config_from_args(PolicyConfig, args),
                             progress=True)
     print(f"{len(paths)} trajectories in {args.out}")

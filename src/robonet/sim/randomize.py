@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -236,3 +237,38 @@ def _dress(scene: Scene, sample: SceneSample) -> None:
         model.cam_pos[slot] = camera.position()
         model.cam_quat[slot] = camera.quaternion()
         model.cam_fovy[slot] = camera.fovy
+
+
+@dataclass
+class PlainScene(SceneRandomization):
+    """Every episode dressed alike: the surfaces, tints and lights of the one draw seeded by
+    ``look_seed``; ``n_objects`` distractors (none by default) and the cameras drawn as usual.
+    With every trajectory in a new scene, a few hundred trajectories are a few hundred scenes
+    to find the gripper in; the reaching lab uses this one."""
+
+    n_objects: tuple[int, int] = (0, 0)
+    look_seed: int = 3  # a light grey table under soft light: the black WidowX and the red Sawyer stand out
+
+    def sample(self, rng: np.random.Generator, workspace_low: np.ndarray,
+               workspace_high: np.ndarray) -> SceneSample:
+        look = SceneRandomization(n_objects=(0, 0)).sample(np.random.default_rng(self.look_seed),
+                                                           workspace_low, workspace_high)
+        n = int(rng.integers(self.n_objects[0], self.n_objects[1] + 1))
+        return replace(look, objects=place_objects(rng, n, workspace_low, workspace_high),
+                       cameras=self._cameras(rng))
+
+
+SCENES = ("random", "plain")
+
+
+def scene_randomization(scene: str, cameras: str | Sequence[str] = "named",
+                        n_cams: tuple[int, int] = (1, 1)) -> SceneRandomization:
+    """A lab's randomisation by name: ``"random"`` (everything varies per episode) or ``"plain"``
+    (:class:`PlainScene`), filmed by ``cameras`` ("named", "random", or fixed camera names;
+    ``n_cams`` per episode where they are drawn)."""
+    cameras = cameras if isinstance(cameras, str) else tuple(cameras)
+    if scene == "plain":
+        return PlainScene(n_cams=n_cams, cameras=cameras)
+    if scene == "random":
+        return SceneRandomization(n_cams=n_cams, cameras=cameras)
+    raise ValueError(f"scene must be one of {SCENES}, got {scene!r}")

@@ -6,7 +6,7 @@ exactly, objects included), so it shows the gripper at a pose the arm really rea
 episode succeeds when the end effector ends within ``radius`` of the goal position.
 Policies see the frames as (H, W, 3) uint8 at the config's image size.
 
-The reaching lab's scenes are ``"plain"`` by default (:class:`PlainScene`): one fixed
+The reaching lab's scenes are ``"plain"`` by default (:class:`robonet.sim.randomize.PlainScene`): one fixed
 dressing of the table (surfaces, tints, lights) and no distractor objects, in the training
 data and the tasks alike; ``"random"`` is the collection's full per-episode randomisation.
 With randomised scenes each trajectory is a new scene, so a few hundred trajectories are a
@@ -19,50 +19,22 @@ Its goal is an end-effector pose anywhere in the workspace; the pushing task's
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from robonet.collect.robot import GRIPPER_OPEN
 from robonet.control.policies.base import Choice
 from robonet.control.tasks.base import TaskScene
-from robonet.sim import SceneRandomization, SimConfig, SimRobot
+from robonet.sim import SimConfig, SimRobot
 from robonet.sim.env import RobotCache
-from robonet.sim.randomize import SceneSample, place_objects
-
-SCENES = ("plain", "random")
+from robonet.sim.randomize import scene_randomization
 
 # The views of the benchmark: five named cameras spread over the front of the table to
 # train on, and one between them (azimuth 16 degrees, nearer and wider than its neighbours)
 # that training never sees.
 TRAIN_CAMERAS = ("sim081", "sim008", "sim103", "sim013", "sim060")
 HELDOUT_CAMERA = "sim050"
-
-
-@dataclass
-class PlainScene(SceneRandomization):
-    """Every episode dressed alike: the surfaces, tints and lights of the one draw seeded by
-    ``look_seed``; ``n_objects`` distractors (none by default) and the cameras drawn as usual."""
-
-    n_objects: tuple[int, int] = (0, 0)
-    look_seed: int = 3  # a light grey table under soft light: the black WidowX and the red Sawyer stand out
-
-    def sample(self, rng: np.random.Generator, workspace_low: np.ndarray,
-               workspace_high: np.ndarray) -> SceneSample:
-        look = SceneRandomization(n_objects=(0, 0)).sample(np.random.default_rng(self.look_seed),
-                                                           workspace_low, workspace_high)
-        n = int(rng.integers(self.n_objects[0], self.n_objects[1] + 1))
-        return replace(look, objects=place_objects(rng, n, workspace_low, workspace_high),
-                       cameras=self._cameras(rng))
-
-
-def scene_randomization(scene: str, cameras: Sequence[str]) -> SceneRandomization:
-    """The randomisation of a reaching lab (``"plain"`` or ``"random"``) filmed by ``cameras``."""
-    if scene == "plain":
-        return PlainScene(cameras=tuple(cameras))
-    if scene == "random":
-        return SceneRandomization(cameras=tuple(cameras))
-    raise ValueError(f"scene must be one of {SCENES}, got {scene!r}")
 
 
 @dataclass(frozen=True)
