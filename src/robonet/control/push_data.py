@@ -5,8 +5,9 @@ RoboNet's data is random exploration over the whole table, where the arm touches
 now and then; the pushing tasks start with the tool low beside one object, seen from the
 task cameras (elevation >= 40 degrees). Each trajectory here is recorded from such a start
 (a :class:`~robonet.control.tasks.push.PushScene` of a data seed, never a benchmark seed), in
-segments: the tool heads at the object and on through it, or goes a random way, and now
-and then turns to a new heading, always at a pushing height, the gripper left to autograsp.
+segments: the tool heads at the object and on through it, leaves it (straight away or
+past it), or goes a random way, and now and then turns to a new heading, always at a
+pushing height, the gripper left to autograsp.
 The exploration knows where the object is (as a lab's scripted collection would); what is
 stored is the ordinary RoboNet trajectory.
 """
@@ -28,22 +29,28 @@ from robonet.parallel import map_progress
 DATA_SEED = 1000  # task seeds of training data; the benchmarks use 0
 # Bumped whenever the exploration changes, so that a cached collection of another kind is
 # not taken for this one (benchmarks/bench_train.py names its data folder with it).
-DATA_VERSION = 2
+DATA_VERSION = 3
 
 
 @dataclass
 class PushExploration(Policy):
     """Segments of motion at a pushing height, the gripper left to autograsp. Each segment
-    heads at the object and on through it (``push_p``) or goes a random way at a random
-    speed; a new segment starts with probability ``switch_p`` per step.
+    heads at the object and on through it (``push_p``), leaves it (``leave_p``: from straight
+    away to past it, within 90 degrees of the heading away from the object) or goes a random
+    way at a random speed; a new segment starts with probability ``switch_p`` per step.
 
     One heading per trajectory (the first version) taught the model pushes but never the
     tool leaving an object it touched, and the planner's pushes are exactly that: approach,
-    contact, back off, go round, push again. A model that never saw a retreat after contact
-    dragged the object's pixel back with the tool (docs/models.md, round 5)."""
+    contact, back off, go round, push again. The second version added segments but still
+    headed at the object 70% of the time, so near the object a moving tool nearly always
+    pushed it, and the model learned that an object near a moving tool moves with it:
+    in the retreat probe it dragged the object's pixel after the tool (docs/models.md,
+    round 5). Leaving segments are the counter-examples, at the height where a planner's
+    candidate actions pass the object."""
 
     scene: PushScene | None = None
-    push_p: float = 0.7
+    push_p: float = 0.5
+    leave_p: float = 0.25
     switch_p: float = 0.1
     speed: tuple[float, float] = (0.015, 0.045)  # metres per step of a heading push
     heading_jitter: float = 0.2  # radians
@@ -62,11 +69,17 @@ class PushExploration(Policy):
 
     def _segment(self) -> None:
         rng, robot = self.rng, self.scene.robot
-        if rng.random() < self.push_p:
-            gap = self.scene.object_position()[:2] - robot.commanded_pose[:2]
-            angle = np.arctan2(gap[1], gap[0]) + rng.normal(0, self.heading_jitter)
+        gap = self.scene.object_position()[:2] - robot.commanded_pose[:2]
+        towards = np.arctan2(gap[1], gap[0])
+        draw = rng.random()
+        if draw < self.push_p:
+            angle = towards + rng.normal(0, self.heading_jitter)
             speed = rng.uniform(*self.speed)
             self._height = self.scene.object_position()[2] + rng.uniform(*self.height)
+            self._std = np.asarray(self.std) / 2
+        elif draw < self.push_p + self.leave_p:
+            angle = towards + np.pi + rng.uniform(-np.pi / 2, np.pi / 2)
+            speed = rng.uniform(*self.speed)
             self._std = np.asarray(self.std) / 2
         else:
             angle, speed = rng.uniform(0, 2 * np.pi), rng.uniform(0, self.speed[1])
@@ -84,7 +97,8 @@ class PushExploration(Policy):
 
     @property
     def policy_desc(self) -> str:
-        return (f"push_exploration(push_p={self.push_p:g},switch_p={self.switch_p:g},speed={list(self.speed)},"
+        return (f"push_exploration(push_p={self.push_p:g},leave_p={self.leave_p:g},switch_p={self.switch_p:g},"
+                f"speed={list(self.speed)},"
                 f"heading_jitter={self.heading_jitter:g},std={list(self.std)},height={list(self.height)},"
                 f"beta={self.beta:g})+autograsp")
 
@@ -95,6 +109,7 @@ class _Job:
     path: str
     steps: int
     push_p: float
+    leave_p: float
 
 
 _scenes: dict = {}  # robot -> compiled scene, per worker process
@@ -110,7 +125,7 @@ def _record(job: _Job) -> float:
     scene = PushScene(job.task, scene=_scenes[job.task.robot])
     start = scene.object_position()
     try:
-        policy = PushExploration(scene, push_p=job.push_p)
+        policy = PushExploration(scene, push_p=job.push_p, leave_p=job.leave_p)
         # A stream of its own: the task's chose the camera and the start.
         traj = record(scene.robot, policy, job.task.rng(1), RecordConfig(job.steps), reset_robot=False)
         write(traj, job.path)
@@ -120,7 +135,7 @@ def _record(job: _Job) -> float:
 
 
 def collect_push_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_robot: int, seed: int = DATA_SEED,
-                      steps: int = 30, push_p: float = 0.7, workers: int | None = None,
+                      steps: int = 30, push_p: float = 0.5, leave_p: float = 0.25, workers: int | None = None,
                       progress: bool = True, cameras: Sequence[str] = ()) -> list[str]:
     """Write ``n_per_robot`` pushing trajectories per robot as ``<out_dir>/push_<robot>_traj<i>.hdf5``
     and say how often the object was moved. ``cameras``: named cameras taken in turn instead of
@@ -131,11 +146,11 @@ def collect_push_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_r
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    # Starts with the object hidden stay in the data (version 2, what push-base was trained on):
+    # Starts with the object hidden stay in the data (since version 2):
     # the model should see the arm cover and uncover objects, even if no task starts so.
     jobs = [_Job(PushTask(robot, i, seed, camera=cameras[i % len(cameras)] if cameras else None,
                           visible_start=False),
-                 str(out / f"push_{robot}_traj{i:05d}.hdf5"), steps, push_p)
+                 str(out / f"push_{robot}_traj{i:05d}.hdf5"), steps, push_p, leave_p)
             for robot in robots for i in range(n_per_robot)]
     todo = [job for job in jobs if not os.path.exists(job.path)]
     moved = np.array(list(map_progress(_record, todo, workers=workers, desc="push data", unit="traj",
