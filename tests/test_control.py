@@ -159,6 +159,32 @@ def test_push_data_is_recorded_from_task_starts_and_resumes(tmp_path):
     assert [read(p).metadata["camera_configuration"] for p in fixed] == ["sim055", "sim055"]
 
 
+def test_exploration_segments_push_the_object_or_leave_it():
+    """A push segment closes on the object; a leaving one opens the gap (v3's counter-examples
+    to 'an object near a moving tool moves with it')."""
+    from robonet.collect import RecordConfig, record
+    from robonet.control.push_data import PushExploration
+
+    def gap(scene: PushScene) -> float:
+        tool = scene.robot.data.xpos[int(scene.robot.scene.tool_body)]
+        return float(np.linalg.norm(tool[:2] - scene.object_position()[:2]))
+
+    change = {}  # the mean change of the tool-object gap over 4 steps, 3 starts
+    for kind, (push_p, leave_p) in {"push": (1.0, 0.0), "leave": (0.0, 1.0)}.items():
+        changes = []
+        for i in range(3):
+            scene = PushScene(PushTask("panda", i, seed=1000))
+            try:
+                before = gap(scene)
+                policy = PushExploration(scene, push_p=push_p, leave_p=leave_p, switch_p=0.0)
+                record(scene.robot, policy, np.random.default_rng(i), RecordConfig(4), reset_robot=False)
+                changes.append(gap(scene) - before)
+            finally:
+                scene.close()
+        change[kind] = float(np.mean(changes))
+    assert change["push"] < -0.02 and change["leave"] > 0.02, change
+
+
 def test_the_close_camera_frames_every_robots_workspace_with_more_pixels():
     """workspace-close is placed, not drawn: tasks and collections never pick it by chance.
     It sees each robot's whole pushing workspace, and a task's 12 cm push spans at least
