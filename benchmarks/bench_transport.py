@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
+from collections.abc import Iterator
 
 import numpy as np
 import torch
@@ -32,9 +33,10 @@ from robonet.sim.names import robot_list
 
 
 def _open_loop(task, predictor, act) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Execute ``act(scene, frames, actions)`` (it steps the robot from the task's start and
-    returns the actions it took) in the task's scene, then replay those actions open-loop through the model from
-    the same start: (start, true, predicted) pixels of the object and of the tool."""
+    """Execute ``act(scene, frames, actions)`` (it steps the robot from the task's start,
+    yielding each action as executed) in the task's scene, then replay those actions
+    open-loop through the model from the same start: the start (M, 2), true (T, M, 2) and
+    predicted (T, M, 2) pixels of the object and of the tool."""
     scene = PushScene(task)
     try:
         tracked = [scene.body, int(scene.robot.scene.tool_body)]
@@ -44,12 +46,14 @@ def _open_loop(task, predictor, act) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
         (first, second), (still,) = scene.start()
         start = pixels()
-        actions = act(scene, [first, second], [still])
-        true = pixels()
+        actions, true = [], []
+        for action in act(scene, [first, second], [still]):
+            actions.append(action)
+            true.append(pixels())
         out = predictor.predict(torch.stack([first, second])[None], torch.tensor(still[:4])[None, None].float(),
                                 torch.tensor(np.stack(actions))[None].float(),
                                 pixel_maps=point_maps(torch.from_numpy(start), scene.plan_size)[None])
-        return start, true, expected_pixels(out.maps[0, -1]).numpy()
+        return start, np.stack(true), expected_pixels(out.maps[0]).numpy()
     finally:
         scene.close()
 
@@ -60,7 +64,13 @@ def _cos(a: np.ndarray, b: np.ndarray) -> float:
 
 def _moves(prefix: str, start: np.ndarray, true: np.ndarray, predicted: np.ndarray,
            errors: bool = True) -> dict[str, float]:
+    """Figures of the last step, and each step's errors (lists, ``*_by_step``)."""
     out = {}
+    if errors:
+        for i, point in enumerate(("object", "tool")):
+            out[f"{prefix}{point}_error_by_step"] = np.linalg.norm(predicted[:, i] - true[:, i], axis=-1).tolist()
+            out[f"{prefix}{point}_true_by_step"] = np.linalg.norm(true[:, i] - start[i], axis=-1).tolist()
+    true, predicted = true[-1], predicted[-1]
     for i, point in enumerate(("object", "tool")):
         out[f"{prefix}{point}_true_px"] = float(np.linalg.norm(true[i] - start[i]))
         out[f"{prefix}{point}_model_px"] = float(np.linalg.norm(predicted[i] - start[i]))
@@ -77,10 +87,11 @@ def _moves(prefix: str, start: np.ndarray, true: np.ndarray, predicted: np.ndarr
 
 def replay(task, predictor, steps: int) -> dict[str, float]:
     """The oracle planner pushes for ``steps`` actions."""
-    def push(scene, frames, actions) -> list[np.ndarray]:
+    def push(scene, frames, actions) -> Iterator[np.ndarray]:
         oracle = PushPolicySpec("oracle", push_planner()).build(scene)
         obs = Observation(frames, actions, 0, scene, scene.rng)  # the oracle plans in the physics: no frames read
-        return [scene.step(oracle.act(dataclasses.replace(obs, t=t)).action, t)[:4] for t in range(1, steps + 1)]
+        for t in range(1, steps + 1):
+            yield scene.step(oracle.act(dataclasses.replace(obs, t=t)).action, t)[:4]
 
     return {"task": task.name, **_moves("", *_open_loop(task, predictor, push))}
 
@@ -89,10 +100,11 @@ def retreat(task, predictor, steps: int, speed: float = 0.03) -> dict[str, float
     """The tool moves straight away from the object, which stays: any motion the model gives
     the object's pixel is drag (a model whose flows follow the tool without contact predicts
     pulls that do not happen, which a planner then exploits)."""
-    def away(scene, frames, actions) -> list[np.ndarray]:
+    def away(scene, frames, actions) -> Iterator[np.ndarray]:
         direction = scene.robot.data.xpos[int(scene.robot.scene.tool_body)][:2] - scene.object_position()[:2]
         direction = speed * direction / max(float(np.linalg.norm(direction)), 1e-6)
-        return [scene.step(np.array([*direction, 0.0, 0.0]), t)[:4] for t in range(1, steps + 1)]
+        for t in range(1, steps + 1):
+            yield scene.step(np.array([*direction, 0.0, 0.0]), t)[:4]
 
     return {"task": task.name, **_moves("retreat_", *_open_loop(task, predictor, away), errors=False)}
 
@@ -112,7 +124,7 @@ def main() -> None:
     tasks = push_tasks(args.robots, args.tasks, camera=args.camera)
     rows = [replay(task, predictor, args.steps) for task in tasks]
     retreats = [retreat(task, predictor, args.steps // 2) for task in tasks]
-    keys = [k for k in rows[0] if k != "task"]
+    keys = [k for k in rows[0] if k != "task" and not k.endswith("_by_step")]
     back_keys = [k for k in retreats[0] if k != "task"]
     mean = {k: float(np.mean([r[k] for r in rows])) for k in keys}
     mean |= {k: float(np.mean([r[k] for r in retreats])) for k in back_keys}
@@ -135,7 +147,10 @@ def main() -> None:
              "mean error over mean true displacement (1.0 for a model that moves nothing); object_cos_* is the cosine "
              "between the model's displacement of the object's pixel and the true displacement of the object, or of "
              "the tool (near 1 with the tool: the pixel is dragged by the arm's flow).")
-    write_results("transport", summary, {"tasks": rows, "retreats": retreats}, table, notes)
+    # How the error grows along the replay: is the first step already wrong, or do errors compound?
+    by_step = {k: np.mean([r[k] for r in rows], axis=0).tolist() for k in rows[0] if k.endswith("_by_step")}
+    print("mean per step: " + "; ".join(f"{k} " + " ".join(f"{v:.2f}" for v in vals) for k, vals in by_step.items()))
+    write_results("transport", summary, {"tasks": rows, "retreats": retreats, "mean_by_step": by_step}, table, notes)
 
 
 if __name__ == "__main__":
