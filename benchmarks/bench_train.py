@@ -64,6 +64,9 @@ def main() -> None:
     parser.add_argument("--lr", type=float, default=PUSH_RECIPE.lr, help="peak learning rate (annealed to 0)")
     parser.add_argument("--object-track-weight", type=float, default=PUSH_RECIPE.object_track_weight,
                         help="the objects' designated pixels against the tool's in the track loss")
+    parser.add_argument("--push-p", type=float, default=0.7, help="share of exploration segments that push the object")
+    parser.add_argument("--leave-p", type=float, default=0.0,
+                        help="share that leave it (straight away to past it); the rest go a random way")
     parser.add_argument("--moved-track-weight", type=float, default=PUSH_RECIPE.moved_track_weight,
                         help="a further factor on an object's points in clips where it moved more than 1 px")
     parser.add_argument("--ship", default=None, metavar="NAME",
@@ -76,13 +79,16 @@ def main() -> None:
     out = Path(args.out)
     robots, cameras = args.robots, tuple(args.cameras)
     tag = f"{'-'.join(robots) if robots != ROBOT_NAMES else 'all'}{'-' + '-'.join(cameras) if cameras else ''}"
-    data = out / (f"push-data-v{DATA_VERSION}-{args.per_robot}" + ("" if tag == "all" else f"-{tag}"))
+    # The exploration's shares name the folder when they are not the defaults (push-base's data).
+    mix = "" if (args.push_p, args.leave_p) == (0.7, 0.0) else f"-push{args.push_p:g}-leave{args.leave_p:g}"
+    data = out / (f"push-data-v{DATA_VERSION}-{args.per_robot}" + ("" if tag == "all" else f"-{tag}") + mix)
     t0 = time.time()
-    collect_push_data(data, robots, args.per_robot, progress=True, cameras=cameras)
+    collect_push_data(data, robots, args.per_robot, progress=True, cameras=cameras, push_p=args.push_p,
+                      leave_p=args.leave_p)
     collect_s = time.time() - t0
     cat = Catalog.build(data)
     FrameCache.build(cat, PUSH_RECIPE.img_size)
-    run = f"push-{args.model}" + ("" if tag == "all" else f"-{tag}")
+    run = f"push-{args.model}" + ("" if tag == "all" else f"-{tag}") + mix
     if args.object_track_weight != PUSH_RECIPE.object_track_weight:
         run += f"-obj{args.object_track_weight:g}"
     if args.moved_track_weight != PUSH_RECIPE.moved_track_weight:

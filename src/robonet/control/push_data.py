@@ -46,11 +46,13 @@ class PushExploration(Policy):
     pushed it, and the model learned that an object near a moving tool moves with it:
     in the retreat probe it dragged the object's pixel after the tool (docs/models.md,
     round 5). Leaving segments are the counter-examples, at the height where a planner's
-    candidate actions pass the object."""
+    candidate actions pass the object: with ``push_p=0.5, leave_p=0.25`` the drag was gone,
+    but the planner did no better (round 6). The defaults are version 2's, the data
+    ``push-base`` was trained on (``leave_p=0`` makes version 2's draws exactly)."""
 
     scene: PushScene | None = None
-    push_p: float = 0.5
-    leave_p: float = 0.25
+    push_p: float = 0.7
+    leave_p: float = 0.0
     switch_p: float = 0.1
     speed: tuple[float, float] = (0.015, 0.045)  # metres per step of a heading push
     heading_jitter: float = 0.2  # radians
@@ -135,7 +137,7 @@ def _record(job: _Job) -> float:
 
 
 def collect_push_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_robot: int, seed: int = DATA_SEED,
-                      steps: int = 30, push_p: float = 0.5, leave_p: float = 0.25, workers: int | None = None,
+                      steps: int = 30, push_p: float = 0.7, leave_p: float = 0.0, workers: int | None = None,
                       progress: bool = True, cameras: Sequence[str] = ()) -> list[str]:
     """Write ``n_per_robot`` pushing trajectories per robot as ``<out_dir>/push_<robot>_traj<i>.hdf5``
     and say how often the object was moved. ``cameras``: named cameras taken in turn instead of
