@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 
 import torch
-from common import DOCS, RESULTS, bar_chart, interleaved_medians, markdown_table, write_results
+from common import DOCS, RESULTS, bar_chart, interleaved_medians, markdown_table, suffixed, write_results
 
 from robonet.control.learned import LearnedPredictor
 from robonet.control.policies.push import LEARNED, POLICIES
@@ -159,7 +159,7 @@ def main() -> None:
         report = build_report(cfg, results)
     print(format_report(report))
 
-    gifs = DOCS / "control"
+    gifs = DOCS / suffixed("control")
     gifs.mkdir(parents=True, exist_ok=True)
     for robot in cfg.robots:
         for policy in cfg.policies:
@@ -186,7 +186,7 @@ def main() -> None:
     bar_chart("planning", list(cfg.robots) + ["all"],
               {p: [report["per_robot"][p][r]["success"] for r in cfg.robots] + [policies[p]["success"]]
                for p in cfg.policies}, "success rate")
-    gif_list = " ".join(f"[{p} {r}](control/{p}_{r}-00.gif)" for r in cfg.robots for p in cfg.policies)
+    gif_list = " ".join(f"[{p} {r}]({gifs.name}/{p}_{r}-00.gif)" for r in cfg.robots for p in cfg.policies)
     filmed = f"camera {cfg.camera} for every task" if cfg.camera else "each task's own camera"
     notes = (f"Tasks ({filmed}): one object per scene, a goal {cfg.goal_distance * 100:.0f} cm away, success within "
              f"{cfg.radius * 100:.0f} cm after {cfg.steps} actions; the tool starts 8 cm beside the object, low "

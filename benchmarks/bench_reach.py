@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 import torch
-from common import DOCS, bar_chart, markdown_table, write_results
+from common import DOCS, bar_chart, markdown_table, suffixed, write_results
 
 from robonet.catalog import Catalog
 from robonet.control.reach_benchmark import evaluate_reaching, format_rows
@@ -82,7 +82,8 @@ def main() -> None:
     model, state = checkpoint.load_model(ckpt)
     config = ReachConfig(scene=args.scene)
     t2 = time.time()
-    rows = evaluate_reaching(model, robots, args.tasks, config=config, gif_dir=DOCS / "reach_gifs", gifs_per_row=1)
+    rows = evaluate_reaching(model, robots, args.tasks, config=config, gif_dir=DOCS / suffixed("reach_gifs"),
+                             gifs_per_row=1)
     episodes_s = time.time() - t2
     print(format_rows(rows))
 

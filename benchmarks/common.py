@@ -54,14 +54,18 @@ def git_commit() -> str:
         return ""
 
 
-def write_results(name: str, summary: dict, detail: dict, table: str, notes: str = "") -> Path:
-    """Write benchmarks/results/NAME.json and the docs page docs/benchmarks/NAME.md.
-
-    With ``ROBONET_RESULTS_SUFFIX=S`` in the environment they are NAME_S.json and NAME_S.md:
-    an experiment recorded beside the figures of what ships, not over them."""
+def suffixed(name: str) -> str:
+    """``NAME``, or ``NAME_S`` with ``ROBONET_RESULTS_SUFFIX=S`` in the environment: the name of
+    everything a benchmark writes (results, docs page, plots, GIF folders), so that an
+    experiment is recorded beside the figures of what ships, not over them."""
     suffix = os.environ.get("ROBONET_RESULTS_SUFFIX", "").strip()
-    if suffix:
-        name = f"{name}_{suffix}"
+    return f"{name}_{suffix}" if suffix else name
+
+
+def write_results(name: str, summary: dict, detail: dict, table: str, notes: str = "") -> Path:
+    """Write benchmarks/results/NAME.json and the docs page docs/benchmarks/NAME.md (both
+    :func:`suffixed`)."""
+    name = suffixed(name)
     RESULTS.mkdir(parents=True, exist_ok=True)
     DOCS.mkdir(parents=True, exist_ok=True)
     command = "python " + " ".join([os.path.relpath(sys.argv[0], ROOT), *sys.argv[1:]])
@@ -84,7 +88,7 @@ def write_results(name: str, summary: dict, detail: dict, table: str, notes: str
 
 def bar_chart(name: str, groups: list[str], series: dict[str, list[float]], ylabel: str,
               log: bool = False) -> Path:
-    """Grouped bars, one colour per series, saved as docs/benchmarks/NAME.png."""
+    """Grouped bars, one colour per series, saved as docs/benchmarks/NAME.png (:func:`suffixed`)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -104,7 +108,7 @@ def bar_chart(name: str, groups: list[str], series: dict[str, list[float]], ylab
     ax.legend(fontsize=7)
     fig.tight_layout()
     DOCS.mkdir(parents=True, exist_ok=True)
-    out = DOCS / f"{name}.png"
+    out = DOCS / f"{suffixed(name)}.png"
     fig.savefig(out, dpi=120)
     plt.close(fig)
     return out
