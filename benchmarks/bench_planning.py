@@ -33,15 +33,8 @@ import torch
 from common import DOCS, RESULTS, bar_chart, interleaved_medians, markdown_table, suffixed, write_results
 
 from robonet.control.learned import LearnedPredictor
-from robonet.control.policies.push import LEARNED, POLICIES
-from robonet.control.push_benchmark import (
-    ControlBenchConfig,
-    build_report,
-    episodes_of,
-    format_report,
-    push_planner,
-    run_control_benchmark,
-)
+from robonet.control.push_benchmark import build_report, episodes_of, format_report, run_control_benchmark
+from robonet.control.push_config import LEARNED, POLICIES, ControlBenchConfig, push_planner
 from robonet.models import build
 from robonet.models.precision import autocast, to_channels_last
 from robonet.models.shipped import card_camera, checkpoint_card, pretrained_path

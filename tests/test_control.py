@@ -20,7 +20,8 @@ from robonet.control.learned import LearnedPredictor  # noqa: E402
 from robonet.control.oracle import SimOracle  # noqa: E402
 from robonet.control.policies.base import Observation  # noqa: E402
 from robonet.control.policies.push import PixelPlanner, PushPolicySpec  # noqa: E402
-from robonet.control.push_benchmark import push_episode, push_planner  # noqa: E402
+from robonet.control.push_benchmark import push_episode  # noqa: E402
+from robonet.control.push_config import push_planner  # noqa: E402
 from robonet.control.tasks.push import PushScene, PushTask  # noqa: E402
 from robonet.models import build  # noqa: E402
 from robonet.planning import expected_pixels, point_maps  # noqa: E402

@@ -57,3 +57,17 @@ def test_train_and_finetune_share_the_config_s_options():
     assert options(train) - options(finetune) == {"--model"}
     assert options(finetune) - options(train) == {"--ckpt"}
     assert "(default: 48x64)" in train.format_help()
+
+
+def test_the_push_benchmark_options_are_its_config_s_fields():
+    from robonet.control.push_config import ControlBenchConfig
+
+    parser = argparse.ArgumentParser(prog="t", exit_on_error=False)
+    add_config_flags(parser, ControlBenchConfig, skip=("oracle", "learned"))
+    assert config_from_args(ControlBenchConfig, parser.parse_args([])) == ControlBenchConfig()
+    cfg = config_from_args(ControlBenchConfig, parser.parse_args(
+        ["--robots", "panda, widowx", "--tasks", "3", "--policies", "random,learned-tracked", "--radius", "0.04"]))
+    assert (cfg.robots, cfg.per_robot, cfg.policies, cfg.radius) == (
+        ("panda", "widowx"), 3, ("random", "learned-tracked"), 0.04)
+    with pytest.raises(argparse.ArgumentError, match="unknown robot pandas"):  # the field's own parser
+        parser.parse_args(["--robots", "pandas"])

@@ -24,7 +24,8 @@ PUSH_MODEL = "push-base"
 
 def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> None:
     from robonet.control.policies.push import PushPolicySpec
-    from robonet.control.push_benchmark import push_episode, push_planner
+    from robonet.control.push_benchmark import push_episode
+    from robonet.control.push_config import push_planner
     from robonet.control.tasks.push import PushTask
     from robonet.data.splits import split
     from robonet.models.shipped import card, card_camera, pretrained_path

@@ -1,10 +1,11 @@
 """Command-line options built from a config dataclass: each setting is defined once, on its field.
 
 A field's ``metadata`` may carry ``help``, ``flag`` (the option's name when it is not the
-field's, e.g. ``--minutes`` for ``budget_minutes``) and ``choices``. The option's type and
-default come from the field: ``bool`` becomes a switch (``--x``, or ``--no-x`` where the
-default is on), ``tuple[int, int]`` a frame size ``HxW``, ``list[str]`` a comma-separated
-list, ``X | None`` an optional ``X``. Defaults are given to argparse as the text a user would
+field's, e.g. ``--minutes`` for ``budget_minutes``), ``choices`` and ``parse`` (a parser of
+the option's text that checks more than its type, e.g. known robot names). The option's type
+and default come from the field: ``bool`` becomes a switch (``--x``, or ``--no-x`` where the
+default is on), ``tuple[int, int]`` a frame size ``HxW``, ``list[str]`` and ``tuple[str, ...]``
+a comma-separated list, ``X | None`` an optional ``X``. Defaults are given to argparse as the text a user would
 type, so ``--help`` shows them as such and they pass through the same parser.
 """
 
@@ -20,13 +21,16 @@ from typing import Any
 from robonet.sizes import size_arg
 
 
-def option(help: str = "", *, flag: str | None = None, choices: Iterable[str] | None = None) -> dict:
+def option(help: str = "", *, flag: str | None = None, choices: Iterable[str] | None = None,
+           parse: Callable[[str], Any] | None = None) -> dict:
     """Field metadata for :func:`add_config_flags`: ``field(default=..., metadata=option("..."))``."""
     meta: dict[str, object] = {"help": help}
     if flag is not None:
         meta["flag"] = flag
     if choices is not None:
         meta["choices"] = tuple(choices)
+    if parse is not None:
+        meta["parse"] = parse
     return meta
 
 
@@ -62,6 +66,8 @@ def _parser_for(hint: Any, name: str) -> tuple[Callable[[str], Any], Callable[[A
         return size_arg, lambda v: f"{v[0]}x{v[1]}"
     if origin is list and args == (str,):
         return comma_list, ",".join
+    if origin is tuple and args == (str, ...):
+        return lambda text: tuple(comma_list(text)), ",".join
     raise TypeError(f"no command-line form for field {name!r} of type {hint!r}")
 
 
@@ -88,7 +94,7 @@ def add_config_flags(parser: argparse.ArgumentParser, cls: type, *, skip: Iterab
             parser.add_argument(flag, **kwargs)
             continue
         read, write = _parser_for(hint, f.name)
-        kwargs["type"] = read
+        kwargs["type"] = meta.get("parse", read)
         if "choices" in meta:
             kwargs["choices"] = meta["choices"]
         if f.name in required:

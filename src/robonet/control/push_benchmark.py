@@ -10,61 +10,15 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from robonet.atomic import atomic_path
 from robonet.control.episode import EpisodeResult, run_episode, summarize
-from robonet.control.policies.push import LEARNED, PushPolicySpec
-from robonet.control.tasks.push import PushScene, PushTask, push_tasks
-from robonet.errors import ConfigError
+from robonet.control.policies.push import PushPolicySpec
+from robonet.control.push_config import ControlBenchConfig
+from robonet.control.tasks.push import PushScene, PushTask
 from robonet.parallel import map_progress
-from robonet.planning import PlannerConfig
-
-
-def push_planner(samples: int = 60, horizon: int = 8, iterations: int = 3, seed: int = 0) -> PlannerConfig:
-    """CEM over (dx, dy, dz) for pushing; yaw is held (its std at the floor), the gripper is autograsp's.
-
-    The spread matches RoboNet's exploration deltas (a few cm per step), which is what the
-    video model saw in training.
-    """
-    return PlannerConfig(samples=samples, horizon=horizon, iterations=iterations, method="cem",
-                         std=(0.03, 0.03, 0.05, 0.0), low=(-0.06, -0.06, -0.08, 0.0),
-                         high=(0.06, 0.06, 0.08, 0.0), beta=0.5, seed=seed)
-
-
-@dataclass
-class ControlBenchConfig:
-    """Which tasks, which agents, how hard each may think. Sample counts are per policy,
-    since the oracle pays physics and the learned model pays network time."""
-
-    robots: tuple[str, ...] = ("sawyer", "panda", "widowx")
-    per_robot: int = 10
-    seed: int = 0
-    steps: int = 15
-    policies: tuple[str, ...] = ("random", "oracle", "learned")
-    ckpt: str | None = None
-    oracle: PlannerConfig = field(default_factory=push_planner)
-    learned: PlannerConfig = field(default_factory=push_planner)
-    precision: str = "auto"
-    goal_distance: float = 0.12
-    radius: float = 0.05
-    camera: str | None = None  # one named camera for every task instead of each task's own
-    workers: int = 2
-    out: str = "bench_control"
-
-    def specs(self) -> list[PushPolicySpec]:
-        if not self.policies:
-            raise ConfigError("no policies to run")
-        def planner(policy: str) -> PlannerConfig:  # random actions plan nothing; PushPolicySpec rejects unknowns
-            return self.oracle if policy == "oracle" else self.learned if policy in LEARNED else PlannerConfig()
-
-        return [PushPolicySpec(p, planner(p), self.ckpt if p in LEARNED else None, self.precision)
-                for p in self.policies]
-
-    def tasks(self) -> list[PushTask]:
-        return push_tasks(self.robots, self.per_robot, self.seed, goal_distance=self.goal_distance,
-                          radius=self.radius, camera=self.camera)
 
 
 def push_episode(task: PushTask, spec: PushPolicySpec, steps: int = 15, image_size: tuple[int, int] = (96, 128),

@@ -1,23 +1,25 @@
-"""``robonet bench push``: designated-pixel pushing with random, oracle and learned planners."""
+"""``robonet bench push``: designated-pixel pushing with random, oracle and learned planners.
+
+Its options are :class:`~robonet.control.push_config.ControlBenchConfig`'s fields; the two
+planners' sizes are the four below, their defaults the config's default planners."""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
-from robonet.flags import comma_list
-from robonet.sim.names import robot_list
+from robonet.control.push_config import ControlBenchConfig, push_planner
+from robonet.flags import add_config_flags, config_from_args
+
+_PLANNERS = ("oracle", "learned")
 
 
 def _run(args: argparse.Namespace) -> int:
-    from robonet.control.push_benchmark import ControlBenchConfig, format_report, push_planner, run_control_benchmark
+    from robonet.control.push_benchmark import format_report, run_control_benchmark
 
-    cfg = ControlBenchConfig(
-        robots=args.robots, per_robot=args.tasks, seed=args.seed, steps=args.steps,
-        policies=tuple(args.policies), ckpt=args.ckpt,
-        oracle=push_planner(args.oracle_samples, args.horizon, args.iterations, args.seed),
-        learned=push_planner(args.learned_samples, args.horizon, args.iterations, args.seed),
-        precision=args.precision, goal_distance=args.goal_cm / 100, radius=args.radius_cm / 100,
-        workers=args.workers, out=args.out)
+    planners = {name: push_planner(getattr(args, f"{name}_samples"), args.horizon, args.iterations, args.seed)
+                for name in _PLANNERS}
+    cfg = dataclasses.replace(config_from_args(ControlBenchConfig, args), **planners)
     report = run_control_benchmark(cfg)
     print(format_report(report))
     print(f"wrote {cfg.out}/control.json and one GIF per episode in {cfg.out}/gifs")
@@ -25,22 +27,13 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def register(benches: argparse._SubParsersAction) -> None:
-    p = benches.add_parser("push", help="object pushing by visual MPC: random / oracle / learned")
-    p.add_argument("--robots", type=robot_list, default="sawyer,panda,widowx", help="comma-separated simulated robots")
-    p.add_argument("--tasks", type=int, default=10, help="seeded tasks per robot")
-    p.add_argument("--policies", type=comma_list, default="random,oracle,learned",
-                   help="random, oracle (the simulator as the planner's model), learned (the video model, the "
-                        "object's pixel carried by its own predictions) and learned-tracked (re-read every step)")
-    p.add_argument("--ckpt", default=None, help="video-model checkpoint for the learned planner")
-    p.add_argument("--steps", type=int, default=15, help="actions per episode")
-    p.add_argument("--horizon", type=int, default=8)
-    p.add_argument("--iterations", type=int, default=3)
-    p.add_argument("--oracle-samples", type=int, default=60)
-    p.add_argument("--learned-samples", type=int, default=60)
-    p.add_argument("--precision", choices=["auto", "bf16", "fp32"], default="auto")
-    p.add_argument("--goal-cm", type=float, default=12.0, help="distance from the object to its goal")
-    p.add_argument("--radius-cm", type=float, default=5.0, help="success radius around the goal")
-    p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default="bench_control")
+    p = benches.add_parser("push", help="object pushing by visual MPC: random / oracle / learned",
+                           formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    add_config_flags(p, ControlBenchConfig, skip=_PLANNERS)
+    default = ControlBenchConfig()
+    p.add_argument("--horizon", type=int, default=default.learned.horizon, help="planned actions ahead")
+    p.add_argument("--iterations", type=int, default=default.learned.iterations, help="CEM iterations per step")
+    for name in _PLANNERS:
+        p.add_argument(f"--{name}-samples", type=int, default=getattr(default, name).samples,
+                       help=f"action sequences the {name} planner samples per iteration")
     p.set_defaults(func=_run)

@@ -1,10 +1,16 @@
 """Sampling planners (CEM, MPPI), planning costs and visual MPC; models are reached only
-through :class:`~robonet.planning.interface.Predictor`."""
+through :class:`~robonet.planning.interface.Predictor`. Names load lazily: a planner's
+config (``optimizer``) needs numpy only, the costs and MPC need torch."""
 
-from robonet.planning.costs import expected_pixels, goal_image_cost, pixel_distance_cost, point_maps
-from robonet.planning.mpc import Decision, PixelMPC
-from robonet.planning.noise import correlated_noise
-from robonet.planning.optimizer import PlannerConfig, PlanResult, SamplingPlanner
+from __future__ import annotations
 
-__all__ = ["Decision", "PixelMPC", "PlanResult", "PlannerConfig", "SamplingPlanner", "correlated_noise",
-           "expected_pixels", "goal_image_cost", "pixel_distance_cost", "point_maps"]
+from robonet.lazy import lazy_exports
+
+_EXPORTS = {
+    "expected_pixels": "costs", "goal_image_cost": "costs", "pixel_distance_cost": "costs", "point_maps": "costs",
+    "Decision": "mpc", "PixelMPC": "mpc",
+    "correlated_noise": "noise",
+    "PlannerConfig": "optimizer", "PlanResult": "optimizer", "SamplingPlanner": "optimizer",
+}
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -18,14 +18,10 @@ from robonet.collect import Observation as StateObservation
 from robonet.control.learned import LearnedPredictor, load_predictor
 from robonet.control.oracle import SimOracle
 from robonet.control.policies.base import Choice, Observation, Policy
+from robonet.control.push_config import LEARNED, POLICIES
 from robonet.control.tasks.push import PushScene
 from robonet.errors import ConfigError
 from robonet.planning import PixelMPC, PlannerConfig, expected_pixels, point_maps
-
-POLICIES = ("random", "oracle", "learned", "learned-tracked")
-# The learned planners, one carrying the designated pixel by its own predictions (the
-# original's "predictor propagation"), one re-reading it from a tracker every step.
-LEARNED = ("learned", "learned-tracked")
 
 
 class RandomPusher(Policy):

@@ -1,0 +1,78 @@
+"""What the pushing benchmark runs, as one dataclass: its fields are ``robonet bench push``'s
+options too (:mod:`robonet.flags`). It imports neither the simulator nor the policies, so
+building the command line does not load MuJoCo."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+from robonet.errors import ConfigError
+from robonet.flags import comma_list, option
+from robonet.models.precision import PRECISIONS
+from robonet.planning.optimizer import PlannerConfig
+from robonet.sim.names import robot_list
+
+if TYPE_CHECKING:
+    from robonet.control.policies.push import PushPolicySpec
+    from robonet.control.tasks.push import PushTask
+
+POLICIES = ("random", "oracle", "learned", "learned-tracked")
+# The learned planners, one carrying the designated pixel by its own predictions (the
+# original's "predictor propagation"), one re-reading it from a tracker every step.
+LEARNED = ("learned", "learned-tracked")
+
+
+def push_planner(samples: int = 60, horizon: int = 8, iterations: int = 3, seed: int = 0) -> PlannerConfig:
+    """CEM over (dx, dy, dz) for pushing; yaw is held (its std at the floor), the gripper is autograsp's.
+
+    The spread matches RoboNet's exploration deltas (a few cm per step), which is what the
+    video model saw in training.
+    """
+    return PlannerConfig(samples=samples, horizon=horizon, iterations=iterations, method="cem",
+                         std=(0.03, 0.03, 0.05, 0.0), low=(-0.06, -0.06, -0.08, 0.0),
+                         high=(0.06, 0.06, 0.08, 0.0), beta=0.5, seed=seed)
+
+
+@dataclass
+class ControlBenchConfig:
+    """Which tasks, which agents, how hard each may think. Sample counts are per policy,
+    since the oracle pays physics and the learned model pays network time."""
+
+    robots: tuple[str, ...] = field(default=("sawyer", "panda", "widowx"), metadata=option(
+        "comma-separated simulated robots", parse=robot_list))
+    per_robot: int = field(default=10, metadata=option("seeded tasks per robot", flag="tasks"))
+    seed: int = field(default=0, metadata=option("the tasks' seed (and the planners')"))
+    steps: int = field(default=15, metadata=option("actions per episode"))
+    policies: tuple[str, ...] = field(default=("random", "oracle", "learned"), metadata=option(
+        f"comma-separated, of {', '.join(POLICIES)}: random actions, the simulator as the planner's model, the "
+        "video model with the object's pixel carried by its own predictions, or re-read every step",
+        parse=lambda text: tuple(comma_list(text))))
+    ckpt: str | None = field(default=None, metadata=option("video-model checkpoint for the learned planners"))
+    oracle: PlannerConfig = field(default_factory=push_planner)
+    learned: PlannerConfig = field(default_factory=push_planner)
+    precision: str = field(default="auto", metadata=option("the learned model's precision", choices=PRECISIONS))
+    goal_distance: float = field(default=0.12, metadata=option("metres from the object to its goal"))
+    radius: float = field(default=0.05, metadata=option("success radius around the goal, metres"))
+    camera: str | None = field(default=None, metadata=option(
+        "one named camera for every task instead of each task's own"))
+    workers: int = field(default=2, metadata=option("episode processes"))
+    out: str = field(default="bench_control", metadata=option("folder for control.json and the GIFs"))
+
+    def specs(self) -> list[PushPolicySpec]:
+        from robonet.control.policies.push import PushPolicySpec
+
+        if not self.policies:
+            raise ConfigError("no policies to run")
+
+        def planner(policy: str) -> PlannerConfig:  # random actions plan nothing; PushPolicySpec rejects unknowns
+            return self.oracle if policy == "oracle" else self.learned if policy in LEARNED else PlannerConfig()
+
+        return [PushPolicySpec(p, planner(p), self.ckpt if p in LEARNED else None, self.precision)
+                for p in self.policies]
+
+    def tasks(self) -> list[PushTask]:
+        from robonet.control.tasks.push import push_tasks
+
+        return push_tasks(self.robots, self.per_robot, self.seed, goal_distance=self.goal_distance,
+                          radius=self.radius, camera=self.camera)
