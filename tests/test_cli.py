@@ -139,3 +139,13 @@ def test_version_and_the_top_level_catalog():
     out = robonet("--version")
     assert out.returncode == 0 and out.stdout.strip() == f"robonet {package.__version__}"
     assert package.Catalog is Catalog and "Catalog" in package.__all__
+
+
+def test_building_the_command_line_loads_neither_torch_nor_mujoco():
+    """Every option comes from a config's fields; the configs import no torch or MuJoCo, so
+    `robonet --help` and a user's typo answer at once."""
+    code = ("import sys; from robonet.cli import build_parser; build_parser(); "
+            "print(sorted(m for m in ('torch', 'mujoco') if m in sys.modules))")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip() == "[]"

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 from robonet.errors import ConfigError
 from robonet.flags import comma_list, option
-from robonet.models.precision import PRECISIONS
+from robonet.models.choices import PRECISIONS
 from robonet.planning.optimizer import PlannerConfig
 from robonet.sim.names import robot_list
 

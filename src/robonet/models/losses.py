@@ -6,6 +6,7 @@ from __future__ import annotations
 import torch.nn.functional as F
 from torch import Tensor
 
+from robonet.models.choices import LOSS_NAMES
 from robonet.models.pixel_maps import expected_pixels
 
 
@@ -45,7 +46,7 @@ def _blur(x: Tensor) -> Tensor:
     return F.conv2d(x, k.view(1, 1, 5, 1).expand(c, 1, 5, 1), groups=c)
 
 
-LOSSES = {"l1": l1_loss, "l2": l2_loss, "pyramid_l1": pyramid_l1}
+LOSSES = dict(zip(LOSS_NAMES, (l1_loss, l2_loss, pyramid_l1), strict=True))
 
 
 def track_loss(maps: Tensor, tracks: Tensor, valid: Tensor, point_weights: Tensor | None = None) -> Tensor:

@@ -16,7 +16,8 @@ from collections.abc import Iterator
 import torch
 from torch import nn
 
-PRECISIONS = ("auto", "fp32", "bf16")
+from robonet.models.choices import PRECISIONS
+
 _BF16_FLAGS = ("amx_bf16", "avx512_bf16")
 
 

@@ -7,8 +7,7 @@ from dataclasses import dataclass, field
 
 from robonet.errors import ConfigError
 from robonet.flags import option
-from robonet.models.losses import LOSSES
-from robonet.models.precision import PRECISIONS
+from robonet.models.choices import LOSS_NAMES, PRECISIONS
 
 
 @dataclass
@@ -42,7 +41,7 @@ class TrainConfig:
     steps: int = field(default=2000, metadata=option("optimiser updates (an upper bound with --minutes)"))
     lr: float = field(default=1e-3, metadata=option("peak learning rate, annealed linearly to 0"))
     grad_clip: float = field(default=1.0, metadata=option("gradient norm clip"))
-    loss: str = field(default="l1", metadata=option("frame loss", choices=sorted(LOSSES)))
+    loss: str = field(default="l1", metadata=option("frame loss", choices=LOSS_NAMES))
     track_weight: float = field(default=0.0, metadata=option(
         "weight per pixel of designated-pixel error, on files with simulator tracks"))
     object_track_weight: float = field(default=1.0, metadata=option("the objects' points against the tool's in "
@@ -67,8 +66,8 @@ class TrainConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.loss not in LOSSES:
-            raise ConfigError(f"loss must be one of {sorted(LOSSES)}, got {self.loss!r}")
+        if self.loss not in LOSS_NAMES:
+            raise ConfigError(f"loss must be one of {list(LOSS_NAMES)}, got {self.loss!r}")
         weights = (self.track_weight, self.object_track_weight, self.moved_track_weight)
         if min(weights) < 0:
             raise ConfigError(f"track weights must be >= 0, got {', '.join(f'{w:g}' for w in weights)}")
