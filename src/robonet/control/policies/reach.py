@@ -64,6 +64,6 @@ class InverseController(Policy):
         actions = torch.from_numpy(np.stack(obs.actions[-n:])[:, : self.model.config.action_dim]).float()[None]
         goal = tensor([obs.scene.goal_image])
         delta = self.model.act(frames, actions, tensor(obs.frames[-1:]), goal)[0].numpy()
-        yaw = float(np.clip(delta[3], -self.model.action_scale[3], self.model.action_scale[3])) \
-            if delta.shape[0] > 3 else 0.0
+        yaw_cap = float(self.model.action_scale[3]) if delta.shape[0] > 3 else 0.0  # a tensor: as a float
+        yaw = float(np.clip(delta[3], -yaw_cap, yaw_cap)) if delta.shape[0] > 3 else 0.0
         return Choice(open_command(cap_step(delta[:3], cfg.max_step), yaw))
