@@ -28,8 +28,7 @@ from robonet.control.reach_benchmark import evaluate_reaching, format_rows
 from robonet.control.reach_data import collect_training_data
 from robonet.control.tasks.reach import HELDOUT_CAMERA, TRAIN_CAMERAS, ReachConfig
 from robonet.data import FrameCache
-from robonet.sim.names import robot_list
-from robonet.sim.randomize import SCENES
+from robonet.sim.names import SCENES, robot_list
 from robonet.train import TrainConfig, checkpoint, train
 
 

@@ -30,7 +30,7 @@ import torch
 from common import markdown_table, write_results
 
 from robonet.catalog import Catalog
-from robonet.control.push_data import DATA_VERSION, collect_push_data
+from robonet.control.push_data import DATA_VERSION, PushExploration, collect_push_data
 from robonet.data import FrameCache
 from robonet.flags import comma_list
 from robonet.models.shipped import weights_dir, write_pretrained
@@ -64,8 +64,9 @@ def main() -> None:
     parser.add_argument("--lr", type=float, default=PUSH_RECIPE.lr, help="peak learning rate (annealed to 0)")
     parser.add_argument("--object-track-weight", type=float, default=PUSH_RECIPE.object_track_weight,
                         help="the objects' designated pixels against the tool's in the track loss")
-    parser.add_argument("--push-p", type=float, default=0.7, help="share of exploration segments that push the object")
-    parser.add_argument("--leave-p", type=float, default=0.0,
+    parser.add_argument("--push-p", type=float, default=PushExploration.push_p,
+                        help="share of exploration segments that push the object")
+    parser.add_argument("--leave-p", type=float, default=PushExploration.leave_p,
                         help="share that leave it (straight away to past it); the rest go a random way")
     parser.add_argument("--moved-track-weight", type=float, default=PUSH_RECIPE.moved_track_weight,
                         help="a further factor on an object's points in clips where it moved more than 1 px")
@@ -80,7 +81,8 @@ def main() -> None:
     robots, cameras = args.robots, tuple(args.cameras)
     tag = f"{'-'.join(robots) if robots != ROBOT_NAMES else 'all'}{'-' + '-'.join(cameras) if cameras else ''}"
     # The exploration's shares name the folder when they are not the defaults (push-base's data).
-    mix = "" if (args.push_p, args.leave_p) == (0.7, 0.0) else f"-push{args.push_p:g}-leave{args.leave_p:g}"
+    shares = (args.push_p, args.leave_p)
+    mix = "" if shares == (PushExploration.push_p, PushExploration.leave_p) else "-push{:g}-leave{:g}".format(*shares)
     data = out / (f"push-data-v{DATA_VERSION}-{args.per_robot}" + ("" if tag == "all" else f"-{tag}") + mix)
     t0 = time.time()
     collect_push_data(data, robots, args.per_robot, progress=True, cameras=cameras, push_p=args.push_p,

@@ -13,7 +13,6 @@ benchmarks/results/transport.json and docs/benchmarks/transport.md.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 from collections.abc import Iterator
 
@@ -91,7 +90,8 @@ def replay(task, predictor, steps: int) -> dict[str, float]:
         oracle = PushPolicySpec("oracle", push_planner()).build(scene)
         obs = Observation(frames, actions, 0, scene, scene.rng)  # the oracle plans in the physics: no frames read
         for t in range(1, steps + 1):
-            yield scene.step(oracle.act(dataclasses.replace(obs, t=t)).action, t)[:4]
+            obs.t = t
+            yield scene.step(oracle.act(obs).action, t)[:4]
 
     return {"task": task.name, **_moves("", *_open_loop(task, predictor, push))}
 

@@ -91,7 +91,7 @@ def test_learned_planner_carries_the_pixel_by_predicted_transport():
     scene = PushScene(EASY)
     agent = PixelPlanner(scene, LearnedPredictor(build("tiny")), push_planner(samples=8, horizon=3, iterations=1),
                          context=2)
-    frame = scene.planner_frame(scene.frame())
+    frame = scene.policy_frame(scene.frame())
     assert frame.shape == (3, *scene.plan_size) and 0 <= float(frame.min()) <= float(frame.max()) <= 1
     choice = agent.act(Observation([frame, frame], [np.zeros(5)], 1, scene, scene.rng))
     assert choice.action.shape == (4,)
@@ -103,7 +103,7 @@ def test_learned_planner_carries_the_pixel_by_predicted_transport():
 
 def test_tracked_planner_rereads_the_pixel_the_propagating_one_keeps_its_belief():
     scene = PushScene(EASY)
-    frame = scene.planner_frame(scene.frame())
+    frame = scene.policy_frame(scene.frame())
     elsewhere = point_maps(torch.tensor([[2.0, 3.0]]), scene.plan_size)
     beliefs = {}
     for tracked in (False, True):

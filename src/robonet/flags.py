@@ -39,6 +39,16 @@ def comma_list(text: str) -> list[str]:
     return [item.strip() for item in text.split(",") if item.strip()]
 
 
+def known_names(text: str, known: Iterable[str], kind: str, known_hint: str) -> tuple[str, ...]:
+    """The comma-separated names in ``text``, each one of ``known``; otherwise an argparse
+    error naming the unknown ``kind`` and, from ``known_hint``, where the known ones are."""
+    names, known = tuple(comma_list(text)), set(known)
+    unknown = [name for name in names if name not in known]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(f"unknown {kind} {', '.join(unknown) or repr(text)} ({known_hint})")
+    return names
+
+
 def _default(f: dataclasses.Field) -> Any:
     if f.default is not dataclasses.MISSING:
         return f.default

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from robonet.errors import ConfigError
-from robonet.flags import comma_list, option
+from robonet.flags import option
 from robonet.models.choices import PRECISIONS
 from robonet.planning.optimizer import PlannerConfig
 from robonet.sim.names import robot_list
@@ -46,8 +46,7 @@ class ControlBenchConfig:
     steps: int = field(default=15, metadata=option("actions per episode"))
     policies: tuple[str, ...] = field(default=("random", "oracle", "learned"), metadata=option(
         f"comma-separated, of {', '.join(POLICIES)}: random actions, the simulator as the planner's model, the "
-        "video model with the object's pixel carried by its own predictions, or re-read every step",
-        parse=lambda text: tuple(comma_list(text))))
+        "video model with the object's pixel carried by its own predictions, or re-read every step"))
     ckpt: str | None = field(default=None, metadata=option("video-model checkpoint for the learned planners"))
     oracle: PlannerConfig = field(default_factory=push_planner)
     learned: PlannerConfig = field(default_factory=push_planner)

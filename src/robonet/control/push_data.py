@@ -137,7 +137,8 @@ def _record(job: _Job) -> float:
 
 
 def collect_push_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_robot: int, seed: int = DATA_SEED,
-                      steps: int = 30, push_p: float = 0.7, leave_p: float = 0.0, workers: int | None = None,
+                      steps: int = 30, push_p: float = PushExploration.push_p,
+                      leave_p: float = PushExploration.leave_p, workers: int | None = None,
                       progress: bool = True, cameras: Sequence[str] = ()) -> list[str]:
     """Write ``n_per_robot`` pushing trajectories per robot as ``<out_dir>/push_<robot>_traj<i>.hdf5``
     and say how often the object was moved. ``cameras``: named cameras taken in turn instead of

@@ -7,7 +7,7 @@ import multiprocessing
 import os
 import zlib
 from collections.abc import Iterator, Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +19,7 @@ from robonet.format.hdf5 import TrajectoryFile
 from robonet.parallel import unguarded_script_safe
 from robonet.progress import progress_bar
 from robonet.sim.env import RobotCache, SimConfig
-from robonet.sim.randomize import SceneRandomization
+from robonet.sim.randomize import SceneRandomization, scene_randomization
 from robonet.sim.robots import ROBOTS, robot_spec
 
 
@@ -176,7 +176,7 @@ def collect_dataset(out_dir: str | os.PathLike, robots: Sequence[str] = ("panda"
     """
     n_cams = (cams, cams) if isinstance(cams, int) else tuple(cams)
     if randomization is None:
-        randomization = replace(SceneRandomization(), n_cams=n_cams, cameras=cameras)
+        randomization = scene_randomization("random", cameras, n_cams)
     config = CollectConfig(robots=tuple(robots), n_per_robot=n_per_robot, seed=seed,
                            steps=steps, image_size=image_size, policy=policy or PolicyConfig(),
                            randomization=randomization)

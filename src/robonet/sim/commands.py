@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 
 from robonet.collect.policies import PolicyConfig
-from robonet.flags import add_config_flags, comma_list, config_from_args
-from robonet.sim.names import ROBOT_NAMES, robot_list
+from robonet.flags import add_config_flags, config_from_args, known_names
+from robonet.sim.names import ROBOT_NAMES, SCENES, robot_list
 from robonet.sizes import size_arg
 
 
@@ -26,12 +26,7 @@ def _cameras(text: str) -> str | tuple[str, ...]:
         return text
     from robonet.sim.cameras import NAMED_CAMERAS
 
-    names = tuple(comma_list(text))
-    unknown = [name for name in names if name not in NAMED_CAMERAS]
-    if unknown or not names:
-        raise argparse.ArgumentTypeError(f"expected named, random or camera names; unknown camera "
-                                         f"{', '.join(unknown) or repr(text)} (robonet.sim.cameras.NAMED_CAMERAS)")
-    return names
+    return known_names(text, NAMED_CAMERAS, "camera", "named, random, or names of robonet.sim.cameras.NAMED_CAMERAS")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -44,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cameras", type=_cameras, default="named", metavar="named|random|NAMES",
                    help="draw viewpoints from the 120 named ones, make free random ones, or film every "
                         "trajectory with these named cameras (comma-separated, e.g. sim081,sim008)")
-    p.add_argument("--scene", choices=("random", "plain"), default="random",
+    p.add_argument("--scene", choices=SCENES, default="random",
                    help="random: the table, walls, lights and objects vary per trajectory; plain: one fixed "
                         "dressing and no objects (the reaching lab's)")
     p.add_argument("--img-size", type=size_arg, default="96x128", metavar="HxW", help="frame size")

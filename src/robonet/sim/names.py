@@ -1,13 +1,12 @@
-"""The simulated lab's robots by name, importable without MuJoCo (the command line and the
-demo list them before anything is simulated; tests check them against the registry)."""
+"""The simulated lab's robots and scene kinds by name, importable without MuJoCo (the command
+line and the demo list them before anything is simulated; tests check them against the registry)."""
 
 from __future__ import annotations
 
-import argparse
-
-from robonet.flags import comma_list
+from robonet.flags import known_names
 
 ROBOT_NAMES = ("sawyer", "panda", "kuka", "baxter", "ur5e", "widowx")
+SCENES = ("random", "plain")  # robonet.sim.randomize.scene_randomization
 
 
 def robot_list(text: str) -> tuple[str, ...]:
@@ -15,9 +14,4 @@ def robot_list(text: str) -> tuple[str, ...]:
     the unknown ones."""
     if text.strip() == "all":
         return ROBOT_NAMES
-    names = tuple(comma_list(text))
-    unknown = [name for name in names if name not in ROBOT_NAMES]
-    if unknown or not names:
-        raise argparse.ArgumentTypeError(f"unknown robot {', '.join(unknown) or repr(text)} "
-                                         f"(known: {', '.join(ROBOT_NAMES)}, or all)")
-    return names
+    return known_names(text, ROBOT_NAMES, "robot", f"known: {', '.join(ROBOT_NAMES)}, or all")

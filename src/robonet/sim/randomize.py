@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 
 from robonet.sim.cameras import DRAWN_CAMERAS, NAMED_CAMERAS, CameraConfig, random_camera
+from robonet.sim.names import SCENES
 from robonet.sim.scene import MAX_CAMERAS, MAX_OBJECTS, N_LIGHTS, N_SURFACES, Scene
 
 SHAPES = {
@@ -256,9 +257,6 @@ class PlainScene(SceneRandomization):
         n = int(rng.integers(self.n_objects[0], self.n_objects[1] + 1))
         return replace(look, objects=place_objects(rng, n, workspace_low, workspace_high),
                        cameras=self._cameras(rng))
-
-
-SCENES = ("random", "plain")
 
 
 def scene_randomization(scene: str, cameras: str | Sequence[str] = "named",

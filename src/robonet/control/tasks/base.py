@@ -21,6 +21,7 @@ class TaskScene(ABC):
     camera_name: str
     radius: float
     rng: np.random.Generator  # the episode's random stream
+    _last: np.ndarray | None = None  # the frame observe() saw last, for view()
 
     @abstractmethod
     def start(self) -> tuple[list[Any], list[np.ndarray]]:
@@ -31,8 +32,21 @@ class TaskScene(ABC):
         """Execute the ``t``-th decision's action; return it as executed (5-D)."""
 
     @abstractmethod
+    def frame(self) -> np.ndarray:
+        """The camera's (H, W, 3) uint8 view now."""
+
+    def policy_frame(self, frame: np.ndarray) -> Any:
+        """``frame`` in the form the task's policies take (as rendered, unless a task says otherwise)."""
+        return frame
+
     def observe(self) -> Any:
         """The current camera frame in the form the task's policies take."""
+        self._last = self.frame()
+        return self.policy_frame(self._last)
+
+    def last_frame(self) -> np.ndarray:
+        """The frame :meth:`observe` saw last (rendered now if it has not run)."""
+        return self._last if self._last is not None else self.frame()
 
     @abstractmethod
     def distance(self) -> float:

@@ -108,7 +108,6 @@ class PushScene(TaskScene):
         self._approach(rng)
         cam = int(self.robot.scene.cameras[0])
         self.matrix = camera_matrix(self.robot.model, self.robot.data, cam, *self.plan_size)
-        self._last: np.ndarray | None = None
 
     def _goal(self, rng: np.random.Generator) -> np.ndarray:
         low, high = self.robot.bounds.low[:2] + _MARGIN, self.robot.bounds.high[:2] - _MARGIN
@@ -167,7 +166,7 @@ class PushScene(TaskScene):
         """The camera's (H, W, 3) uint8 view at ``image_size``."""
         return self.robot.images()[0]
 
-    def planner_frame(self, frame: np.ndarray) -> torch.Tensor:
+    def policy_frame(self, frame: np.ndarray) -> torch.Tensor:
         """(3, h, w) float in [0, 1] at ``plan_size``: the area filter the data loader shrinks with."""
         image = torch.from_numpy(frame).permute(2, 0, 1).float().div_(255)[None]
         return F.interpolate(image, size=self.plan_size, mode="area")[0]
@@ -176,20 +175,16 @@ class PushScene(TaskScene):
         """One still step first, so that every policy has two context frames."""
         first = self.frame()
         still = self.step(np.zeros(4), 0)
-        return [self.planner_frame(first), self.observe()], [still]
+        return [self.policy_frame(first), self.observe()], [still]
 
     def step(self, action: np.ndarray, t: int) -> np.ndarray:
         """The Cartesian part of ``action``, the gripper left to autograsp as in the data."""
         return step_autograsp(self.robot, action, t)
 
-    def observe(self) -> torch.Tensor:
-        self._last = self.frame()
-        return self.planner_frame(self._last)
-
     def view(self, choice: Choice | None) -> np.ndarray:
         """The frame enlarged, with the goal, the object's true centre, the policy's belief of
         it and its planned track (plan-size pixels mapped onto the frame)."""
-        frame = self._last if self._last is not None else self.frame()
+        frame = self.last_frame()
         big = frame.repeat(_GIF_SCALE, axis=0).repeat(_GIF_SCALE, axis=1)
         scale = np.array(frame.shape[:2]) * _GIF_SCALE / np.array(self.plan_size)
         to_frame = lambda rc: (np.asarray(rc).reshape(-1, 2) + 0.5) * scale  # noqa: E731

@@ -114,9 +114,8 @@ class ReachScene(TaskScene):
             robot.step(open_command(cap_step(delta, 2 * config.max_step)))
         for _ in range(3):  # settle: the goal image shows the arm at rest
             robot.step(open_command(np.zeros(3)))
-        self.goal_pose, self.goal_image = robot.tool_pose(), robot.images()[0]
+        self.goal_pose, self.goal_image = robot.tool_pose(), self.frame()
         robot.set_state(start_state)
-        self._last: np.ndarray | None = None  # what start() and observe() saw last
 
     def start(self) -> tuple[list[np.ndarray], list[np.ndarray]]:
         return [self.observe()], []
@@ -124,9 +123,8 @@ class ReachScene(TaskScene):
     def step(self, action: np.ndarray, t: int) -> np.ndarray:
         return self.robot.step(action)
 
-    def observe(self) -> np.ndarray:
-        self._last = self.robot.images()[0]
-        return self._last
+    def frame(self) -> np.ndarray:
+        return self.robot.images()[0]
 
     def distance(self) -> float:
         """The end effector's distance to the goal position, metres."""
@@ -136,8 +134,7 @@ class ReachScene(TaskScene):
         """The current frame beside the goal image."""
         from robonet.media import grid_video
 
-        frame = self._last if self._last is not None else self.robot.images()[0]
-        return grid_video([[frame[None], self.goal_image[None]]])[0]
+        return grid_video([[self.last_frame()[None], self.goal_image[None]]])[0]
 
     def close(self) -> None:
         """Nothing of its own: the robot belongs to the cache that :func:`open_scene` took it from."""
