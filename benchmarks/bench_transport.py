@@ -104,6 +104,37 @@ def replay(task, predictor, steps: int) -> dict[str, float]:
             "object_map_mass_by_step": mass[:, 0].tolist(), "tool_map_mass_by_step": mass[:, 1].tolist()}
 
 
+def planned(task, predictor, steps: int, ckpt: str) -> dict[str, float]:
+    """The learned planner pushes for ``steps`` actions, told the object's true pixel every
+    step (``learned-tracked``). Oracle pushes are gentle and well aimed; a planner picks, out
+    of many sampled sequences, those the model says end nearest the goal, which are where
+    the model is most wrong in that direction. So the same figures on the planner's own
+    actions, and how near the goal the model promised the object against where it ended."""
+    heights = []  # the end effector over the object's centre after each step, cm (as the files' eef_pose)
+
+    def plan(scene, frames, actions) -> Iterator[np.ndarray]:
+        policy = PushPolicySpec("learned-tracked", push_planner(), ckpt).build(scene)
+        obs = Observation(frames, actions, 0, scene, scene.rng)
+        for t in range(1, steps + 1):
+            obs.t = t
+            action = scene.step(policy.act(obs).action, t)
+            obs.actions.append(action)
+            obs.frames.append(scene.observe())
+            heights.append(100 * float(scene.robot.state()[2] - scene.object_position()[2]))
+            yield action[:4]
+
+    scene = PushScene(task)
+    goal = scene.goal_pixel()[0]
+    scene.close()
+    start, true, predicted, hidden, _ = _open_loop(task, predictor, plan)
+    return {"task": task.name, **_moves("planned_", start, true, predicted),
+            "planned_goal_px_start": float(np.linalg.norm(start[0] - goal)),
+            "planned_goal_px_promised": float(np.linalg.norm(predicted[-1, 0] - goal)),
+            "planned_goal_px_reached": float(np.linalg.norm(true[-1, 0] - goal)),
+            "planned_object_hidden_steps": int(hidden.sum()),
+            "planned_eef_height_max_cm": max(heights), "planned_eef_height_min_cm": min(heights)}
+
+
 def retreat(task, predictor, steps: int, speed: float = 0.03) -> dict[str, float]:
     """The tool moves straight away from the object, which stays: any motion the model gives
     the object's pixel is drag (a model whose flows follow the tool without contact predicts
@@ -123,6 +154,8 @@ def main() -> None:
     parser.add_argument("--robots", type=robot_list, default="sawyer,panda,widowx")
     parser.add_argument("--tasks", type=int, default=5, help="per robot")
     parser.add_argument("--steps", type=int, default=8)
+    parser.add_argument("--no-planned", dest="planned", action="store_false",
+                        help="skip the probe on the learned planner's own actions (the slow one)")
     parser.add_argument("--camera", default=None, help="one named camera for every task; default: the camera on "
                         "the model's card (a shipped model's), else each task's own")
     args = parser.parse_args()
@@ -132,10 +165,13 @@ def main() -> None:
     tasks = push_tasks(args.robots, args.tasks, camera=args.camera)
     rows = [replay(task, predictor, args.steps) for task in tasks]
     retreats = [retreat(task, predictor, args.steps // 2) for task in tasks]
+    plans = [planned(task, predictor, args.steps, args.ckpt) for task in tasks] if args.planned else []
     keys = [k for k in rows[0] if k != "task" and not k.endswith("_by_step")]
     back_keys = [k for k in retreats[0] if k != "task"]
     mean = {k: float(np.mean([r[k] for r in rows])) for k in keys}
     mean |= {k: float(np.mean([r[k] for r in retreats])) for k in back_keys}
+    plan_keys = [k for k in plans[0] if k != "task" and not k.endswith("_by_step")] if plans else []
+    mean |= {k: float(np.mean([r[k] for r in plans])) for k in plan_keys}
     # 1.0 is what a model that moves nothing scores; 0 is perfect transport.
     in_view = [r for r in rows if r["object_hidden_steps"] == 0]  # the arm never in front of the object
     summary = {"object_error_ratio": mean["object_error_px"] / mean["object_true_px"],
@@ -144,6 +180,9 @@ def main() -> None:
                                               / np.mean([r["object_true_px"] for r in in_view])) if in_view
                                               else float("nan")),
                "tasks_in_view": len(in_view),
+               **({"planned_object_error_ratio": mean["planned_object_error_px"] / mean["planned_object_true_px"],
+                   "planned_tool_error_ratio": mean["planned_tool_error_px"] / mean["planned_tool_true_px"]}
+                  if plans else {}),
                # Backward warping neither keeps nor copies a map's mass by construction; how far
                # from 1 it strays before renormalising says how much the expected pixel is the
                # transport's and how much the division's.
@@ -158,6 +197,11 @@ def main() -> None:
     table += "\n\nThe tool retreating from the object (it should stay):\n\n" + markdown_table(
         ["task", *back_keys], [[r["task"], *(r[k] for k in back_keys)] for r in retreats]
         + [["mean", *(summary[f"mean_{k}"] for k in back_keys)]])
+    if plans:
+        table += ("\n\nThe learned planner pushing, told the object's true pixel every step (its own actions "
+                  "replayed open-loop):\n\n" + markdown_table(
+                      ["task", *plan_keys], [[r["task"], *(r[k] for k in plan_keys)] for r in plans]
+                      + [["mean", *(summary[f"mean_{k}"] for k in plan_keys)]]))
     print(table)
     filmed = f"camera {args.camera}" if args.camera else "each task its own camera"
     notes = (f"Model: {args.ckpt}; {filmed}. Pixels at the model's 48x64 frames, after {args.steps} oracle-planned "
@@ -170,7 +214,8 @@ def main() -> None:
     # How the error grows along the replay: is the first step already wrong, or do errors compound?
     by_step = {k: np.mean([r[k] for r in rows], axis=0).tolist() for k in rows[0] if k.endswith("_by_step")}
     print("mean per step: " + "; ".join(f"{k} " + " ".join(f"{v:.2f}" for v in vals) for k, vals in by_step.items()))
-    write_results("transport", summary, {"tasks": rows, "retreats": retreats, "mean_by_step": by_step}, table, notes)
+    write_results("transport", summary, {"tasks": rows, "retreats": retreats, "planned": plans,
+                                         "mean_by_step": by_step}, table, notes)
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ _COMMAND_MODULES = [
     "robonet.hub.commands",
     "robonet.control.commands",
     "robonet.interop.commands",
+    "robonet.experiments.commands",
 ]
 
 

@@ -1,0 +1,42 @@
+"""The paper's transfer experiments in the simulated lab (robonet.experiments), run and reported.
+
+Run: python benchmarks/bench_experiments.py [NAME ...] [--root runs/experiments] [--workers 2] [--seeds 0,1]
+
+Runs whatever the named experiments (default: all) still lack, each piece cached and resumable
+under --root, so the suite can be run piece by piece across sessions; then writes
+docs/experiments.md with its charts, and benchmarks/results/experiments.json with one summary
+key per comparison that every seed of both its cells has finished (and its ``_se``).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from common import ROOT, write_results
+
+from robonet.experiments.commands import DEFAULT_ROOT, chosen, parse_seeds
+from robonet.experiments.report import summarize, write_report
+from robonet.experiments.runner import Workspace, run_experiments
+from robonet.experiments.suite import EXPERIMENTS
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("names", nargs="*", help=f"of {', '.join(EXPERIMENTS)} (default: all)")
+    parser.add_argument("--root", default=str(ROOT / DEFAULT_ROOT))
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--seeds", default=None, help="run only these seeds now (the report needs every seed)")
+    args = parser.parse_args()
+    ws = Workspace(Path(args.root))
+    run_experiments(ws, chosen(args.names), parse_seeds(args.seeds), args.workers)
+    everything = list(EXPERIMENTS.values())
+    text = write_report(ws, ROOT / "docs", everything)
+    summary, detail = summarize(ws, everything)
+    print(text)
+    write_results("experiments", summary, detail, text,
+                  "The report with its charts: docs/experiments.md. Summary keys appear as their cells finish.")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,252 @@
+"""The suite's figures from what the runner left on disk: per-cell tables, the comparisons
+with bootstrap standard errors, a verdict against the paper's direction, bar charts and the
+markdown report. Nothing here trains or simulates; a cell not yet run is reported as such
+and contributes no figure."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from robonet.experiments.runner import Workspace, _read_json
+from robonet.experiments.spec import Cell, Comparison, Evaluation, Experiment
+
+BOOTSTRAP = 4000
+METRICS = ("success", "final_distance_cm")
+
+
+@dataclass
+class CellResult:
+    """A cell's episodes on one view: (seeds, tasks) arrays, or None where not all seeds ran."""
+
+    cell: Cell
+    evaluation: Evaluation
+    seeds: tuple[int, ...]
+    success: np.ndarray | None
+    final_distance_cm: np.ndarray | None
+    cpu_minutes: float | None  # training, per seed, the pretraining it starts from included
+
+    @property
+    def complete(self) -> bool:
+        return self.success is not None
+
+
+def _episodes(path: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    found = _read_json(path)
+    if found is None:
+        return None
+    episodes = found["episodes"]
+    return (np.array([e["success"] for e in episodes], float),
+            np.array([e["final_distance"] * 100 for e in episodes], float))
+
+
+def cell_results(ws: Workspace, exp: Experiment, cell: Cell) -> list[CellResult]:
+    results = []
+    for e in cell.evaluations:
+        runs = [_episodes(ws.evaluation(cell.training, s, e)) for s in exp.seeds]
+        done = [ws.done(t, s) for t in cell.training.runs() for s in exp.seeds]
+        cpu = (sum(d["seconds"] * d["threads"] for d in done) / 60 / len(exp.seeds)
+               if all(d is not None for d in done) else None)
+        if any(r is None for r in runs):
+            results.append(CellResult(cell, e, exp.seeds, None, None, cpu))
+        else:
+            results.append(CellResult(cell, e, exp.seeds, np.stack([r[0] for r in runs]),
+                                      np.stack([r[1] for r in runs]), cpu))
+    return results
+
+
+def bootstrap_difference(a: np.ndarray, b: np.ndarray, seed: int = 0) -> tuple[float, float]:
+    """Mean of ``a`` minus mean of ``b`` (both (seeds, tasks), the same tasks for each seed) and
+    its standard error from a two-level paired bootstrap: seeds drawn with replacement, then
+    tasks, the same draws for both, so task difficulty cancels and seed spread counts."""
+    if a.shape != b.shape or a.ndim != 2:
+        raise ValueError(f"two (seeds, tasks) arrays of one shape are compared, got {a.shape} and {b.shape}")
+    rng = np.random.default_rng(seed)
+    s, t = a.shape
+    si = rng.integers(0, s, (BOOTSTRAP, s))[:, :, None]
+    ti = rng.integers(0, t, (BOOTSTRAP, t))[:, None, :]
+    diffs = (a[si, ti] - b[si, ti]).mean(axis=(1, 2))
+    return float(a.mean() - b.mean()), float(diffs.std(ddof=1))
+
+
+def bootstrap_mean(a: np.ndarray, seed: int = 0) -> tuple[float, float]:
+    return bootstrap_difference(a, np.zeros_like(a), seed)
+
+
+def verdict(value: float, se: float, paper: float | None) -> str:
+    """Whether the lab agrees with the paper's direction, at two standard errors."""
+    if paper is None:
+        return "no paper figure"
+    if abs(value) < 2 * se:
+        return "not resolved (within 2 s.e. of no difference)"
+    return "holds" if np.sign(value) == np.sign(paper) else "reversed"
+
+
+def compare(ws: Workspace, exp: Experiment, comparison: Comparison) -> dict | None:
+    def result(name: str) -> CellResult:
+        return next(r for r in cell_results(ws, exp, exp.cell(name)) if r.evaluation.view == comparison.view)
+
+    a, b = result(comparison.a), result(comparison.b)
+    if not (a.complete and b.complete):
+        return None
+    value, se = bootstrap_difference(getattr(a, comparison.metric), getattr(b, comparison.metric))
+    return {"key": comparison.key, "value": value, "se": se, "paper": comparison.paper,
+            "verdict": verdict(value, se, comparison.paper), "a": comparison.a, "b": comparison.b,
+            "view": comparison.view, "metric": comparison.metric}
+
+
+def baseline(ws: Workspace, policy: str, evaluation: Evaluation) -> dict | None:
+    found = _episodes(ws.baseline(policy, evaluation))
+    return None if found is None else {"success": float(found[0].mean()), "final_distance_cm": float(found[1].mean())}
+
+
+def summarize(ws: Workspace, experiments: Sequence[Experiment]) -> tuple[dict, dict]:
+    """The summary (each comparison that could be computed, ``key`` and ``key_se``) and the
+    detail (every cell's per-seed figures, baselines, CPU minutes)."""
+    summary, detail = {}, {}
+    for exp in experiments:
+        rows = []
+        for cell in exp.cells:
+            for r in cell_results(ws, exp, cell):
+                row = {"cell": cell.name, "view": r.evaluation.view, "cameras": list(r.evaluation.cameras),
+                       "data": [t.data.describe() for t in cell.training.runs()],
+                       "steps": [t.steps for t in cell.training.runs()], "cpu_minutes_per_seed": r.cpu_minutes,
+                       "paper": exp.paper.get(cell.name), "complete": r.complete}
+                if r.complete:
+                    for metric in METRICS:
+                        values = getattr(r, metric)
+                        row[metric], row[f"{metric}_se"] = bootstrap_mean(values)
+                        row[f"{metric}_per_seed"] = values.mean(axis=1).tolist()
+                    row["tasks_per_seed"] = int(r.success.shape[1])
+                row["random"] = baseline(ws, "random", r.evaluation)
+                row["oracle"] = baseline(ws, "oracle", r.evaluation)
+                rows.append(row)
+        comparisons = [c for c in (compare(ws, exp, c) for c in exp.comparisons) if c is not None]
+        for c in comparisons:
+            summary[c["key"]], summary[f"{c['key']}_se"] = c["value"], c["se"]
+        detail[exp.name] = {"title": exp.title, "question": exp.question, "seeds": list(exp.seeds), "rows": rows,
+                            "comparisons": comparisons}
+    return summary, detail
+
+
+def _pct(x: float | None) -> str:
+    return "-" if x is None else f"{x:.0%}"
+
+
+def chart(exp: Experiment, rows: list[dict], path: Path) -> Path | None:
+    """Success and final distance per cell and view, with bootstrap standard errors."""
+    rows = [r for r in rows if r["complete"]]
+    if not rows:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    views = list(dict.fromkeys(r["view"] for r in rows))
+    cells = list(dict.fromkeys(r["cell"] for r in rows))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    width = 0.8 / len(views)
+    for ax, metric, label in zip(axes, METRICS, ("success rate", "final distance to goal (cm)"), strict=True):
+        for i, view in enumerate(views):
+            mine = {r["cell"]: r for r in rows if r["view"] == view}
+            xs = [j + (i - (len(views) - 1) / 2) * width for j, c in enumerate(cells) if c in mine]
+            ax.bar(xs, [mine[c][metric] for c in cells if c in mine], width,
+                   yerr=[mine[c][f"{metric}_se"] for c in cells if c in mine], capsize=3, label=f"{view} view")
+        ax.set_xticks(range(len(cells)), [c.replace(", ", ",\n") for c in cells], fontsize=7)
+        ax.set_ylabel(label)
+        ax.legend(fontsize=7)
+    fig.suptitle(exp.title, fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def markdown(experiments: Sequence[Experiment], detail: dict, charts: dict[str, str]) -> str:
+    """The report's body: per experiment its question, table, comparisons and chart."""
+    out = []
+    for exp in experiments:
+        d = detail[exp.name]
+        out += [f"## {exp.title}", "", d["question"], "",
+                "| cell | view | data | steps | success | final distance (cm) | per seed | random / oracle | "
+                "CPU min per seed | paper |", "|---|---|---|---|---|---|---|---|---|---|"]
+        for r in d["rows"]:
+            base = (f"{_pct((r['random'] or {}).get('success'))} / {_pct((r['oracle'] or {}).get('success'))}")
+            if r["complete"]:
+                figures = (f"{r['success']:.0%} ± {r['success_se']:.0%} | {r['final_distance_cm']:.1f} ± "
+                           f"{r['final_distance_cm_se']:.1f} | "
+                           + ", ".join(f"{s:.0%}" for s in r["success_per_seed"]))
+            else:
+                figures = "not run yet | | "
+            cpu = "-" if r["cpu_minutes_per_seed"] is None else f"{r['cpu_minutes_per_seed']:.0f}"
+            out.append(f"| {r['cell']} | {r['view']} ({', '.join(r['cameras'])}) | {' then '.join(r['data'])} | "
+                       f"{' + '.join(map(str, r['steps']))} | {figures} | {base} | {cpu} | {r['paper'] or ''} |")
+        out.append("")
+        if d["comparisons"]:
+            out += ["| figure | lab | paper | verdict |", "|---|---|---|---|"]
+            for c in d["comparisons"]:
+                unit = " cm" if c["metric"] == "final_distance_cm" else ""
+                scale = 1 if unit else 100
+                paper = "-" if c["paper"] is None else f"{c['paper'] * scale:+.1f}{unit or ' pts'}"
+                out.append(f"| `{c['key']}` ({c['a']} minus {c['b']}, {c['view']}) | "
+                           f"{c['value'] * scale:+.1f} ± {c['se'] * scale:.1f}{unit or ' pts'} | {paper} | "
+                           f"{c['verdict']} |")
+            out.append("")
+        if exp.name in charts:
+            out += [f"![{exp.title}]({charts[exp.name]})", ""]
+    return "\n".join(out)
+
+
+def header() -> str:
+    from robonet.experiments import suite
+
+    return "\n".join([
+        "# The paper's experiments in the simulated lab",
+        "",
+        "Written by `robonet experiment report` (and `robonet experiment run`, "
+        "`benchmarks/bench_experiments.py`) from what the runner has finished; a cell not yet run says so "
+        "and gives no figure. Do not edit by hand: rerun the report.",
+        "",
+        "**What is measured.** Goal-image reaching with the inverse model (`robonet bench reach`'s tasks and "
+        "controller), in the plain reaching lab, 48x64 frames, 15 steps, success within 5 cm of the goal. "
+        "The paper's figures are visual foresight on real robots (pushing and grasping); the lab's pushing cells "
+        "wait on a video model that pushes (issue 12), so the columns compare a claim's direction, not its "
+        "numbers.",
+        "",
+        "**Scaled for a 2-core CPU.** Pretraining: "
+        f"{suite.PRETRAIN_PER_ROBOT} trajectories of each other robot (the paper: RoboNet's ~15,000 trajectories "
+        f"per robot and more); target data: {suite.FEW} trajectories for the paper's 400 and {suite.MANY} for its "
+        f"1,800; viewpoints: {suite.VIEW_TRAJECTORIES} sawyer trajectories. Each run trains {suite.STEPS} steps of "
+        f"batch 32 from scratch, or fine-tunes {suite.FINETUNE_STEPS} steps at lr {suite.FINETUNE_LR:g} after a "
+        f"{suite.STEPS}-step pretraining. Trajectories: 30 steps of RoboNet's exploration, filmed by every "
+        "camera of their selection.",
+        "",
+        "**Error bars** are bootstrap standard errors over seeds and tasks (two levels, paired between the cells "
+        "of a comparison: the same tasks). A verdict says whether the lab's difference has the paper's sign at "
+        "two standard errors.",
+        "",
+    ])
+
+
+def write_report(ws: Workspace, docs: Path, experiments: Sequence[Experiment] | None = None) -> str:
+    """docs/experiments.md and docs/experiments/NAME.png from what is done; returns the markdown."""
+    from robonet.atomic import atomic_path
+    from robonet.experiments.suite import EXPERIMENTS
+
+    experiments = list(EXPERIMENTS.values()) if experiments is None else list(experiments)
+    _, detail = summarize(ws, experiments)
+    charts = {}
+    for exp in experiments:
+        path = chart(exp, detail[exp.name]["rows"], docs / "experiments" / f"{exp.name}.png")
+        if path is not None:
+            charts[exp.name] = f"experiments/{exp.name}.png"
+    text = header() + markdown(experiments, detail, charts)
+    docs.mkdir(parents=True, exist_ok=True)
+    with atomic_path(docs / "experiments.md", ".md") as tmp:
+        Path(tmp).write_text(text)
+    return text

@@ -1,0 +1,211 @@
+"""Runs an experiment's cells piece by piece, every piece cached on disk under one root.
+
+Layout (names carry a digest of the spec they hold, so a changed budget or count is a new
+piece, never a stale one reused):
+
+- ``pools/<cameras>-seed<k>/``: exploration trajectories, collected per robot up to the
+  largest count any cell asks for (a larger count later extends the pool);
+- ``data/<digest>/``: one cell's selection, hard links into its pool, with its catalog and
+  frame cache;
+- ``runs/<name>-<digest>-seed<k>/``: a training run; interrupted, it resumes from its last
+  checkpoint; ``done.json`` marks it complete;
+- ``evals/<run>-<evaluation>.json`` and ``baselines/<policy>-<evaluation>.json``: episode
+  results.
+
+Re-running a finished cell reads these and computes nothing.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from robonet.atomic import atomic_path
+from robonet.errors import RoboNetError
+from robonet.experiments.spec import Data, Evaluation, Experiment, Training, digest
+from robonet.parallel import map_progress
+
+
+def _write_json(path: Path, value: object) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path, ".json") as tmp:
+        Path(tmp).write_text(json.dumps(value, indent=1) + "\n")
+
+
+def _read_json(path: Path) -> dict | None:
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """Where an experiment suite keeps its pieces."""
+
+    root: Path
+
+    def pool(self, data: Data) -> Path:
+        return self.root / "pools" / f"{'+'.join(data.cameras)}-seed{data.seed}"
+
+    def data(self, data: Data) -> Path:
+        return self.root / "data" / f"{'+'.join(data.robots)}-{data.per_robot}-{digest(data)}"
+
+    def run(self, training: Training, seed: int) -> Path:
+        return self.root / "runs" / f"{training.name}-{digest(training)}-seed{seed}"
+
+    def done(self, training: Training, seed: int) -> dict | None:
+        return _read_json(self.run(training, seed) / "done.json")
+
+    def evaluation(self, training: Training, seed: int, evaluation: Evaluation) -> Path:
+        return self.root / "evals" / f"{self.run(training, seed).name}-{evaluation.view}-{digest(evaluation)}.json"
+
+    def baseline(self, policy: str, evaluation: Evaluation) -> Path:
+        return self.root / "baselines" / f"{policy}-{evaluation.robot}-{evaluation.view}-{digest(evaluation)}.json"
+
+
+# --- data ---------------------------------------------------------------------------------
+
+def prepare_data(ws: Workspace, selections: Iterable[Data], workers: int, progress: bool = True) -> None:
+    """Collect what the pools lack, then link, catalogue and cache each selection."""
+    from robonet.catalog import Catalog
+    from robonet.control.reach_data import collect_training_data
+    from robonet.data import FrameCache
+
+    selections = sorted(set(selections), key=digest)
+    wanted: dict[tuple[Path, str], Data] = {}
+    for data in selections:
+        for robot in data.robots:
+            key = (ws.pool(data), robot)
+            if key not in wanted or wanted[key].per_robot < data.per_robot:
+                wanted[key] = data
+    for (pool, robot), data in sorted(wanted.items()):
+        collect_training_data(pool, [robot], data.per_robot, data.cameras, seed=data.seed, workers=workers,
+                              progress=progress)
+    for data in selections:
+        target = ws.data(data)
+        if (target / "ready.json").exists():
+            continue
+        target.mkdir(parents=True, exist_ok=True)
+        for robot in data.robots:
+            for i in range(data.per_robot):
+                name = f"sim_{robot}_traj{i:05d}.hdf5"
+                if not (target / name).exists():
+                    os.link(ws.pool(data) / name, target / name)
+        FrameCache.build(Catalog.build(target, workers=workers, progress=progress), (48, 64), workers=workers,
+                         progress=progress)
+        _write_json(target / "ready.json", {"trajectories": len(data.robots) * data.per_robot})
+
+
+# --- training -----------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class _TrainJob:
+    training: Training
+    seed: int
+    data: str
+    out: str
+    init: str | None
+    threads: int
+
+
+def _train(job: _TrainJob) -> dict:
+    import torch
+
+    from robonet.train import TrainConfig, train
+
+    torch.set_num_threads(job.threads)
+    t = job.training
+    cfg = TrainConfig(data=job.data, out=job.out, model="inverse", steps=t.steps, batch_size=t.batch_size, lr=t.lr,
+                      val_every=1000, checkpoint_every=500, gif_every=10**9, cache=True, seed=job.seed)
+    began = time.perf_counter()
+    path = train(cfg, init_from=job.init, resume=True)
+    done = {"checkpoint": path.name, "steps": t.steps, "seconds": time.perf_counter() - began,
+            "threads": job.threads, "resumed": (Path(job.out) / "resumed").exists()}
+    _write_json(Path(job.out) / "done.json", done)
+    return done
+
+
+def train_runs(ws: Workspace, runs: Iterable[tuple[Training, int]], workers: int, progress: bool = True) -> None:
+    """Train every (run, seed) not yet done, those whose start is done first, ``workers`` at once."""
+    todo = {(t, s) for training, s in runs for t in training.runs()}
+    threads = max(1, (os.cpu_count() or 1) // max(workers, 1))
+    while todo := {(t, s) for t, s in todo if ws.done(t, s) is None}:
+        ready = sorted(((t, s) for t, s in todo if t.init is None or ws.done(t.init, s) is not None),
+                       key=lambda r: (r[0].name, r[1]))
+        if not ready:
+            raise RoboNetError(f"{ws.root}: training runs wait on starts that cannot run: "
+                               f"{', '.join(sorted(t.name for t, _ in todo))}")
+        for t, s in ready:
+            if ws.run(t, s).exists() and not ws.done(t, s):
+                (ws.run(t, s) / "resumed").touch()  # a later run continues an interrupted one
+        jobs = [_TrainJob(t, s, str(ws.data(t.data)), str(ws.run(t, s)),
+                          str(ws.run(t.init, s) / ws.done(t.init, s)["checkpoint"]) if t.init else None, threads)
+                for t, s in ready]
+        list(map_progress(_train, jobs, workers=workers, desc="train", unit="run", progress=progress, min_items=2))
+
+
+# --- evaluation ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class _EvalJob:
+    evaluation: Evaluation
+    policy: str  # "model", "random" or "oracle"
+    checkpoint: str | None
+    out: str
+
+
+def _evaluate(job: _EvalJob) -> None:
+    import torch
+
+    from robonet.control.policies.reach import InverseController, RandomReacher, StraightReacher
+    from robonet.control.reach_benchmark import run_reach_episodes
+    from robonet.control.tasks.reach import ReachConfig, make_tasks
+    from robonet.models.loading import load_model
+    from robonet.sim.env import RobotCache
+
+    torch.set_num_threads(1)
+    e, config = job.evaluation, ReachConfig()
+    if job.policy == "model":
+        policy = InverseController(load_model(job.checkpoint)[0], config)
+    else:
+        policy = RandomReacher(config) if job.policy == "random" else StraightReacher(config)
+    cache = RobotCache()
+    try:
+        episodes = run_reach_episodes(cache, make_tasks([e.robot], e.tasks, e.cameras, e.seed), policy, config,
+                                      progress=False)
+    finally:
+        cache.close()
+    _write_json(Path(job.out), {"evaluation": e.__dict__, "policy": job.policy, "checkpoint": job.checkpoint,
+                                "episodes": [r.to_dict() for r in episodes]})
+
+
+def evaluate(ws: Workspace, experiments: Sequence[Experiment], seeds: Sequence[int] | None, workers: int,
+             progress: bool = True) -> None:
+    """Every cell's model on its evaluations, and the random and oracle rows of each evaluation."""
+    jobs: dict[str, _EvalJob] = {}
+    for exp in experiments:
+        for cell in exp.cells:
+            for e in cell.evaluations:
+                for policy in ("random", "oracle"):
+                    path = ws.baseline(policy, e)
+                    jobs[str(path)] = _EvalJob(e, policy, None, str(path))
+                for s in seeds if seeds is not None else exp.seeds:
+                    path = ws.evaluation(cell.training, s, e)
+                    ckpt = ws.run(cell.training, s) / ws.done(cell.training, s)["checkpoint"]
+                    jobs[str(path)] = _EvalJob(e, "model", str(ckpt), str(path))
+    todo = [j for j in jobs.values() if not Path(j.out).exists()]
+    list(map_progress(_evaluate, todo, workers=workers, desc="evaluate", unit="cell", progress=progress,
+                      min_items=2))
+
+
+def run_experiments(ws: Workspace, experiments: Sequence[Experiment], seeds: Sequence[int] | None = None,
+                    workers: int = 2, progress: bool = True) -> None:
+    """Everything the experiments need that is not on disk yet: data, training, evaluation."""
+    def seeds_of(exp: Experiment) -> Sequence[int]:
+        return exp.seeds if seeds is None else seeds
+
+    prepare_data(ws, [t.data for e in experiments for c in e.cells for t in c.training.runs()], workers, progress)
+    train_runs(ws, [(c.training, s) for e in experiments for c in e.cells for s in seeds_of(e)], workers, progress)
+    evaluate(ws, experiments, seeds, workers, progress)

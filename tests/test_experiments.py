@@ -1,0 +1,144 @@
+"""The experiment suite's runner and report on a miniature experiment: real collection in the
+reaching lab, real inverse-model training and real reaching episodes, at tiny counts."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from robonet.cli import main
+from robonet.experiments.report import bootstrap_difference, summarize, verdict, write_report
+from robonet.experiments.runner import Workspace, run_experiments
+from robonet.experiments.spec import Cell, Comparison, Data, Evaluation, Experiment, Training
+from robonet.experiments.suite import EXPERIMENTS
+
+CAMS = ("sim081", "sim103")
+
+
+def mini() -> Experiment:
+    base = Training("pre", Data(("sawyer",), 3, CAMS), 30)
+    tuned = Training("tuned", Data(("kuka",), 2, CAMS), 20, init=base, lr=3e-4)
+    alone = Training("alone", Data(("kuka",), 2, CAMS), 30)
+    seen = (Evaluation("kuka", "seen", CAMS, tasks=2),)
+    return Experiment("mini", "Mini", "Does it run?", (Cell("tuned", tuned, seen), Cell("alone", alone, seen)),
+                      (Comparison("mini_gain", "tuned", "alone", paper=0.3),), paper={"tuned": "40%"}, seeds=(0,))
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory) -> Workspace:
+    ws = Workspace(tmp_path_factory.mktemp("suite"))
+    run_experiments(ws, [mini()], workers=1, progress=False)
+    return ws
+
+
+@pytest.mark.slow
+def test_a_run_collects_trains_and_evaluates_every_cell(finished: Workspace) -> None:
+    exp = mini()
+    pool = finished.pool(exp.cells[0].training.data)
+    # The fine-tuned run and the scratch run select the same kuka trajectories from one pool.
+    for cell in exp.cells:
+        data = finished.data(cell.training.data)
+        linked = sorted(p.name for p in data.glob("*.hdf5"))
+        assert linked == ["sim_kuka_traj00000.hdf5", "sim_kuka_traj00001.hdf5"]
+        assert os.path.samefile(data / linked[0], pool / linked[0])
+        done = finished.done(cell.training, 0)
+        assert done["steps"] == cell.training.steps and (finished.run(cell.training, 0) / "last.pt").exists()
+    assert finished.done(exp.cells[0].training.init, 0) is not None  # the pretraining ran first
+    summary, detail = summarize(finished, [exp])
+    assert set(summary) == {"mini_gain", "mini_gain_se"}
+    rows = {r["cell"]: r for r in detail["mini"]["rows"]}
+    assert rows["tuned"]["tasks_per_seed"] == 2 and 0 <= rows["tuned"]["success"] <= 1
+    spent = [finished.done(t, 0) for t in exp.cells[0].training.runs()]  # the pretraining counts too
+    assert rows["tuned"]["cpu_minutes_per_seed"] == pytest.approx(sum(d["seconds"] * d["threads"] for d in spent) / 60)
+    assert rows["tuned"]["oracle"]["success"] == 1.0  # the straight-line oracle reaches kuka's goals
+    assert summary["mini_gain"] == pytest.approx(rows["tuned"]["success"] - rows["alone"]["success"])
+
+
+@pytest.mark.slow
+def test_a_finished_run_recomputes_nothing_and_an_interrupted_one_resumes(finished: Workspace) -> None:
+    from robonet.train import TrainConfig, train
+
+    exp = mini()
+    stamps = {p: p.stat().st_mtime_ns for p in finished.root.rglob("*.json")}
+    run_experiments(finished, [exp], workers=1, progress=False)
+    assert {p: p.stat().st_mtime_ns for p in finished.root.rglob("*.json")} == stamps
+
+    # A longer budget is another run; stop it half way, as a killed session would.
+    longer = Training("alone", Data(("kuka",), 2, CAMS), 40)
+    cell = Cell("alone", longer, exp.cells[1].evaluations)
+    again = Experiment("mini", "Mini", "", (cell,), (), seeds=(0,))
+    out = finished.run(longer, 0)
+    assert out != finished.run(exp.cells[1].training, 0)
+    cfg = TrainConfig(data=str(finished.data(longer.data)), out=str(out), model="inverse", steps=40, batch_size=32,
+                      lr=1e-3, val_every=1000, checkpoint_every=500, gif_every=10**9, cache=True, seed=0)
+    train(cfg, resume=False, stop_at=20)
+    run_experiments(finished, [again], workers=1, progress=False)
+    done = finished.done(longer, 0)
+    assert done["resumed"] and done["steps"] == 40
+    assert finished.evaluation(longer, 0, cell.evaluations[0]).exists()
+
+
+@pytest.mark.slow
+def test_the_report_puts_figures_beside_the_papers_and_draws_them(finished: Workspace, tmp_path: Path) -> None:
+    text = write_report(finished, tmp_path, [mini()])
+    assert (tmp_path / "experiments.md").read_text() == text
+    assert "| tuned |" in text and "40%" in text and "`mini_gain`" in text
+    png = tmp_path / "experiments" / "mini.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_cell_not_run_gives_no_figure(tmp_path: Path) -> None:
+    ws = Workspace(tmp_path)
+    summary, detail = summarize(ws, [mini()])
+    assert summary == {}
+    assert all(not r["complete"] for r in detail["mini"]["rows"])
+    assert "not run yet" in write_report(ws, tmp_path / "docs", [mini()])
+    assert not (tmp_path / "docs" / "experiments").exists()  # no chart of nothing
+
+
+def test_bootstrap_errors_count_seeds_and_tasks() -> None:
+    ones, zeros = np.ones((2, 10)), np.zeros((2, 10))
+    assert bootstrap_difference(ones, zeros) == (1.0, 0.0)
+    rng = np.random.default_rng(0)
+    a = rng.random((2, 20)) < 0.6
+    value, se = bootstrap_difference(a.astype(float), np.zeros((2, 20)))
+    assert value == pytest.approx(a.mean())
+    assert 0.5 * np.sqrt(0.24 / 40) < se < 2 * np.sqrt(0.24 / 40)  # near the binomial error of 40 episodes
+    # A seed that differs from the other widens the error beyond the episodes' own.
+    split = np.stack([np.ones(20), np.zeros(20)])
+    assert bootstrap_difference(split, np.zeros((2, 20)))[1] > 0.3
+    assert verdict(0.3, 0.1, 0.25) == "holds" and verdict(-0.3, 0.1, 0.25) == "reversed"
+    assert verdict(0.1, 0.1, 0.25).startswith("not resolved") and verdict(0.3, 0.1, None) == "no paper figure"
+
+
+def test_the_suite_maps_the_papers_experiments() -> None:
+    assert list(EXPERIMENTS) == ["views", "kuka", "franka", "baxter"]
+    keys = {c.key for e in EXPERIMENTS.values() for c in e.comparisons}
+    assert {"views_heldout_gain_cm", "kuka_finetune_minus_scratch", "franka_finetune_minus_scratch",
+            "baxter_all_minus_single"} <= keys
+    for exp in EXPERIMENTS.values():
+        assert len(exp.seeds) >= 2 and all(e.tasks >= 10 for c in exp.cells for e in c.evaluations)
+        for cell in exp.cells:
+            target = cell.evaluations[0].robot
+            # Pretraining never sees the robot it is evaluated on; fine-tuning sees only it.
+            if cell.training.init is not None:
+                assert target not in cell.training.init.data.robots and cell.training.data.robots == (target,)
+    kuka = EXPERIMENTS["kuka"]
+    assert kuka.cells[0].training.data == kuka.cells[1].training.data  # fine-tuned and scratch: the same trajectories
+
+
+def test_experiment_commands_refuse_bad_input_in_one_line(tmp_path: Path, capsys) -> None:
+    assert main(["experiment", "run", "nosuch", "--root", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unknown experiment nosuch" in err and "views" in err
+    assert main(["experiment", "run", "views", "--seeds", "a,b", "--root", str(tmp_path)]) == 2
+    assert "--seeds" in capsys.readouterr().err
+    assert main(["experiment", "list", "--root", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "kuka:" in out and "trained 0/2 seeds" in out
+    assert main(["experiment", "report", "--root", str(tmp_path), "--docs", str(tmp_path / "docs")]) == 0
+    assert json.dumps(capsys.readouterr().out).count("not run yet") >= 10
