@@ -222,8 +222,9 @@ def header() -> str:
         f"{suite.PRETRAIN_PER_ROBOT} trajectories of each other robot (the paper: RoboNet's ~15,000 trajectories "
         f"per robot and more); target data: {suite.FEW} trajectories for the paper's 400 and {suite.MANY} for its "
         f"1,800; viewpoints: {suite.VIEW_TRAJECTORIES} sawyer trajectories. Each run trains {suite.STEPS} steps of "
-        f"batch 32 from scratch, or fine-tunes {suite.FINETUNE_STEPS} steps at lr {suite.FINETUNE_LR:g} after a "
-        f"{suite.STEPS}-step pretraining. Trajectories: 30 steps of RoboNet's exploration, filmed by every "
+        f"batch 32 at lr {suite.LR:g} from scratch, or fine-tunes {suite.FINETUNE_STEPS} steps at lr "
+        f"{suite.FINETUNE_LR:g} after a {suite.STEPS}-step pretraining. Trajectories: 30 steps of RoboNet's "
+        "exploration, filmed by every "
         "camera of their selection.",
         "",
         "**Error bars** are bootstrap standard errors over seeds and tasks (two levels, paired between the cells "

@@ -17,11 +17,15 @@ from robonet.sim.names import ROBOT_NAMES
 PRETRAIN_PER_ROBOT = 150
 FEW, MANY = 50, 200  # target-robot trajectories: the paper's 400 and 1,800
 VIEW_TRAJECTORIES = 200
-# Every training run takes the same optimiser steps, fine-tuning a third of them on top of a
-# pretraining run: what differs between the cells is the data, never the compute it was given.
-STEPS = 4000
-FINETUNE_STEPS = 1500
-FINETUNE_LR = 3e-4
+# Every training run takes the same optimiser steps, fine-tuning a further 40% of them on top of
+# a pretraining run: what differs between the cells is the data, never the compute it was given.
+STEPS = 5000
+FINETUNE_STEPS = 2000
+# At lr 1e-3 (TrainConfig's default) three of the first four runs here never left the zero-motion
+# answer (validation L1 0.829 = zero motion's, for all 4,000 steps); at 3e-4 the same data and
+# seed had left it by step 400 (0.58 at 1,500 steps).
+LR = 3e-4
+FINETUNE_LR = 1e-4
 
 SINGLE_VIEW = "sim103"  # the most frontal of the five training views
 HELDOUT_VIEWS = (HELDOUT_CAMERA, "sim032", "sim053")  # azimuths 16, -10 and 36 degrees; none trained on
@@ -36,7 +40,7 @@ def _seen(robot: str) -> tuple[Evaluation, ...]:
 
 
 def pretrained(robots: tuple[str, ...], per_robot: int = PRETRAIN_PER_ROBOT) -> Training:
-    return Training(f"pretrain-{'+'.join(robots)}", Data(robots, per_robot), STEPS)
+    return Training(f"pretrain-{'+'.join(robots)}", Data(robots, per_robot), STEPS, lr=LR)
 
 
 def finetuned(base: Training, robot: str, n: int) -> Training:
@@ -44,7 +48,7 @@ def finetuned(base: Training, robot: str, n: int) -> Training:
 
 
 def scratch(robot: str, n: int) -> Training:
-    return Training(f"scratch-{robot}-{n}", Data((robot,), n), STEPS)
+    return Training(f"scratch-{robot}-{n}", Data((robot,), n), STEPS, lr=LR)
 
 
 def transfer(name: str, robot: str, title: str, paper: tuple[str, str, str], key: str,
@@ -65,9 +69,11 @@ def transfer(name: str, robot: str, title: str, paper: tuple[str, str, str], key
 
 
 def viewpoints() -> Experiment:
-    multi = Cell(f"{len(TRAIN_CAMERAS)} views", Training("views-multi", Data(("sawyer",), VIEW_TRAJECTORIES), STEPS),
+    multi = Cell(f"{len(TRAIN_CAMERAS)} views",
+                 Training("views-multi", Data(("sawyer",), VIEW_TRAJECTORIES), STEPS, lr=LR),
                  (Evaluation("sawyer", "seen", (SINGLE_VIEW,)), Evaluation("sawyer", "heldout", HELDOUT_VIEWS)))
-    single = Cell("1 view", Training("views-single", Data(("sawyer",), VIEW_TRAJECTORIES, (SINGLE_VIEW,)), STEPS),
+    single = Cell("1 view", Training("views-single", Data(("sawyer",), VIEW_TRAJECTORIES, (SINGLE_VIEW,)),
+                                     STEPS, lr=LR),
                   multi.evaluations)
     return Experiment(
         "views", "Viewpoints: many cameras against one",
