@@ -3,7 +3,6 @@ reaching lab, real inverse-model training and real reaching episodes, at tiny co
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 
@@ -141,4 +140,5 @@ def test_experiment_commands_refuse_bad_input_in_one_line(tmp_path: Path, capsys
     out = capsys.readouterr().out
     assert "kuka:" in out and "trained 0/2 seeds" in out
     assert main(["experiment", "report", "--root", str(tmp_path), "--docs", str(tmp_path / "docs")]) == 0
-    assert json.dumps(capsys.readouterr().out).count("not run yet") >= 10
+    assert capsys.readouterr().out.count("not finished yet") == 4
+    assert (tmp_path / "docs" / "experiments.md").read_text().count("not run yet") == 19  # every cell and view

@@ -83,6 +83,8 @@ def test_finetuning_keeps_the_checkpoints_kind(clips, tmp_path):
     base = train(_cfg(clips, tmp_path / "base"))
     tuned = train(_cfg(clips, tmp_path / "tuned", model="base", steps=2), init_from=str(base))
     assert checkpoint.load(tuned)["model_kind"] == "inverse"
+    # Named "base" (a video config) but fine-tuning an inverse model: the inverse model's rate.
+    assert checkpoint.load(tuned)["train_config"]["lr"] == 3e-4
 
 
 def test_forward_shapes_and_context_check():
@@ -102,6 +104,7 @@ def test_cli_trains_an_inverse_model_and_benches_it(clips, tmp_path, capsys):
                  "--steps", "3", "--seen-cams", "sim103", "--gifs", str(tmp_path / "gifs")]) == 0
     printed = capsys.readouterr().out
     assert "inverse: precision fp32" in printed  # whatever the CPU: this model trains in float32
+    assert ", lr 0.0003" in printed  # no --lr: the inverse model's own, not the video model's 1e-3
     for policy, view in (("random", "seen"), ("oracle", "seen"), ("model", "seen"), ("model", "heldout")):
         assert any(line.split()[:3] == [policy, view, "widowx"] for line in printed.splitlines()), printed
     assert list((tmp_path / "gifs").glob("model_heldout_widowx_*.gif"))

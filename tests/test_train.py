@@ -129,7 +129,8 @@ def test_budgeted_run_stops_when_the_budget_is_spent(collection, tmp_path):
     state = checkpoint.load(train(cfg))
     assert 1 <= state["step"] < 10_000
     assert state["extra"]["seconds"] >= 3.0
-    assert state["optimizer"]["param_groups"][0]["lr"] < 0.2 * cfg.lr  # annealed over the budget
+    assert cfg.lr is None and state["train_config"]["lr"] == 1e-3  # a video model's own default
+    assert state["optimizer"]["param_groups"][0]["lr"] < 0.2 * 1e-3  # annealed over the budget
 
 
 def test_the_command_takes_a_budget_in_minutes(collection, tmp_path, capfd):

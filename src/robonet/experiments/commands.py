@@ -62,7 +62,7 @@ def _run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--workers must be at least 1, got {args.workers}")
     ws = Workspace(Path(args.root))
     run_experiments(ws, experiments, parse_seeds(args.seeds), args.workers)
-    print(write_report(ws, Path(args.docs)))
+    _show(write_report(ws, Path(args.docs)), Path(args.docs))
     return 0
 
 
@@ -70,8 +70,15 @@ def _report(args: argparse.Namespace) -> int:
     from robonet.experiments.report import write_report
     from robonet.experiments.runner import Workspace
 
-    print(write_report(Workspace(Path(args.root)), Path(args.docs)))
+    _show(write_report(Workspace(Path(args.root)), Path(args.docs)), Path(args.docs))
     return 0
+
+
+def _show(report: str, docs: Path) -> None:
+    """The report's verdicts; the tables are in the file."""
+    verdicts = report.split("## What holds in the lab", 1)[1].split("\n## ", 1)[0].strip()
+    print(verdicts)
+    print(f"wrote {docs / 'experiments.md'} (tables, charts in {docs / 'experiments'})")
 
 
 def register(sub: argparse._SubParsersAction) -> None:

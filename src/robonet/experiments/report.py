@@ -168,10 +168,19 @@ def chart(exp: Experiment, rows: list[dict], path: Path) -> Path | None:
 
 
 def markdown(experiments: Sequence[Experiment], detail: dict, charts: dict[str, str]) -> str:
-    """The report's body: per experiment its question, table, comparisons and chart."""
-    out = []
+    """The report's body: what holds, then per experiment its question, table, comparisons and chart."""
+    out = ["## What holds in the lab", ""]
+    for exp in experiments:
+        judged = [c for c in detail[exp.name]["comparisons"] if c["paper"] is not None]
+        if not judged:
+            out.append(f"- **{exp.title}**: not finished yet.")
+        for c in judged:
+            out.append(f"- **{exp.title}**, `{c['key']}` ({c['a']} minus {c['b']}): {c['verdict']}.")
+    out.append("")
     for exp in experiments:
         d = detail[exp.name]
+        spent = list({r["cell"]: r["cpu_minutes_per_seed"] for r in d["rows"]
+                      if r["cpu_minutes_per_seed"] is not None}.values())
         out += [f"## {exp.title}", "", d["question"], "",
                 "| cell | view | data | steps | success | final distance (cm) | per seed | random / oracle | "
                 "CPU min per seed | paper |", "|---|---|---|---|---|---|---|---|---|---|"]
@@ -187,6 +196,9 @@ def markdown(experiments: Sequence[Experiment], detail: dict, charts: dict[str, 
             out.append(f"| {r['cell']} | {r['view']} ({', '.join(r['cameras'])}) | {' then '.join(r['data'])} | "
                        f"{' + '.join(map(str, r['steps']))} | {figures} | {base} | {cpu} | {r['paper'] or ''} |")
         out.append("")
+        if spent:
+            out += [f"Training CPU time, one seed of each cell (its pretraining counted in every cell that starts from "
+                    f"it): {sum(spent) / 60:.1f} core-hours.", ""]
         if d["comparisons"]:
             out += ["| figure | lab | paper | verdict |", "|---|---|---|---|"]
             for c in d["comparisons"]:
@@ -219,9 +231,11 @@ def header() -> str:
         "numbers.",
         "",
         "**Scaled for a 2-core CPU.** Pretraining: "
-        f"{suite.PRETRAIN_PER_ROBOT} trajectories of each other robot (the paper: RoboNet's ~15,000 trajectories "
-        f"per robot and more); target data: {suite.FEW} trajectories for the paper's 400 and {suite.MANY} for its "
-        f"1,800; viewpoints: {suite.VIEW_TRAJECTORIES} sawyer trajectories. Each run trains {suite.STEPS} steps of "
+        f"{suite.PRETRAIN_PER_ROBOT} trajectories of each other robot (the paper: RoboNet's roughly 160,000 "
+        f"trajectories of 7 robots); target data: {suite.FEW} trajectories for the paper's 400 and {suite.MANY} "
+        f"for its 1,800 (and {suite.FEWEST}, beyond the paper's rows, with the pretrained model given no target "
+        "data at all); "
+        f"viewpoints: {suite.VIEW_TRAJECTORIES} sawyer trajectories. Each run trains {suite.STEPS} steps of "
         f"batch 32 at lr {suite.LR:g} from scratch, or fine-tunes {suite.FINETUNE_STEPS} steps at lr "
         f"{suite.FINETUNE_LR:g} after a {suite.STEPS}-step pretraining. Trajectories: 30 steps of RoboNet's "
         "exploration, filmed by every "

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import json
 import os
-import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -113,16 +112,17 @@ class _TrainJob:
 def _train(job: _TrainJob) -> dict:
     import torch
 
-    from robonet.train import TrainConfig, train
+    from robonet.train import TrainConfig, checkpoint, train
 
     torch.set_num_threads(job.threads)
     t = job.training
     cfg = TrainConfig(data=job.data, out=job.out, model="inverse", steps=t.steps, batch_size=t.batch_size, lr=t.lr,
                       val_every=1000, checkpoint_every=500, gif_every=10**9, cache=True, seed=job.seed)
-    began = time.perf_counter()
     path = train(cfg, init_from=job.init, resume=True)
-    done = {"checkpoint": path.name, "steps": t.steps, "seconds": time.perf_counter() - began,
-            "threads": job.threads, "resumed": (Path(job.out) / "resumed").exists()}
+    # The checkpoint counts training seconds across every process that resumed it.
+    seconds = float(checkpoint.load(path)["extra"]["seconds"])
+    done = {"checkpoint": path.name, "steps": t.steps, "seconds": seconds, "threads": job.threads,
+            "resumed": (Path(job.out) / "resumed").exists()}
     _write_json(Path(job.out) / "done.json", done)
     return done
 

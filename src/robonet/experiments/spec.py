@@ -47,7 +47,7 @@ class Training:
     data: Data
     steps: int
     init: Training | None = None
-    lr: float = 1e-3
+    lr: float | None = None  # None: the inverse model's default
     batch_size: int = 32
 
     def runs(self) -> list[Training]:
@@ -63,7 +63,7 @@ class Evaluation:
     robot: str
     view: str
     cameras: tuple[str, ...]
-    tasks: int = 20
+    tasks: int = 40  # episodes cost seconds where training costs minutes: many, for narrow errors
     seed: int = 0
 
 

@@ -16,6 +16,7 @@ from robonet.sim.names import ROBOT_NAMES
 
 PRETRAIN_PER_ROBOT = 150
 FEW, MANY = 50, 200  # target-robot trajectories: the paper's 400 and 1,800
+FEWEST = 10  # beyond the paper: where a recipe from scratch has too little to learn from
 VIEW_TRAJECTORIES = 200
 # Every training run takes the same optimiser steps, fine-tuning a further 40% of them on top of
 # a pretraining run: what differs between the cells is the data, never the compute it was given.
@@ -54,18 +55,25 @@ def scratch(robot: str, n: int) -> Training:
 def transfer(name: str, robot: str, title: str, paper: tuple[str, str, str], key: str,
              paper_gains: tuple[float, float]) -> Experiment:
     """Pretrain on every other robot, fine-tune on a few target trajectories; against training
-    on those few alone and on four times as many."""
+    on those few alone and on four times as many. Beyond the paper's rows: the pretrained model
+    with no target data at all, and both recipes on fewer target trajectories still (in the lab
+    50 trajectories from scratch were already enough to reach as often as fine-tuning)."""
     base = pretrained(_others(robot))
     cells = (Cell(f"pretrained on the others, fine-tuned on {FEW}", finetuned(base, robot, FEW), _seen(robot)),
              Cell(f"scratch, {FEW}", scratch(robot, FEW), _seen(robot)),
-             Cell(f"scratch, {MANY}", scratch(robot, MANY), _seen(robot)))
+             Cell(f"scratch, {MANY}", scratch(robot, MANY), _seen(robot)),
+             Cell(f"pretrained on the others, no {robot} data", base, _seen(robot)),
+             Cell(f"pretrained on the others, fine-tuned on {FEWEST}", finetuned(base, robot, FEWEST), _seen(robot)),
+             Cell(f"scratch, {FEWEST}", scratch(robot, FEWEST), _seen(robot)))
     return Experiment(name, title, f"Does pretraining on other robots make {FEW} {robot} trajectories worth more?",
                       cells, (Comparison(key, cells[0].name, cells[1].name, paper=paper_gains[0]),
                               Comparison(f"{key}_distance_cm", cells[0].name, cells[1].name,
                                          metric="final_distance_cm"),
                               Comparison(f"{name}_finetune_minus_scratch_many", cells[0].name, cells[2].name,
-                                         paper=paper_gains[1])),
-                      paper=dict(zip((c.name for c in cells), paper, strict=True)))
+                                         paper=paper_gains[1]),
+                              Comparison(f"{name}_finetune_minus_scratch_{FEWEST}", cells[4].name, cells[5].name),
+                              Comparison(f"{name}_zero_shot_minus_scratch_{FEWEST}", cells[3].name, cells[5].name)),
+                      paper=dict(zip((c.name for c in cells), paper, strict=False)))
 
 
 def viewpoints() -> Experiment:

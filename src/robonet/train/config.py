@@ -39,7 +39,8 @@ class TrainConfig:
     use_state: bool = field(default=False, metadata=option("condition on the robot's state too"))
     batch_size: int = 16
     steps: int = field(default=2000, metadata=option("optimiser updates (an upper bound with --minutes)"))
-    lr: float = field(default=1e-3, metadata=option("peak learning rate, annealed linearly to 0"))
+    lr: float | None = field(default=None, metadata=option(
+        "peak learning rate, annealed linearly to 0 (default: the model kind's, 1e-3 video, 3e-4 inverse)"))
     grad_clip: float = field(default=1.0, metadata=option("gradient norm clip"))
     loss: str = field(default="l1", metadata=option("frame loss", choices=LOSS_NAMES))
     track_weight: float = field(default=0.0, metadata=option(

@@ -79,6 +79,11 @@ _VIDEO_ONLY = ("loss", "use_state", "schedule_k", "track_weight", "object_track_
 class InverseTask(Task):
     """The one-step inverse model (docs/original.md), L1 on normalised displacements."""
 
+    # At 1e-3, three of four runs on 200 sawyer trajectories (batch 32) never left the
+    # zero-motion answer: validation L1 stayed at zero motion's for 4,000 steps. At 3e-4 the
+    # same data and seed had left it by step 400 (docs/experiments.md).
+    default_lr = 3e-4
+
     def __init__(self, cfg: TrainConfig):
         super().__init__(cfg)
         default = TrainConfig()

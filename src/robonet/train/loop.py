@@ -11,6 +11,7 @@ that ``cfg.model`` selects.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from pathlib import Path
@@ -59,7 +60,8 @@ TASKS: dict[str, type[Task]] = {"video": VideoTask, "inverse": InverseTask}
 def task_for(cfg: TrainConfig, start: Start | None = None) -> Task:
     """The task of ``cfg.model``'s kind, or of the model being fine-tuned."""
     kind = checkpoint.kind_of(start.model) if start else kind_of_config(get_config(cfg.model))
-    return TASKS[kind](cfg)
+    task = TASKS[kind]
+    return task(cfg if cfg.lr is not None else dataclasses.replace(cfg, lr=task.default_lr))
 
 
 def config_changes(cfg: TrainConfig, saved: dict) -> list[str]:
@@ -94,11 +96,12 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
     train_set, val_set = sets["train"], sets["val"]
     start = Start(str(init_from), checkpoint.load_model(init_from)[0]) if init_from else None
     task = task_for(cfg, start)
+    cfg = task.cfg  # with the kind's learning rate where the run names none
     model = task.build(start, train_set).to(world.device)
     if cfg.channels_last:
         to_channels_last(model)
     if world.main:
-        print(f"{cfg.model}: {task.precision(world.device.type)}")
+        print(f"{cfg.model}: {task.precision(world.device.type)}, lr {cfg.lr:g}")
     optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: max(0.0, 1.0 - s / cfg.steps))
     start, spent = 0, 0.0

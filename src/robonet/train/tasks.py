@@ -31,7 +31,10 @@ class Start:
 
 
 class Task(ABC):
-    """One kind of model trained by :func:`robonet.train.loop.train`."""
+    """One kind of model trained by :func:`robonet.train.loop.train`; ``default_lr`` is the
+    peak learning rate of a run that names none."""
+
+    default_lr = 1e-3
 
     def __init__(self, cfg: TrainConfig):
         self.cfg = cfg
