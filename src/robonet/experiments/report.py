@@ -5,6 +5,7 @@ and contributes no figure."""
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -148,7 +149,7 @@ def chart(exp: Experiment, rows: list[dict], path: Path) -> Path | None:
 
     views = list(dict.fromkeys(r["view"] for r in rows))
     cells = list(dict.fromkeys(r["cell"] for r in rows))
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    fig, axes = plt.subplots(1, 2, figsize=(max(11.0, 2.4 * len(cells)), 4.2))
     width = 0.8 / len(views)
     for ax, metric, label in zip(axes, METRICS, ("success rate", "final distance to goal (cm)"), strict=True):
         for i, view in enumerate(views):
@@ -156,7 +157,7 @@ def chart(exp: Experiment, rows: list[dict], path: Path) -> Path | None:
             xs = [j + (i - (len(views) - 1) / 2) * width for j, c in enumerate(cells) if c in mine]
             ax.bar(xs, [mine[c][metric] for c in cells if c in mine], width,
                    yerr=[mine[c][f"{metric}_se"] for c in cells if c in mine], capsize=3, label=f"{view} view")
-        ax.set_xticks(range(len(cells)), [c.replace(", ", ",\n") for c in cells], fontsize=7)
+        ax.set_xticks(range(len(cells)), [textwrap.fill(c, 18) for c in cells], fontsize=7)
         ax.set_ylabel(label)
         ax.legend(fontsize=7)
     fig.suptitle(exp.title, fontsize=10)
