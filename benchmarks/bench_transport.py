@@ -110,17 +110,19 @@ def planned(task, predictor, steps: int, ckpt: str) -> dict[str, float]:
     of many sampled sequences, those the model says end nearest the goal, which are where
     the model is most wrong in that direction. So the same figures on the planner's own
     actions, and how near the goal the model promised the object against where it ended."""
-    heights = []  # the end effector over the object's centre after each step, cm (as the files' eef_pose)
+    heights = []  # after each step, cm: the end effector over its start, and the object below its start
 
     def plan(scene, frames, actions) -> Iterator[np.ndarray]:
         policy = PushPolicySpec("learned-tracked", push_planner(), ckpt).build(scene)
         obs = Observation(frames, actions, 0, scene, scene.rng)
+        start = (float(scene.robot.state()[2]), float(scene.object_position()[2]))
         for t in range(1, steps + 1):
             obs.t = t
             action = scene.step(policy.act(obs).action, t)
             obs.actions.append(action)
             obs.frames.append(scene.observe())
-            heights.append(100 * float(scene.robot.state()[2] - scene.object_position()[2]))
+            heights.append((100 * (float(scene.robot.state()[2]) - start[0]),
+                            100 * (start[1] - float(scene.object_position()[2]))))
             yield action[:4]
 
     scene = PushScene(task)
@@ -132,7 +134,10 @@ def planned(task, predictor, steps: int, ckpt: str) -> dict[str, float]:
             "planned_goal_px_promised": float(np.linalg.norm(predicted[-1, 0] - goal)),
             "planned_goal_px_reached": float(np.linalg.norm(true[-1, 0] - goal)),
             "planned_object_hidden_steps": int(hidden.sum()),
-            "planned_eef_height_max_cm": max(heights), "planned_eef_height_min_cm": min(heights)}
+            # Pushing data keeps the tool within a few cm of the object's height; an object
+            # that fell off the table drops tens of cm.
+            "planned_eef_rise_max_cm": max(h[0] for h in heights),
+            "planned_object_drop_cm": max(h[1] for h in heights)}
 
 
 def retreat(task, predictor, steps: int, speed: float = 0.03) -> dict[str, float]:

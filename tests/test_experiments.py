@@ -136,6 +136,8 @@ def test_experiment_commands_refuse_bad_input_in_one_line(tmp_path: Path, capsys
     assert err.count("\n") == 1 and "unknown experiment nosuch" in err and "views" in err
     assert main(["experiment", "run", "views", "--seeds", "a,b", "--root", str(tmp_path)]) == 2
     assert "--seeds" in capsys.readouterr().err
+    assert main(["experiment", "report", "--root", str(tmp_path / "typo"), "--docs", str(tmp_path / "d")]) == 2
+    assert "typo: no experiments here" in capsys.readouterr().err and not (tmp_path / "d").exists()
     assert main(["experiment", "list", "--root", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "kuka:" in out and "trained 0/2 seeds" in out

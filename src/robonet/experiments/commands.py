@@ -70,7 +70,10 @@ def _report(args: argparse.Namespace) -> int:
     from robonet.experiments.report import write_report
     from robonet.experiments.runner import Workspace
 
-    _show(write_report(Workspace(Path(args.root)), Path(args.docs)), Path(args.docs))
+    root = Path(args.root)
+    if not root.is_dir():  # a mistyped root would otherwise overwrite the report with "not run yet"
+        raise ConfigError(f"{root}: no experiments here (robonet experiment run --root {root} makes them)")
+    _show(write_report(Workspace(root), Path(args.docs)), Path(args.docs))
     return 0
 
 
