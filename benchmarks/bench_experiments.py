@@ -31,8 +31,8 @@ def main() -> None:
     ws = Workspace(Path(args.root))
     run_experiments(ws, chosen(args.names), parse_seeds(args.seeds), args.workers)
     everything = list(EXPERIMENTS.values())
-    text = write_report(ws, ROOT / "docs", everything)
     summary, detail = summarize(ws, everything)
+    text = write_report(ws, ROOT / "docs", everything, detail)
     print(text)
     write_results("experiments", summary, detail, text,
                   "The report with its charts: docs/experiments.md. Summary keys appear as their cells finish.")

@@ -111,8 +111,10 @@ def planned(task, predictor, steps: int, ckpt: str) -> dict[str, float]:
     the model is most wrong in that direction. So the same figures on the planner's own
     actions, and how near the goal the model promised the object against where it ended."""
     heights = []  # after each step, cm: the end effector over its start, and the object below its start
+    goals = []  # the goal's pixel, read from the one scene the replay opens
 
     def plan(scene, frames, actions) -> Iterator[np.ndarray]:
+        goals.append(scene.goal_pixel()[0])
         policy = PushPolicySpec("learned-tracked", push_planner(), ckpt).build(scene)
         obs = Observation(frames, actions, 0, scene, scene.rng)
         start = (float(scene.robot.state()[2]), float(scene.object_position()[2]))
@@ -125,10 +127,8 @@ def planned(task, predictor, steps: int, ckpt: str) -> dict[str, float]:
                             100 * (start[1] - float(scene.object_position()[2]))))
             yield action[:4]
 
-    scene = PushScene(task)
-    goal = scene.goal_pixel()[0]
-    scene.close()
     start, true, predicted, hidden, _ = _open_loop(task, predictor, plan)
+    goal = goals[0]
     return {"task": task.name, **_moves("planned_", start, true, predicted),
             "planned_goal_px_start": float(np.linalg.norm(start[0] - goal)),
             "planned_goal_px_promised": float(np.linalg.norm(predicted[-1, 0] - goal)),

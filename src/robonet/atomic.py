@@ -38,6 +38,24 @@ def atomic_path(path: str | os.PathLike, suffix: str = ".tmp") -> Iterator[str]:
         raise
 
 
+@contextlib.contextmanager
+def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
+    """Yield a temporary folder beside ``path``; on success it takes ``path``'s place (a folder
+    already there is removed just before), on error it goes. Its name is
+    :func:`temp_prefix`'s, so :func:`remove_stale` clears it after a crash."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=temp_prefix(target.name), dir=target.parent))
+    try:
+        yield tmp
+        if target.exists():
+            shutil.rmtree(target)
+        os.replace(tmp, target)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
 def is_url(path: str | os.PathLike) -> bool:
     """Whether ``path`` is an fsspec URL rather than a local path."""
     return "://" in os.fspath(path)

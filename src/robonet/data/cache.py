@@ -10,14 +10,12 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from robonet.atomic import is_url, process_own, remove_stale, temp_prefix
+from robonet.atomic import atomic_dir, is_url, process_own, remove_stale
 from robonet.catalog.catalog import Catalog
 from robonet.catalog.store import index_dir, user_cache_dir
 from robonet.format.hdf5 import TrajectoryFile
@@ -124,10 +122,8 @@ class FrameCache:
                 runs.append({"sha256": sha, "cam": cam, "offset": offset, "length": int(img_T)})
                 offset += int(img_T)
             jobs.append((path, file_runs))
-        directory.parent.mkdir(parents=True, exist_ok=True)
         remove_stale(directory.parent)  # the half-built caches of killed builds
-        tmp = Path(tempfile.mkdtemp(prefix=temp_prefix(directory.name), dir=directory.parent))
-        try:
+        with atomic_dir(directory) as tmp:
             out = np.lib.format.open_memmap(tmp / FRAMES, mode="w+", dtype=np.uint8, shape=(offset, *img_size, 3))
             payload = [(path, file_runs, img_size) for path, file_runs in jobs]
             desc = f"cache {img_size[0]}x{img_size[1]}"
@@ -150,10 +146,4 @@ class FrameCache:
             index.to_parquet(tmp / INDEX)
             (tmp / INFO).write_text(json.dumps({"img_size": list(img_size), "frames": offset,
                                                 "trajectories": len(frame) - len(bad_shas), "failed": failed}))
-            if directory.exists():
-                shutil.rmtree(directory)
-            os.replace(tmp, directory)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
         return cls(directory)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from robonet.experiments.runner import Workspace, _read_json
+from robonet.experiments.runner import Workspace, read_json
 from robonet.experiments.spec import Cell, Comparison, Evaluation, Experiment
 
 BOOTSTRAP = 4000
@@ -36,7 +36,7 @@ class CellResult:
 
 
 def _episodes(path: Path) -> tuple[np.ndarray, np.ndarray] | None:
-    found = _read_json(path)
+    found = read_json(path)
     if found is None:
         return None
     episodes = found["episodes"]
@@ -86,9 +86,11 @@ def verdict(value: float, se: float, paper: float | None) -> str:
     return "holds" if np.sign(value) == np.sign(paper) else "reversed"
 
 
-def compare(ws: Workspace, exp: Experiment, comparison: Comparison) -> dict | None:
+def compare(results: dict[str, list[CellResult]], comparison: Comparison) -> dict | None:
+    """``comparison`` from an experiment's cell results (cell name -> one per view), or None
+    where either cell is not complete."""
     def result(name: str) -> CellResult:
-        return next(r for r in cell_results(ws, exp, exp.cell(name)) if r.evaluation.view == comparison.view)
+        return next(r for r in results[name] if r.evaluation.view == comparison.view)
 
     a, b = result(comparison.a), result(comparison.b)
     if not (a.complete and b.complete):
@@ -110,8 +112,9 @@ def summarize(ws: Workspace, experiments: Sequence[Experiment]) -> tuple[dict, d
     summary, detail = {}, {}
     for exp in experiments:
         rows = []
+        results = {cell.name: cell_results(ws, exp, cell) for cell in exp.cells}
         for cell in exp.cells:
-            for r in cell_results(ws, exp, cell):
+            for r in results[cell.name]:
                 row = {"cell": cell.name, "view": r.evaluation.view, "cameras": list(r.evaluation.cameras),
                        "data": [t.data.describe() for t in cell.training.runs()],
                        "steps": [t.steps for t in cell.training.runs()], "cpu_minutes_per_seed": r.cpu_minutes,
@@ -125,7 +128,7 @@ def summarize(ws: Workspace, experiments: Sequence[Experiment]) -> tuple[dict, d
                 row["random"] = baseline(ws, "random", r.evaluation)
                 row["oracle"] = baseline(ws, "oracle", r.evaluation)
                 rows.append(row)
-        comparisons = [c for c in (compare(ws, exp, c) for c in exp.comparisons) if c is not None]
+        comparisons = [c for c in (compare(results, c) for c in exp.comparisons) if c is not None]
         for c in comparisons:
             summary[c["key"]], summary[f"{c['key']}_se"] = c["value"], c["se"]
         detail[exp.name] = {"title": exp.title, "question": exp.question, "seeds": list(exp.seeds), "rows": rows,
@@ -249,13 +252,16 @@ def header() -> str:
     ])
 
 
-def write_report(ws: Workspace, docs: Path, experiments: Sequence[Experiment] | None = None) -> str:
-    """docs/experiments.md and docs/experiments/NAME.png from what is done; returns the markdown."""
+def write_report(ws: Workspace, docs: Path, experiments: Sequence[Experiment] | None = None,
+                 detail: dict | None = None) -> str:
+    """docs/experiments.md and docs/experiments/NAME.png from what is done (``detail``: what
+    :func:`summarize` gave for ``experiments``, if the caller has it); returns the markdown."""
     from robonet.atomic import atomic_path
     from robonet.experiments.suite import EXPERIMENTS
 
     experiments = list(EXPERIMENTS.values()) if experiments is None else list(experiments)
-    _, detail = summarize(ws, experiments)
+    if detail is None:
+        _, detail = summarize(ws, experiments)
     charts = {}
     for exp in experiments:
         path = chart(exp, detail[exp.name]["rows"], docs / "experiments" / f"{exp.name}.png")

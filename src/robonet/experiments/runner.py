@@ -35,7 +35,8 @@ def _write_json(path: Path, value: object) -> None:
         Path(tmp).write_text(json.dumps(value, indent=1) + "\n")
 
 
-def _read_json(path: Path) -> dict | None:
+def read_json(path: Path) -> dict | None:
+    """A result the runner wrote, or None where it has not been written yet."""
     return json.loads(path.read_text()) if path.exists() else None
 
 
@@ -55,7 +56,7 @@ class Workspace:
         return self.root / "runs" / f"{training.name}-{digest(training)}-seed{seed}"
 
     def done(self, training: Training, seed: int) -> dict | None:
-        return _read_json(self.run(training, seed) / "done.json")
+        return read_json(self.run(training, seed) / "done.json")
 
     def evaluation(self, training: Training, seed: int, evaluation: Evaluation) -> Path:
         return self.root / "evals" / f"{self.run(training, seed).name}-{evaluation.view}-{digest(evaluation)}.json"

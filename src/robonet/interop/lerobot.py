@@ -22,9 +22,7 @@ from __future__ import annotations
 import json
 import os
 import re
-import shutil
 import sys
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,7 +33,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from robonet.atomic import is_url
+from robonet.atomic import atomic_dir, is_url
 from robonet.errors import RoboNetError
 from robonet.format import Trajectory, write
 from robonet.format.video import encode_mp4
@@ -146,14 +144,8 @@ def export_lerobot(selection: Selection, out: str | os.PathLike, fps: int = 10, 
     with local_output(out) as target:
         if target.exists():
             raise RoboNetError(f"{target} exists: remove it or export to another --out")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        work = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
-        try:
+        with atomic_dir(target) as work:
             result = _write(selection, work, fps, lossless, progress)
-            work.rename(target)
-        except BaseException:
-            shutil.rmtree(work, ignore_errors=True)
-            raise
     return LeRobotExport(os.fspath(out), result[0], result[1], list(selection.skipped))
 
 
