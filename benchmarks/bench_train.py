@@ -3,6 +3,8 @@
 Run: python benchmarks/bench_train.py [--minutes 60] [--per-robot 400] [--out DIR]
      python benchmarks/bench_train.py --robots sawyer,panda,widowx --per-robot 200 --cameras sim055 --model tiny
          (the one-camera experiment of docs/models.md)
+     python benchmarks/bench_train.py ... --init-from CKPT --planner-data 30
+         (a round of on-policy data: CKPT's planner's own episodes, then fine-tuning on them)
 
 1. Collects pushing-rich exploration in the pushing tasks' own scenes (six robots, the task
    cameras, data seeds never used by a benchmark task; ``robonet.control.push_data``).
@@ -30,7 +32,9 @@ import torch
 from common import markdown_table, write_results
 
 from robonet.catalog import Catalog
-from robonet.control.push_data import DATA_VERSION, PushExploration, collect_push_data
+from robonet.control.policies.push import PushPolicySpec
+from robonet.control.push_config import push_planner
+from robonet.control.push_data import DATA_VERSION, PushExploration, collect_planner_data, collect_push_data
 from robonet.data import FrameCache
 from robonet.flags import comma_list
 from robonet.models.shipped import weights_dir, write_pretrained
@@ -39,6 +43,16 @@ from robonet.sim.names import ROBOT_NAMES, robot_list
 from robonet.train import TrainConfig, train
 from robonet.train.evaluate import evaluate
 from robonet.train.recipes import PUSH_RECIPE
+
+
+def link_together(folder: Path, sources: list[Path]) -> Path:
+    """One collection of the trajectories of ``sources``, as hard links (no copies)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for source in sources:
+        for path in sorted(source.glob("*.hdf5")):
+            if not (folder / path.name).exists():
+                os.link(path, folder / path.name)
+    return folder
 
 
 def scores(result: dict) -> dict[str, float]:
@@ -70,6 +84,11 @@ def main() -> None:
                         help="share that leave it (straight away to past it); the rest go a random way")
     parser.add_argument("--moved-track-weight", type=float, default=PUSH_RECIPE.moved_track_weight,
                         help="a further factor on an object's points in clips where it moved more than 1 px")
+    parser.add_argument("--planner-data", type=int, default=0, metavar="N",
+                        help="also record N episodes per robot of the learned planner (learned-tracked, the "
+                             "benchmark's planner) and train on them and the exploration, balanced half and half")
+    parser.add_argument("--planner-ckpt", default=None, metavar="CKPT",
+                        help="the video model that planner uses (default: --init-from)")
     parser.add_argument("--ship", default=None, metavar="NAME",
                         help="also write the model into the package as robonet.models.pretrained(NAME)")
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
@@ -88,6 +107,18 @@ def main() -> None:
     collect_push_data(data, robots, args.per_robot, progress=True, cameras=cameras, push_p=args.push_p,
                       leave_p=args.leave_p)
     collect_s = time.time() - t0
+    balance = PUSH_RECIPE.balance_by
+    if args.planner_data:
+        planner_ckpt = args.planner_ckpt or args.init_from
+        if not planner_ckpt:
+            raise SystemExit("--planner-data needs --planner-ckpt or --init-from: the model the planner uses")
+        own = out / f"planner-data-v{DATA_VERSION}-{args.planner_data}-{tag}-{Path(planner_ckpt).stem}"
+        spec = PushPolicySpec("learned-tracked", push_planner(), planner_ckpt)
+        collect_planner_data(own, robots, args.planner_data, spec, camera=cameras[0] if cameras else None)
+        data = link_together(out / f"{data.name}+{own.name}", [data, own])
+        mix += f"-dagger{args.planner_data}"
+        # Half the clips from each kind: a few hundred episodes would be lost among the exploration.
+        balance = [*balance, "policy_desc"]
     cat = Catalog.build(data)
     FrameCache.build(cat, PUSH_RECIPE.img_size)
     run = f"push-{args.model}" + ("" if tag == "all" else f"-{tag}") + mix
@@ -99,7 +130,7 @@ def main() -> None:
         run += "-from-" + Path(args.init_from).parent.name
     cfg = dataclasses.replace(PUSH_RECIPE, data=str(data), out=str(out / run), model=args.model,
                               budget_minutes=args.minutes, object_track_weight=args.object_track_weight,
-                              moved_track_weight=args.moved_track_weight, lr=args.lr)
+                              moved_track_weight=args.moved_track_weight, lr=args.lr, balance_by=balance)
     t1 = time.time()
     if args.eval_only:
         ckpt = Path(cfg.out) / "last.pt"

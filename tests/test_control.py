@@ -15,6 +15,7 @@ if importlib.util.find_spec("robosuite") is None:  # its model files, not its co
     pytest.skip("needs: pip install --no-deps robosuite==1.5.2", allow_module_level=True)
 
 from robonet.cli import main  # noqa: E402
+from robonet.control.episode import run_episode  # noqa: E402
 from robonet.control.execute import step_autograsp  # noqa: E402
 from robonet.control.learned import LearnedPredictor  # noqa: E402
 from robonet.control.oracle import SimOracle  # noqa: E402
@@ -161,6 +162,42 @@ def test_push_data_is_recorded_from_task_starts_and_resumes(tmp_path):
     fixed = collect_push_data(tmp_path / "one-camera", ["panda"], 2, steps=2, workers=1, progress=False,
                               cameras=("sim055",))
     assert [read(p).metadata["camera_configuration"] for p in fixed] == ["sim055", "sim055"]
+
+
+def test_planner_data_records_the_benchmarks_own_episodes(tmp_path):
+    """The learned planner's episodes as training data: each file is the episode the pushing
+    benchmark would run on that task (same actions, same final object position), stored as an
+    ordinary trajectory, and a rerun keeps what is there."""
+    import h5py
+
+    from robonet.control.push_data import PLANNER_DATA_SEED, collect_planner_data
+    from robonet.format import read
+    from robonet.models.shipped import weights_dir
+
+    spec = PushPolicySpec("learned-tracked", push_planner(samples=6, horizon=2, iterations=1),
+                          str(weights_dir() / "push-base.pt"))
+    paths = collect_planner_data(tmp_path, ["panda"], 2, spec, steps=4, camera="workspace-close", workers=1,
+                                 progress=False)
+    assert [os.path.basename(p) for p in paths] == ["plan_panda_traj00000.hdf5", "plan_panda_traj00001.hdf5"]
+    for i, path in enumerate(paths):
+        traj = read(path)
+        assert traj.actions.shape == (4, 4) and traj.images[0].shape == (5, 96, 128, 3)
+        assert traj.metadata["policy_desc"].startswith("learned-tracked_planner(ckpt=push-base.pt,method=cem,")
+        assert traj.metadata["camera_configuration"] == "workspace-close"
+        np.testing.assert_array_equal(traj.actions[0], 0.0)  # the still step every task starts with
+        assert np.abs(traj.actions[1:, :3]).max() > 0.005  # then the planner's pushes
+        scene = PushScene(PushTask("panda", i, PLANNER_DATA_SEED, camera="workspace-close"))
+        try:
+            run_episode(scene, spec.build(scene), steps=3)
+            with h5py.File(path) as f:
+                np.testing.assert_allclose(f["env/object_poses"][-1, 0, :3], scene.object_position(), atol=1e-7)
+            np.testing.assert_allclose(traj.states[-1], scene.robot.state(), atol=1e-7)
+        finally:
+            scene.close()
+    stamps = [os.stat(p).st_mtime_ns for p in paths]
+    assert collect_planner_data(tmp_path, ["panda"], 2, spec, steps=4, camera="workspace-close", workers=1,
+                                progress=False) == paths
+    assert [os.stat(p).st_mtime_ns for p in paths] == stamps
 
 
 def test_exploration_segments_push_the_object_or_leave_it():

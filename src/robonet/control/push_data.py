@@ -10,6 +10,10 @@ past it), or goes a random way, and now and then turns to a new heading, always 
 pushing height, the gripper left to autograsp.
 The exploration knows where the object is (as a lab's scripted collection would); what is
 stored is the ordinary RoboNet trajectory.
+
+The planner's own episodes (:func:`collect_planner_data`) are the other kind: a control
+policy run on pushing tasks of their own seed and recorded the same way, so that a model
+can be trained on the actions its planner chooses (on-policy data, as in DAgger).
 """
 
 from __future__ import annotations
@@ -22,11 +26,15 @@ from pathlib import Path
 import numpy as np
 
 from robonet.collect import Autograsp, Observation, Policy, RecordConfig, record
+from robonet.control.policies.base import Observation as ControlObservation
+from robonet.control.policies.base import Policy as ControlPolicy
+from robonet.control.policies.push import PushPolicySpec
 from robonet.control.tasks.push import PushScene, PushTask
 from robonet.format import write
 from robonet.parallel import map_progress
 
 DATA_SEED = 1000  # task seeds of training data; the benchmarks use 0
+PLANNER_DATA_SEED = 2000  # task seeds of the planner's own episodes (collect_planner_data)
 # Bumped whenever the exploration changes, so that a cached collection of another kind is
 # not taken for this one (benchmarks/bench_train.py names its data folder with it).
 DATA_VERSION = 4  # 4: the files say when the arm hides an object (env/object_visible)
@@ -105,13 +113,87 @@ class PushExploration(Policy):
                 f"beta={self.beta:g})+autograsp")
 
 
+@dataclass
+class PlannerRecording(Policy):
+    """A pushing task's control policy (a planner that sees the task's frames, e.g. the learned
+    one) run as a recording policy, so that its own episodes become training data.
+
+    The learned planner fails on pushes the exploration does not make: it sweeps the tool past
+    the object towards the goal, and the model, having learned that an object near a moving
+    tool moves with it, promises a push that never happens (docs/models.md, round 9). Only the
+    planner makes such sweeps often, so its episodes, labelled by the simulator, are the data
+    that can teach the model otherwise (DAgger's on-policy data).
+
+    The first step is the still step every task starts with (:meth:`PushScene.start`), so the
+    planner sees what it sees in the benchmark; the gripper follows autograsp, as it executes.
+    """
+
+    scene: PushScene | None = None
+    planner: ControlPolicy | None = None
+    desc: str = ""
+    adim = 4
+    primitives = "autograsp"
+
+    def reset(self, rng: np.random.Generator) -> None:
+        super().reset(rng)
+        self._frames: list = []
+        self._actions: list[np.ndarray] = []
+        self._pose: np.ndarray | None = None
+        self._grasp = Autograsp()
+
+    def act(self, obs: Observation) -> np.ndarray:
+        robot = self.scene.robot
+        if self._pose is not None:  # the last command as executed: clipped into the bounds
+            self._actions.append(np.array([*(robot.commanded_pose - self._pose), robot.gripper_command]))
+        self._pose = robot.commanded_pose
+        self._frames.append(self.scene.observe())
+        cartesian = np.zeros(4)
+        if obs.t > 0:
+            seen = ControlObservation(self._frames, self._actions, obs.t, self.scene, self.scene.rng)
+            cartesian = np.asarray(self.planner.act(seen).action, dtype=np.float64)[:4]
+        return np.array([*cartesian, self._grasp.gripper(obs)])
+
+    @property
+    def policy_desc(self) -> str:
+        return self.desc
+
+
+@dataclass(frozen=True)
+class Exploring:
+    """The recipe of :class:`PushExploration` for a scene (plain data, for worker processes)."""
+
+    push_p: float = PushExploration.push_p
+    leave_p: float = PushExploration.leave_p
+
+    def build(self, scene: PushScene) -> Policy:
+        return PushExploration(scene, push_p=self.push_p, leave_p=self.leave_p)
+
+
+@dataclass(frozen=True)
+class Planning:
+    """The recipe of a :class:`PlannerRecording` of the policy ``spec`` builds, with ``threads``
+    torch threads in each worker."""
+
+    spec: PushPolicySpec
+    threads: int = 1
+
+    def build(self, scene: PushScene) -> Policy:
+        import torch
+
+        torch.set_num_threads(self.threads)
+        planner, spec = self.spec.planner, self.spec
+        desc = (f"{spec.policy}_planner(ckpt={Path(spec.ckpt).name if spec.ckpt else None},method={planner.method},"
+                f"samples={planner.samples},horizon={planner.horizon},iterations={planner.iterations},"
+                f"std={list(planner.std)},seed={planner.seed})+autograsp")
+        return PlannerRecording(scene, spec.build(scene), desc)
+
+
 @dataclass(frozen=True)
 class _Job:
     task: PushTask
     path: str
     steps: int
-    push_p: float
-    leave_p: float
+    policy: Exploring | Planning
 
 
 _scenes: dict = {}  # robot -> compiled scene, per worker process
@@ -127,13 +209,27 @@ def _record(job: _Job) -> float:
     scene = PushScene(job.task, scene=_scenes[job.task.robot])
     start = scene.object_position()
     try:
-        policy = PushExploration(scene, push_p=job.push_p, leave_p=job.leave_p)
         # A stream of its own: the task's chose the camera and the start.
-        traj = record(scene.robot, policy, job.task.rng(1), RecordConfig(job.steps), reset_robot=False)
+        traj = record(scene.robot, job.policy.build(scene), job.task.rng(1), RecordConfig(job.steps),
+                      reset_robot=False)
         write(traj, job.path)
         return float(np.linalg.norm(scene.object_position()[:2] - start[:2]))
     finally:
         scene.close()
+
+
+def _collect(jobs: list[_Job], workers: int | None, progress: bool, executor: str, desc: str) -> list[str]:
+    """Record the jobs whose files are not there yet (a rerun resumes); the same jobs give the
+    same files whatever the worker count or executor (``robonet.parallel``)."""
+    todo = [job for job in jobs if not os.path.exists(job.path)]
+    if todo:
+        Path(todo[0].path).parent.mkdir(parents=True, exist_ok=True)
+    moved = np.array(list(map_progress(_record, todo, workers=workers, desc=desc, unit="traj",
+                                       progress=progress, min_items=2, executor=executor)))
+    if len(moved) and progress:
+        print(f"objects moved in {np.mean(moved > 0.01):.0%} of {len(moved)} new trajectories "
+              f"(> 1 cm; median {np.median(moved) * 100:.1f} cm)")
+    return [job.path for job in jobs]
 
 
 def collect_push_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_robot: int, seed: int = DATA_SEED,
@@ -148,17 +244,25 @@ def collect_push_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_r
     whatever the worker count or executor (``robonet.parallel``).
     """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     # Starts with the object hidden stay in the data (since version 2):
     # the model should see the arm cover and uncover objects, even if no task starts so.
     jobs = [_Job(PushTask(robot, i, seed, camera=cameras[i % len(cameras)] if cameras else None,
                           visible_start=False),
-                 str(out / f"push_{robot}_traj{i:05d}.hdf5"), steps, push_p, leave_p)
+                 str(out / f"push_{robot}_traj{i:05d}.hdf5"), steps, Exploring(push_p, leave_p))
             for robot in robots for i in range(n_per_robot)]
-    todo = [job for job in jobs if not os.path.exists(job.path)]
-    moved = np.array(list(map_progress(_record, todo, workers=workers, desc="push data", unit="traj",
-                                       progress=progress, min_items=2, executor=executor)))
-    if len(moved) and progress:
-        print(f"objects moved in {np.mean(moved > 0.01):.0%} of {len(moved)} new trajectories "
-              f"(> 1 cm; median {np.median(moved) * 100:.1f} cm)")
-    return [job.path for job in jobs]
+    return _collect(jobs, workers, progress, executor, "push data")
+
+
+def collect_planner_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_robot: int, spec: PushPolicySpec,
+                         seed: int = PLANNER_DATA_SEED, steps: int = 16, camera: str | None = None,
+                         workers: int | None = None, progress: bool = True, executor: str = "local") -> list[str]:
+    """Write ``n_per_robot`` episodes per robot of the pushing policy ``spec`` (e.g. the learned
+    planner, ``learned-tracked``) as ``<out_dir>/plan_<robot>_traj<i>.hdf5``: pushing tasks of
+    ``seed`` (visible starts, as the benchmark's; goals ``PushTask``'s), recorded as ordinary
+    RoboNet trajectories. Resumes as :func:`collect_push_data` does."""
+    out = Path(out_dir)
+    threads = max(1, (os.cpu_count() or 1) // max(workers or os.cpu_count() or 1, 1))
+    jobs = [_Job(PushTask(robot, i, seed, camera=camera), str(out / f"plan_{robot}_traj{i:05d}.hdf5"), steps,
+                 Planning(spec, threads))
+            for robot in robots for i in range(n_per_robot)]
+    return _collect(jobs, workers, progress, executor, f"{spec.policy} episodes")
