@@ -105,6 +105,38 @@ def test_learned_planner_carries_the_pixel_by_predicted_transport():
     assert float(agent.maps.sum()) == pytest.approx(1.0, abs=1e-3)
 
 
+def test_an_ensemble_scores_a_plan_by_its_models_mean_cost():
+    """Averaged maps make the designated-pixel cost the members' mean: a plan is cheap only if
+    every model predicts that it works."""
+    import dataclasses
+
+    from robonet.control.learned import EnsemblePredictor, load_predictor
+    from robonet.models.configs import get_config
+    from robonet.models.exceptions import ModelError
+    from robonet.models.shipped import weights_dir
+    from robonet.planning import pixel_distance_cost
+
+    members = [load_predictor(weights_dir() / "push-base.pt", "fp32") for _ in range(2)]
+    torch.manual_seed(1)
+    with torch.no_grad():  # a second model that moves pixels otherwise
+        for param in members[1].model.parameters():
+            param.add_(torch.randn_like(param) * 0.2 * param.std().nan_to_num())
+    ensemble = EnsemblePredictor(members)
+    assert ensemble.context_frames == 2 and ensemble.image_size == (48, 64)
+    torch.manual_seed(2)
+    frames, actions, future = torch.rand(1, 2, 3, 48, 64), torch.randn(1, 1, 4), torch.randn(5, 3, 4) * 2
+    maps = point_maps(torch.tensor([[20.0, 30.0]]), (48, 64))[None]
+    goals = torch.tensor([[10.0, 50.0]])
+    costs = [pixel_distance_cost(m.predict(frames, actions, future, maps).maps, goals) for m in members]
+    assert not torch.allclose(costs[0], costs[1])  # the two models disagree somewhere
+    mixed = ensemble.predict(frames, actions, future, maps)
+    torch.testing.assert_close(pixel_distance_cost(mixed.maps, goals), (costs[0] + costs[1]) / 2, rtol=1e-4,
+                               atol=1e-3)
+    with pytest.raises(ModelError, match="context frames"):
+        longer = dataclasses.replace(get_config("tiny"), context_frames=3)
+        EnsemblePredictor([members[0], LearnedPredictor(build(longer))])
+
+
 def test_tracked_planner_rereads_the_pixel_the_propagating_one_keeps_its_belief():
     scene = PushScene(EASY)
     frame = scene.policy_frame(scene.frame())

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 
+import torch
 from torch import Tensor
 
 from robonet.models.exceptions import ModelError
@@ -34,6 +36,10 @@ class LearnedPredictor:
     def image_size(self) -> tuple[int, int]:
         return tuple(self.model.config.image_size)  # type: ignore[return-value]
 
+    @property
+    def context_frames(self) -> int:
+        return int(self.model.config.context_frames)
+
     def predict(self, context_frames: Tensor, context_actions: Tensor, future_actions: Tensor,
                 pixel_maps: Tensor | None = None) -> LearnedRollout:
         with autocast(self.precision):
@@ -41,6 +47,41 @@ class LearnedPredictor:
         if out.maps is None:
             return LearnedRollout(out.frames, None)
         return LearnedRollout(out.frames, out.maps.float(), out.map_mass.float())
+
+
+class EnsemblePredictor:
+    """Several video models as one predictor: their designated-pixel maps are averaged.
+
+    The designated-pixel cost is the expected distance under a map, so under the mixture it
+    is the members' mean cost: a plan looks cheap only if every member predicts it works. The
+    learned planner's failure is phantom pushes, a sweep past the object that one model reads
+    as a push (docs/models.md, round 9); where models trained on other data or seeds do not
+    share the error, the average stops rewarding it. The frames are the first member's."""
+
+    def __init__(self, members: Sequence[LearnedPredictor]):
+        if not members:
+            raise ModelError("an ensemble needs at least one model")
+        for attr in ("image_size", "context_frames"):
+            values = {getattr(m, attr) for m in members}
+            if len(values) > 1:
+                raise ModelError(f"the ensemble's models differ in {attr.replace('_', ' ')}: {sorted(values)}")
+        self.members = list(members)
+
+    @property
+    def image_size(self) -> tuple[int, int]:
+        return self.members[0].image_size
+
+    @property
+    def context_frames(self) -> int:
+        return self.members[0].context_frames
+
+    def predict(self, context_frames: Tensor, context_actions: Tensor, future_actions: Tensor,
+                pixel_maps: Tensor | None = None) -> LearnedRollout:
+        outs = [m.predict(context_frames, context_actions, future_actions, pixel_maps) for m in self.members]
+        if outs[0].maps is None:
+            return outs[0]
+        return LearnedRollout(outs[0].frames, torch.stack([o.maps for o in outs]).mean(0),
+                              torch.stack([o.map_mass for o in outs]).mean(0))
 
 
 def load_predictor(ckpt: str | os.PathLike, precision: str = "auto") -> LearnedPredictor:

@@ -47,7 +47,9 @@ class ControlBenchConfig:
     policies: tuple[str, ...] = field(default=("random", "oracle", "learned"), metadata=option(
         f"comma-separated, of {', '.join(POLICIES)}: random actions, the simulator as the planner's model, the "
         "video model with the object's pixel carried by its own predictions, or re-read every step"))
-    ckpt: str | None = field(default=None, metadata=option("video-model checkpoint for the learned planners"))
+    ckpt: str | None = field(default=None, metadata=option(
+        "video-model checkpoint for the learned planners; several, comma-separated, plan with their ensemble "
+        "(a plan costs the models' mean)"))
     oracle: PlannerConfig = field(default_factory=push_planner)
     learned: PlannerConfig = field(default_factory=push_planner)
     precision: str = field(default="auto", metadata=option("the learned model's precision", choices=PRECISIONS))

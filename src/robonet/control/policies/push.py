@@ -15,7 +15,7 @@ import torch
 
 from robonet.collect import GaussianPolicy
 from robonet.collect import Observation as StateObservation
-from robonet.control.learned import LearnedPredictor, load_predictor
+from robonet.control.learned import EnsemblePredictor, LearnedPredictor, load_predictor
 from robonet.control.oracle import SimOracle
 from robonet.control.policies.base import Choice, Observation, Policy
 from robonet.control.push_config import LEARNED, POLICIES
@@ -71,10 +71,18 @@ class PixelPlanner(Policy):
         return Choice(decision.action, belief, decision.predicted_track)
 
 
-@lru_cache(maxsize=2)
+@lru_cache(maxsize=4)
 def _learned(ckpt: str, precision: str) -> LearnedPredictor:
     # One model load per worker process, however many tasks it runs.
     return load_predictor(ckpt, precision)
+
+
+def _predictor(ckpts: str, precision: str) -> LearnedPredictor | EnsemblePredictor:
+    """One checkpoint's predictor, or comma-separated checkpoints' ensemble."""
+    names = [c for c in ckpts.split(",") if c]
+    if len(names) == 1:
+        return _learned(names[0], precision)
+    return EnsemblePredictor([_learned(c, precision) for c in names])
 
 
 @dataclass(frozen=True)
@@ -98,9 +106,9 @@ class PushPolicySpec:
         if self.policy == "oracle":
             oracle = SimOracle(scene.robot, [scene.body], scene.matrix, scene.plan_size)
             return PixelPlanner(scene, oracle, self.planner, context=1, name=self.policy)
-        predictor = _learned(self.ckpt, self.precision)
+        predictor = _predictor(self.ckpt, self.precision)
         if predictor.image_size != scene.plan_size:
             raise ValueError(f"{self.ckpt}: the model predicts {predictor.image_size} frames, "
                              f"the task plans at {scene.plan_size}")
-        return PixelPlanner(scene, predictor, self.planner, context=predictor.model.config.context_frames,
+        return PixelPlanner(scene, predictor, self.planner, context=predictor.context_frames,
                             tracked=self.policy == "learned-tracked", name=self.policy)
