@@ -29,12 +29,14 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 from common import DOCS, RESULTS, bar_chart, interleaved_medians, markdown_table, suffixed, write_results
 
 from robonet.control.learned import LearnedPredictor
 from robonet.control.push_benchmark import build_report, episodes_of, format_report, run_control_benchmark
-from robonet.control.push_config import LEARNED, POLICIES, ControlBenchConfig, push_planner
+from robonet.control.push_config import LEARNED, ControlBenchConfig, push_planner
+from robonet.flags import comma_list
 from robonet.models import build
 from robonet.models.precision import autocast, to_channels_last
 from robonet.models.shipped import card_camera, checkpoint_card, pretrained_path
@@ -47,7 +49,7 @@ DEFAULT_CKPT = pretrained_path("push-base")  # shipped; benchmarks/bench_train.p
 def camera_of(ckpt: str | Path, camera: str | None) -> str | None:
     """``camera``, else the first camera on the model's card (what a shipped model was trained
     with), else None (each task its own)."""
-    return camera or card_camera(checkpoint_card(ckpt))
+    return camera or card_camera(checkpoint_card(str(ckpt).split(",")[0]))
 
 
 def replan_timing(config: str, precision: str, repeat: int, planner: PlannerConfig) -> dict[str, float]:
@@ -78,9 +80,22 @@ def replan_timing(config: str, precision: str, repeat: int, planner: PlannerConf
             "frames_per_s": planner.iterations * planner.samples * planner.horizon / medians["pure"]}
 
 
+def outcomes(report: dict, policy: str) -> dict[str, int]:
+    """How a policy's episodes ended beside where they started: closer to the goal by more than
+    1 cm, with the object left within 1 cm of its start distance, or knocked beyond 25 cm."""
+    episodes = report["episodes"][policy]
+    start = np.array([e["initial_distance"] for e in episodes]) * 100
+    final = np.array([e["final_distance"] for e in episodes]) * 100
+    return {"closer_by_1cm": int((final < start - 1).sum()), "unmoved_within_1cm": int((abs(final - start) <= 1).sum()),
+            "beyond_25cm": int((final > 25).sum())}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--ckpt", default=str(DEFAULT_CKPT), help="video model for the learned planner")
+    parser.add_argument("--ckpt", default=str(DEFAULT_CKPT),
+                        help="video model for the learned planner; several, comma-separated, plan as an ensemble")
+    parser.add_argument("--learned-policies", type=comma_list, default=",".join(LEARNED),
+                        help=f"which learned planners to run, of {', '.join(LEARNED)}")
     parser.add_argument("--configs", default="tiny,base,large")
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--samples", default="large=60",
@@ -100,8 +115,13 @@ def main() -> None:
     parser.add_argument("--timing-only", action="store_true", help="print the timing table and stop")
     args = parser.parse_args()
     torch.set_num_threads(os.cpu_count() or 1)
-    if not Path(args.ckpt).exists():
-        raise SystemExit(f"{args.ckpt}: no video model; run benchmarks/bench_train.py first or pass --ckpt")
+    for ckpt in args.ckpt.split(","):
+        if not Path(ckpt).exists():
+            raise SystemExit(f"{ckpt}: no video model; run benchmarks/bench_train.py first or pass --ckpt")
+    unknown = [p for p in args.learned_policies if p not in LEARNED]
+    if unknown:
+        raise SystemExit(f"--learned-policies: unknown {', '.join(unknown)}; known: {', '.join(LEARNED)}")
+    learned = tuple(args.learned_policies)
 
     samples = {name: int(n) for name, n in (item.split("=") for item in args.samples.split(",") if item)}
     timing: dict[str, dict[str, float]] = {}
@@ -132,7 +152,7 @@ def main() -> None:
     cfg = ControlBenchConfig(robots=args.robots, per_robot=args.tasks, steps=args.steps,
                              ckpt=args.ckpt, oracle=push_planner(args.oracle_samples, args.horizon),
                              learned=push_planner(args.learned_samples, args.horizon),
-                             camera=camera_of(args.ckpt, args.camera), policies=POLICIES,
+                             camera=camera_of(args.ckpt, args.camera), policies=("random", "oracle", *learned),
                              out=str(out))
     previous = json.loads((RESULTS / "planning.json").read_text())["detail"]["control"] if args.reuse_baselines \
         else None
@@ -141,14 +161,14 @@ def main() -> None:
         mismatch = [k for k in same if json.loads(json.dumps(dataclasses.asdict(cfg)[k])) != previous["config"][k]]
         if mismatch:
             raise SystemExit(f"--reuse-baselines: the last run differs in {', '.join(mismatch)}; run them all")
-        cfg = dataclasses.replace(cfg, policies=LEARNED)
+        cfg = dataclasses.replace(cfg, policies=learned)
     began = time.time()
     report = run_control_benchmark(cfg)
     control_minutes = (time.time() - began) / 60
     if previous is not None:
         results = {p: episodes_of(previous, p) for p in ("random", "oracle")}
-        results.update({p: episodes_of(report, p) for p in LEARNED})
-        cfg = dataclasses.replace(cfg, policies=POLICIES)
+        results.update({p: episodes_of(report, p) for p in learned})
+        cfg = dataclasses.replace(cfg, policies=("random", "oracle", *learned))
         report = build_report(cfg, results)
     print(format_report(report))
 
@@ -163,8 +183,9 @@ def main() -> None:
     policies = report["policies"]
     key = lambda policy: policy.replace("-", "_")  # noqa: E731
     oracle = max(policies["oracle"]["success"], 1e-9)
-    summary = {**timing_summary, **{f"{key(p)}_success": policies[p]["success"] for p in POLICIES},
-               **{f"{key(p)}_over_oracle": policies[p]["success"] / oracle for p in LEARNED},
+    summary = {**timing_summary, **{f"{key(p)}_success": policies[p]["success"] for p in policies},
+               **{f"{key(p)}_over_oracle": policies[p]["success"] / oracle for p in learned},
+               **{f"{key(p)}_{name}": count for p in learned for name, count in outcomes(report, p).items()},
                "control_minutes": control_minutes}
     def row(policy: str, robot: str, s: dict) -> list:
         distance = f"{s['final_distance_cm']:.1f} ± {s['final_distance_se_cm']:.1f}"
