@@ -5,6 +5,8 @@ Run: python benchmarks/bench_train.py [--minutes 60] [--per-robot 400] [--out DI
          (the one-camera experiment of docs/models.md)
      python benchmarks/bench_train.py ... --init-from CKPT --planner-data 30
          (a round of on-policy data: CKPT's planner's own episodes, then fine-tuning on them)
+    python benchmarks/bench_train.py ... --init-from CKPT2 --planner-ckpt CKPT,CKPT2 --planner-data 30,15
+         (the next round: each round's episodes kept, on tasks of their own)
 
 1. Collects pushing-rich exploration in the pushing tasks' own scenes (six robots, the task
    cameras, data seeds never used by a benchmark task; ``robonet.control.push_data``).
@@ -21,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import hashlib
 import json
 import os
 import sys
@@ -34,7 +37,13 @@ from common import markdown_table, write_results
 from robonet.catalog import Catalog
 from robonet.control.policies.push import PushPolicySpec
 from robonet.control.push_config import push_planner
-from robonet.control.push_data import DATA_VERSION, PushExploration, collect_planner_data, collect_push_data
+from robonet.control.push_data import (
+    DATA_VERSION,
+    PLANNER_DATA_SEED,
+    PushExploration,
+    collect_planner_data,
+    collect_push_data,
+)
 from robonet.data import FrameCache
 from robonet.flags import comma_list
 from robonet.models.shipped import weights_dir, write_pretrained
@@ -84,11 +93,13 @@ def main() -> None:
                         help="share that leave it (straight away to past it); the rest go a random way")
     parser.add_argument("--moved-track-weight", type=float, default=PUSH_RECIPE.moved_track_weight,
                         help="a further factor on an object's points in clips where it moved more than 1 px")
-    parser.add_argument("--planner-data", type=int, default=0, metavar="N",
+    parser.add_argument("--planner-data", type=comma_list, default="", metavar="N[,N...]",
                         help="also record N episodes per robot of the learned planner (learned-tracked, the "
-                             "benchmark's planner) and train on them and the exploration, balanced half and half")
-    parser.add_argument("--planner-ckpt", default=None, metavar="CKPT",
-                        help="the video model that planner uses (default: --init-from)")
+                             "benchmark's planner) and train on them and the exploration, balanced half and half; "
+                             "one N per --planner-ckpt")
+    parser.add_argument("--planner-ckpt", type=comma_list, default="", metavar="CKPT[,CKPT...]",
+                        help="the video model that planner uses (default: --init-from); several: one per DAgger "
+                             "round, each recording its own tasks")
     parser.add_argument("--ship", default=None, metavar="NAME",
                         help="also write the model into the package as robonet.models.pretrained(NAME)")
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
@@ -97,6 +108,13 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     out = Path(args.out)
+    ckpts = args.planner_ckpt or ([args.init_from] if args.init_from and args.planner_data else [])
+    if len(ckpts) != len(args.planner_data):
+        raise SystemExit(f"--planner-data: {len(args.planner_data)} counts for {len(ckpts)} planner checkpoints "
+                         "(--planner-ckpt, or --init-from for one)")
+    for ckpt in ckpts:
+        if not Path(ckpt).is_file():
+            raise SystemExit(f"{ckpt}: no such checkpoint (--planner-ckpt)")
     robots, cameras = args.robots, tuple(args.cameras)
     tag = f"{'-'.join(robots) if robots != ROBOT_NAMES else 'all'}{'-' + '-'.join(cameras) if cameras else ''}"
     # The exploration's shares name the folder when they are not the defaults (push-base's data).
@@ -109,14 +127,17 @@ def main() -> None:
     collect_s = time.time() - t0
     balance = PUSH_RECIPE.balance_by
     if args.planner_data:
-        planner_ckpt = args.planner_ckpt or args.init_from
-        if not planner_ckpt:
-            raise SystemExit("--planner-data needs --planner-ckpt or --init-from: the model the planner uses")
-        own = out / f"planner-data-v{DATA_VERSION}-{args.planner_data}-{tag}-{Path(planner_ckpt).stem}"
-        spec = PushPolicySpec("learned-tracked", push_planner(), planner_ckpt)
-        collect_planner_data(own, robots, args.planner_data, spec, camera=cameras[0] if cameras else None)
-        data = link_together(out / f"{data.name}+{own.name}", [data, own])
-        mix += f"-dagger{args.planner_data}"
+        rounds = []
+        for i, (ckpt, n) in enumerate(zip(ckpts, map(int, args.planner_data), strict=True)):
+            name = Path(ckpt).stem if Path(ckpt).stem != "last" else Path(ckpt).resolve().parent.name
+            own = out / f"planner-data-v{DATA_VERSION}-{n}-{tag}-{name}"
+            spec = PushPolicySpec("learned-tracked", push_planner(), ckpt)
+            collect_planner_data(own, robots, n, spec, seed=PLANNER_DATA_SEED + i,
+                                 camera=cameras[0] if cameras else None)
+            rounds.append(own)
+        names = "+".join([data.name, *(r.name for r in rounds)])  # too long for one file name
+        data = link_together(out / f"mixed-{hashlib.sha256(names.encode()).hexdigest()[:12]}", [data, *rounds])
+        mix += "-dagger" + "+".join(args.planner_data)
         # Half the clips from each kind: a few hundred episodes would be lost among the exploration.
         balance = [*balance, "policy_desc"]
     cat = Catalog.build(data)
