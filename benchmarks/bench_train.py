@@ -55,12 +55,14 @@ from robonet.train.recipes import PUSH_RECIPE
 
 
 def link_together(folder: Path, sources: list[Path]) -> Path:
-    """One collection of the trajectories of ``sources``, as hard links (no copies)."""
+    """One collection of the trajectories of ``sources``, as hard links (no copies), each named
+    after its source's place in the list: two rounds of planner episodes share file names."""
     folder.mkdir(parents=True, exist_ok=True)
-    for source in sources:
+    for k, source in enumerate(sources):
         for path in sorted(source.glob("*.hdf5")):
-            if not (folder / path.name).exists():
-                os.link(path, folder / path.name)
+            link = folder / f"{k}-{path.name}"
+            if not link.exists():
+                os.link(path, link)
     return folder
 
 
