@@ -33,7 +33,7 @@ import numpy as np
 import torch
 from common import DOCS, RESULTS, bar_chart, interleaved_medians, markdown_table, suffixed, write_results
 
-from robonet.control.learned import LearnedPredictor
+from robonet.control.learned import LearnedPredictor, checkpoint_list
 from robonet.control.push_benchmark import build_report, episodes_of, format_report, run_control_benchmark
 from robonet.control.push_config import LEARNED, ControlBenchConfig, push_planner
 from robonet.flags import comma_list
@@ -49,7 +49,7 @@ DEFAULT_CKPT = pretrained_path("push-base")  # shipped; benchmarks/bench_train.p
 def camera_of(ckpt: str | Path, camera: str | None) -> str | None:
     """``camera``, else the first camera on the model's card (what a shipped model was trained
     with), else None (each task its own)."""
-    return camera or card_camera(checkpoint_card(str(ckpt).split(",")[0]))
+    return camera or card_camera(checkpoint_card(checkpoint_list(ckpt)[0]))
 
 
 def replan_timing(config: str, precision: str, repeat: int, planner: PlannerConfig) -> dict[str, float]:
@@ -115,13 +115,14 @@ def main() -> None:
     parser.add_argument("--timing-only", action="store_true", help="print the timing table and stop")
     args = parser.parse_args()
     torch.set_num_threads(os.cpu_count() or 1)
-    for ckpt in args.ckpt.split(","):
+    for ckpt in checkpoint_list(args.ckpt):
         if not Path(ckpt).exists():
             raise SystemExit(f"{ckpt}: no video model; run benchmarks/bench_train.py first or pass --ckpt")
     unknown = [p for p in args.learned_policies if p not in LEARNED]
     if unknown:
         raise SystemExit(f"--learned-policies: unknown {', '.join(unknown)}; known: {', '.join(LEARNED)}")
     learned = tuple(args.learned_policies)
+    policies_run = ("random", "oracle", *learned)
 
     samples = {name: int(n) for name, n in (item.split("=") for item in args.samples.split(",") if item)}
     timing: dict[str, dict[str, float]] = {}
@@ -152,7 +153,7 @@ def main() -> None:
     cfg = ControlBenchConfig(robots=args.robots, per_robot=args.tasks, steps=args.steps,
                              ckpt=args.ckpt, oracle=push_planner(args.oracle_samples, args.horizon),
                              learned=push_planner(args.learned_samples, args.horizon),
-                             camera=camera_of(args.ckpt, args.camera), policies=("random", "oracle", *learned),
+                             camera=camera_of(args.ckpt, args.camera), policies=policies_run,
                              out=str(out))
     previous = json.loads((RESULTS / "planning.json").read_text())["detail"]["control"] if args.reuse_baselines \
         else None
@@ -168,7 +169,7 @@ def main() -> None:
     if previous is not None:
         results = {p: episodes_of(previous, p) for p in ("random", "oracle")}
         results.update({p: episodes_of(report, p) for p in learned})
-        cfg = dataclasses.replace(cfg, policies=("random", "oracle", *learned))
+        cfg = dataclasses.replace(cfg, policies=policies_run)
         report = build_report(cfg, results)
     print(format_report(report))
 

@@ -32,6 +32,13 @@ def check_executor(name: str) -> str:
     return name
 
 
+def threads_per_worker(workers: int | None) -> int:
+    """Torch threads for each of ``workers`` processes (default: one per core), so that their
+    thread pools together fill the cores once: oversubscribed OpenMP teams slow each other down."""
+    cores = os.cpu_count() or 1
+    return max(1, cores // max(workers or cores, 1))
+
+
 def chunk_size(items: int, workers: int) -> int:
     """Items per task: a few tasks per worker, so that the last ones do not leave cores idle."""
     return max(1, min(8, items // (4 * workers)))

@@ -84,6 +84,12 @@ class EnsemblePredictor:
                               torch.stack([o.map_mass for o in outs]).mean(0))
 
 
+def checkpoint_list(ckpts: str | os.PathLike) -> list[str]:
+    """The checkpoints a learned planner's ``ckpt`` names: one path, or several comma-separated
+    (an :class:`EnsemblePredictor`)."""
+    return [c for c in str(ckpts).split(",") if c]
+
+
 def load_predictor(ckpt: str | os.PathLike, precision: str = "auto") -> LearnedPredictor:
     """The planner's predictor from a video-model checkpoint."""
     from robonet.models.loading import load_model

@@ -18,7 +18,7 @@ from robonet.control.episode import EpisodeResult, run_episode, summarize
 from robonet.control.policies.push import PushPolicySpec
 from robonet.control.push_config import ControlBenchConfig
 from robonet.control.tasks.push import PushScene, PushTask
-from robonet.parallel import map_progress
+from robonet.parallel import map_progress, threads_per_worker
 
 
 def push_episode(task: PushTask, spec: PushPolicySpec, steps: int = 15, image_size: tuple[int, int] = (96, 128),
@@ -52,7 +52,7 @@ def run_control_benchmark(cfg: ControlBenchConfig, progress: bool = True) -> dic
     specs = cfg.specs()  # a bad policy or a missing checkpoint fails here, before any output
     out = Path(cfg.out)
     (out / "gifs").mkdir(parents=True, exist_ok=True)
-    threads = max(1, (os.cpu_count() or 1) // max(cfg.workers, 1))
+    threads = threads_per_worker(cfg.workers)
     results: dict[str, list[EpisodeResult]] = {}
     for spec in specs:
         jobs = [_Job(task, spec, cfg.steps, str(out / "gifs" / f"{spec.policy}_{task.name}.gif"), threads)

@@ -31,7 +31,7 @@ from robonet.control.policies.base import Policy as ControlPolicy
 from robonet.control.policies.push import PushPolicySpec
 from robonet.control.tasks.push import PushScene, PushTask
 from robonet.format import write
-from robonet.parallel import map_progress
+from robonet.parallel import map_progress, threads_per_worker
 
 DATA_SEED = 1000  # task seeds of training data; the benchmarks use 0
 PLANNER_DATA_SEED = 2000  # task seeds of the planner's own episodes (collect_planner_data)
@@ -261,7 +261,7 @@ def collect_planner_data(out_dir: str | os.PathLike, robots: Sequence[str], n_pe
     ``seed`` (visible starts, as the benchmark's; goals ``PushTask``'s), recorded as ordinary
     RoboNet trajectories. Resumes as :func:`collect_push_data` does."""
     out = Path(out_dir)
-    threads = max(1, (os.cpu_count() or 1) // max(workers or os.cpu_count() or 1, 1))
+    threads = threads_per_worker(workers)
     jobs = [_Job(PushTask(robot, i, seed, camera=camera), str(out / f"plan_{robot}_traj{i:05d}.hdf5"), steps,
                  Planning(spec, threads))
             for robot in robots for i in range(n_per_robot)]

@@ -26,7 +26,7 @@ from pathlib import Path
 from robonet.atomic import atomic_path
 from robonet.errors import RoboNetError
 from robonet.experiments.spec import Data, Evaluation, Experiment, Training, digest
-from robonet.parallel import map_progress
+from robonet.parallel import map_progress, threads_per_worker
 
 
 def _write_json(path: Path, value: object) -> None:
@@ -131,7 +131,7 @@ def _train(job: _TrainJob) -> dict:
 def train_runs(ws: Workspace, runs: Iterable[tuple[Training, int]], workers: int, progress: bool = True) -> None:
     """Train every (run, seed) not yet done, those whose start is done first, ``workers`` at once."""
     todo = {(t, s) for training, s in runs for t in training.runs()}
-    threads = max(1, (os.cpu_count() or 1) // max(workers, 1))
+    threads = threads_per_worker(workers)
     while todo := {(t, s) for t, s in todo if ws.done(t, s) is None}:
         ready = sorted(((t, s) for t, s in todo if t.init is None or ws.done(t.init, s) is not None),
                        key=lambda r: (r[0].name, r[1]))

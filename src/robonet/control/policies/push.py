@@ -15,7 +15,7 @@ import torch
 
 from robonet.collect import GaussianPolicy
 from robonet.collect import Observation as StateObservation
-from robonet.control.learned import EnsemblePredictor, LearnedPredictor, load_predictor
+from robonet.control.learned import EnsemblePredictor, LearnedPredictor, checkpoint_list, load_predictor
 from robonet.control.oracle import SimOracle
 from robonet.control.policies.base import Choice, Observation, Policy
 from robonet.control.push_config import LEARNED, POLICIES
@@ -79,7 +79,7 @@ def _learned(ckpt: str, precision: str) -> LearnedPredictor:
 
 def _predictor(ckpts: str, precision: str) -> LearnedPredictor | EnsemblePredictor:
     """One checkpoint's predictor, or comma-separated checkpoints' ensemble."""
-    names = [c for c in ckpts.split(",") if c]
+    names = checkpoint_list(ckpts)
     if len(names) == 1:
         return _learned(names[0], precision)
     return EnsemblePredictor([_learned(c, precision) for c in names])
