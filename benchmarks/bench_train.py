@@ -92,7 +92,9 @@ def main() -> None:
     parser.add_argument("--push-p", type=float, default=PushExploration.push_p,
                         help="share of exploration segments that push the object")
     parser.add_argument("--leave-p", type=float, default=PushExploration.leave_p,
-                        help="share that leave it (straight away to past it); the rest go a random way")
+                        help="share that leave it (straight away to past it)")
+    parser.add_argument("--graze-p", type=float, default=PushExploration.graze_p,
+                        help="share that pass close beside it (grazing or just missing); the rest go a random way")
     parser.add_argument("--moved-track-weight", type=float, default=PUSH_RECIPE.moved_track_weight,
                         help="a further factor on an object's points in clips where it moved more than 1 px")
     parser.add_argument("--planner-data", type=comma_list, default="", metavar="N[,N...]",
@@ -122,10 +124,12 @@ def main() -> None:
     # The exploration's shares name the folder when they are not the defaults (push-base's data).
     shares = (args.push_p, args.leave_p)
     mix = "" if shares == (PushExploration.push_p, PushExploration.leave_p) else "-push{:g}-leave{:g}".format(*shares)
+    if args.graze_p != PushExploration.graze_p:
+        mix += f"-graze{args.graze_p:g}"
     data = out / (f"push-data-v{DATA_VERSION}-{args.per_robot}" + ("" if tag == "all" else f"-{tag}") + mix)
     t0 = time.time()
     collect_push_data(data, robots, args.per_robot, progress=True, cameras=cameras, push_p=args.push_p,
-                      leave_p=args.leave_p)
+                      leave_p=args.leave_p, graze_p=args.graze_p)
     collect_s = time.time() - t0
     balance = PUSH_RECIPE.balance_by
     if args.planner_data:

@@ -44,8 +44,10 @@ DATA_VERSION = 4  # 4: the files say when the arm hides an object (env/object_vi
 class PushExploration(Policy):
     """Segments of motion at a pushing height, the gripper left to autograsp. Each segment
     heads at the object and on through it (``push_p``), leaves it (``leave_p``: from straight
-    away to past it, within 90 degrees of the heading away from the object) or goes a random
-    way at a random speed; a new segment starts with probability ``switch_p`` per step.
+    away to past it, within 90 degrees of the heading away from the object), heads past its
+    side (``graze_p``: at a point ``graze_offset`` metres beside its centre, so that some
+    graze it and some miss it by a little) or goes a random way at a random speed; a new
+    segment starts with probability ``switch_p`` per step.
 
     One heading per trajectory (the first version) taught the model pushes but never the
     tool leaving an object it touched, and the planner's pushes are exactly that: approach,
@@ -55,12 +57,21 @@ class PushExploration(Policy):
     in the retreat probe it dragged the object's pixel after the tool (docs/models.md,
     round 5). Leaving segments are the counter-examples, at the height where a planner's
     candidate actions pass the object: with ``push_p=0.5, leave_p=0.25`` the drag was gone,
-    but the planner did no better (round 6). The defaults are version 2's, the data
-    ``push-base`` was trained on (``leave_p=0`` makes version 2's draws exactly)."""
+    but the planner did no better (round 6). The planner then swept the tool past the object
+    towards the goal, and the model moved the object along (a phantom push, round 9): heading
+    at the object with 0.2 rad of jitter from 8 cm passes within about 2 cm of its centre, so
+    the exploration hardly ever passes close beside an object without pushing it squarely.
+    Grazing segments are those near misses and glancing contacts. The defaults are version
+    2's, the data ``push-base`` was trained on (``leave_p=0, graze_p=0`` make version 2's
+    draws exactly: a share of 0 draws nothing)."""
 
     scene: PushScene | None = None
     push_p: float = 0.7
     leave_p: float = 0.0
+    graze_p: float = 0.0
+    # From the object's centre. The hands are wide (an open panda hand spans about 20 cm), so
+    # with single 12-step segments 4-10 cm moved the object in 40-70% of them, per robot.
+    graze_offset: tuple[float, float] = (0.04, 0.10)
     switch_p: float = 0.1
     speed: tuple[float, float] = (0.015, 0.045)  # metres per step of a heading push
     heading_jitter: float = 0.2  # radians
@@ -91,6 +102,13 @@ class PushExploration(Policy):
             angle = towards + np.pi + rng.uniform(-np.pi / 2, np.pi / 2)
             speed = rng.uniform(*self.speed)
             self._std = np.asarray(self.std) / 2
+        elif draw < self.push_p + self.leave_p + self.graze_p:
+            side = rng.choice((-1.0, 1.0)) * rng.uniform(*self.graze_offset)
+            beside = gap + side * np.array([-np.sin(towards), np.cos(towards)])
+            angle = np.arctan2(beside[1], beside[0])
+            speed = rng.uniform(*self.speed)
+            self._height = self.scene.object_position()[2] + rng.uniform(*self.height)
+            self._std = np.asarray(self.std) / 2
         else:
             angle, speed = rng.uniform(0, 2 * np.pi), rng.uniform(0, self.speed[1])
             self._std = np.asarray(self.std)
@@ -107,7 +125,8 @@ class PushExploration(Policy):
 
     @property
     def policy_desc(self) -> str:
-        return (f"push_exploration(push_p={self.push_p:g},leave_p={self.leave_p:g},switch_p={self.switch_p:g},"
+        graze = f"graze_p={self.graze_p:g},graze_offset={list(self.graze_offset)}," if self.graze_p else ""
+        return (f"push_exploration(push_p={self.push_p:g},leave_p={self.leave_p:g},{graze}switch_p={self.switch_p:g},"
                 f"speed={list(self.speed)},"
                 f"heading_jitter={self.heading_jitter:g},std={list(self.std)},height={list(self.height)},"
                 f"beta={self.beta:g})+autograsp")
@@ -164,9 +183,10 @@ class Exploring:
 
     push_p: float = PushExploration.push_p
     leave_p: float = PushExploration.leave_p
+    graze_p: float = PushExploration.graze_p
 
     def build(self, scene: PushScene) -> Policy:
-        return PushExploration(scene, push_p=self.push_p, leave_p=self.leave_p)
+        return PushExploration(scene, push_p=self.push_p, leave_p=self.leave_p, graze_p=self.graze_p)
 
 
 @dataclass(frozen=True)
@@ -234,7 +254,8 @@ def _collect(jobs: list[_Job], workers: int | None, progress: bool, executor: st
 
 def collect_push_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_robot: int, seed: int = DATA_SEED,
                       steps: int = 30, push_p: float = PushExploration.push_p,
-                      leave_p: float = PushExploration.leave_p, workers: int | None = None,
+                      leave_p: float = PushExploration.leave_p, graze_p: float = PushExploration.graze_p,
+                      workers: int | None = None,
                       progress: bool = True, cameras: Sequence[str] = (), executor: str = "local") -> list[str]:
     """Write ``n_per_robot`` pushing trajectories per robot as ``<out_dir>/push_<robot>_traj<i>.hdf5``
     and say how often the object was moved. ``cameras``: named cameras taken in turn instead of
@@ -248,7 +269,7 @@ def collect_push_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_r
     # the model should see the arm cover and uncover objects, even if no task starts so.
     jobs = [_Job(PushTask(robot, i, seed, camera=cameras[i % len(cameras)] if cameras else None,
                           visible_start=False),
-                 str(out / f"push_{robot}_traj{i:05d}.hdf5"), steps, Exploring(push_p, leave_p))
+                 str(out / f"push_{robot}_traj{i:05d}.hdf5"), steps, Exploring(push_p, leave_p, graze_p))
             for robot in robots for i in range(n_per_robot)]
     return _collect(jobs, workers, progress, executor, "push data")
 
