@@ -232,9 +232,10 @@ def test_planner_data_records_the_benchmarks_own_episodes(tmp_path):
     assert [os.stat(p).st_mtime_ns for p in paths] == stamps
 
 
-def test_exploration_segments_push_the_object_or_leave_it():
+def test_exploration_segments_push_the_object_leave_it_or_pass_beside_it():
     """A push segment closes on the object; a leaving one opens the gap (v3's counter-examples
-    to 'an object near a moving tool moves with it')."""
+    to 'an object near a moving tool moves with it'); a grazing one passes close beside it,
+    nearer than a leaving one comes and not through its centre as a push does."""
     from robonet.collect import RecordConfig, record
     from robonet.control.push_data import PushExploration
 
@@ -242,20 +243,28 @@ def test_exploration_segments_push_the_object_or_leave_it():
         tool = scene.robot.data.xpos[int(scene.robot.scene.tool_body)]
         return float(np.linalg.norm(tool[:2] - scene.object_position()[:2]))
 
-    change = {}  # the mean change of the tool-object gap over 4 steps, 3 starts
-    for kind, (push_p, leave_p) in {"push": (1.0, 0.0), "leave": (0.0, 1.0)}.items():
-        changes = []
+    class Watched(PushExploration):  # the gap before each action
+        def act(self, obs):
+            gaps.append(gap(self.scene))
+            return super().act(obs)
+
+    change, closest = {}, {}  # the tool-object gap's mean change and closest approach over 4 steps, 3 starts
+    for kind, (push_p, leave_p, graze_p) in {"push": (1, 0, 0), "leave": (0, 1, 0), "graze": (0, 0, 1)}.items():
+        changes, nearest = [], []
         for i in range(3):
             scene = PushScene(PushTask("panda", i, seed=1000))
             try:
-                before = gap(scene)
-                policy = PushExploration(scene, push_p=push_p, leave_p=leave_p, switch_p=0.0)
+                gaps = []
+                policy = Watched(scene, push_p=push_p, leave_p=leave_p, graze_p=graze_p, switch_p=0.0)
                 record(scene.robot, policy, np.random.default_rng(i), RecordConfig(4), reset_robot=False)
-                changes.append(gap(scene) - before)
+                gaps.append(gap(scene))
+                changes.append(gaps[-1] - gaps[0])
+                nearest.append(min(gaps))
             finally:
                 scene.close()
-        change[kind] = float(np.mean(changes))
+        change[kind], closest[kind] = float(np.mean(changes)), float(np.mean(nearest))
     assert change["push"] < -0.02 and change["leave"] > 0.02, change
+    assert closest["push"] + 0.015 < closest["graze"] < closest["leave"] - 0.015, closest
 
 
 def test_the_close_camera_frames_every_robots_workspace_with_more_pixels():
