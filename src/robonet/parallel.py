@@ -9,7 +9,9 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import select
 import sys
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import TypeVar
@@ -37,6 +39,28 @@ def threads_per_worker(workers: int | None) -> int:
     thread pools together fill the cores once: oversubscribed OpenMP teams slow each other down."""
     cores = os.cpu_count() or 1
     return max(1, cores // max(workers or cores, 1))
+
+
+def follow(job: int) -> None:
+    """A worker initializer: end this process as soon as process ``job`` (the one whose work
+    it does) ends, on Linux.
+
+    A pool's workers otherwise finish their current task after the job that started them was
+    killed: with planner episodes in chunks, minutes of busy cores that nobody waits for, and
+    any benchmark run next is timed against them. A forkserver worker's parent is the server,
+    which outlives the job while its workers live, so the worker watches the job itself."""
+    if not hasattr(os, "pidfd_open"):
+        return
+    try:
+        handle = os.pidfd_open(job)
+    except ProcessLookupError:  # it ended before this worker started
+        os._exit(1)
+
+    def watch() -> None:
+        select.select([handle], [], [])  # readable once the process has ended
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="follow-job").start()
 
 
 def chunk_size(items: int, workers: int) -> int:
@@ -91,7 +115,8 @@ def map_progress(fn: Callable[[T], R], items: Sequence[T], workers: int | None =
             context = multiprocessing.get_context("forkserver")
             # Import fn's module once in the server, not once per worker.
             context.set_forkserver_preload([fn.__module__])
-            with unguarded_script_safe(), ProcessPoolExecutor(workers, mp_context=context) as pool:
+            with unguarded_script_safe(), ProcessPoolExecutor(workers, mp_context=context, initializer=follow,
+                                                              initargs=(os.getpid(),)) as pool:
                 for result in pool.map(fn, items, chunksize=chunk_size(len(items), workers)):
                     bar.update()
                     yield result

@@ -16,7 +16,7 @@ from robonet.atomic import atomic_path, remove_stale
 from robonet.collect import PolicyConfig, RecordConfig, record_file
 from robonet.errors import RoboNetError
 from robonet.format.hdf5 import TrajectoryFile
-from robonet.parallel import check_executor, unguarded_script_safe
+from robonet.parallel import check_executor, follow, unguarded_script_safe
 from robonet.progress import progress_bar
 from robonet.sim.env import RobotCache, SimConfig
 from robonet.sim.randomize import SceneRandomization, scene_randomization
@@ -79,6 +79,7 @@ _worker_lab: Lab | None = None
 
 def _init_worker(config: CollectConfig) -> None:
     global _worker_lab
+    follow(os.getppid())  # spawned: the parent is the job
     _worker_lab = Lab(config)
 
 
