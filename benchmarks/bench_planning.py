@@ -201,7 +201,12 @@ def main() -> None:
     bar_chart("planning", list(cfg.robots) + ["all"],
               {p: [report["per_robot"][p][r]["success"] for r in cfg.robots] + [policies[p]["success"]]
                for p in cfg.policies}, "success rate")
-    gif_list = " ".join(f"[{p} {r}]({gifs.name}/{p}_{r}-00.gif)" for r in cfg.robots for p in cfg.policies)
+    def gif_link(policy: str, robot: str) -> str:  # a reused baseline's GIF stays where its run put it
+        name = f"{policy}_{robot}-00.gif"
+        folder = gifs if (gifs / name).exists() or previous is None else DOCS / "control"
+        return f"[{policy} {robot}]({folder.name}/{name})"
+
+    gif_list = " ".join(gif_link(p, r) for r in cfg.robots for p in cfg.policies)
     filmed = f"camera {cfg.camera} for every task" if cfg.camera else "each task's own camera"
     notes = (f"Tasks ({filmed}): one object per scene, a goal {cfg.goal_distance * 100:.0f} cm away, success within "
              f"{cfg.radius * 100:.0f} cm after {cfg.steps} actions; the tool starts 8 cm beside the object, low "
