@@ -40,11 +40,13 @@ from robonet.control.push_config import push_planner
 from robonet.control.push_data import (
     DATA_VERSION,
     PLANNER_DATA_SEED,
+    Exploring,
     PushExploration,
     collect_planner_data,
     collect_push_data,
 )
 from robonet.data import FrameCache
+from robonet.errors import ConfigError
 from robonet.flags import comma_list
 from robonet.models.shipped import weights_dir, write_pretrained
 from robonet.sim import collect_dataset
@@ -111,6 +113,10 @@ def main() -> None:
                              "slowed each other down 5-10x here)")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
+    try:
+        Exploring(args.push_p, args.leave_p, args.graze_p)
+    except ConfigError as e:
+        raise SystemExit(f"--push-p/--leave-p/--graze-p: {e}") from None
     out = Path(args.out)
     ckpts = args.planner_ckpt or ([args.init_from] if args.init_from and args.planner_data else [])
     if len(ckpts) != len(args.planner_data):

@@ -267,6 +267,17 @@ def test_exploration_segments_push_the_object_leave_it_or_pass_beside_it():
     assert closest["push"] + 0.015 < closest["graze"] < closest["leave"] - 0.015, closest
 
 
+def test_exploration_shares_out_of_range_are_refused_before_anything_is_recorded(tmp_path):
+    from robonet.control.push_data import collect_push_data
+    from robonet.errors import ConfigError
+
+    for shares in ({"push_p": 0.5, "leave_p": 0.3, "graze_p": 0.3}, {"graze_p": -0.1}):
+        with pytest.raises(ConfigError, match="sum to at most 1") as error:
+            collect_push_data(tmp_path / "data", ["panda"], 2, progress=False, **shares)
+        assert all(f"{k}={v:g}" in str(error.value) for k, v in shares.items())
+    assert not (tmp_path / "data").exists()
+
+
 def test_the_close_camera_frames_every_robots_workspace_with_more_pixels():
     """workspace-close is placed, not drawn: tasks and collections never pick it by chance.
     It sees each robot's whole pushing workspace, and a task's 12 cm push spans at least

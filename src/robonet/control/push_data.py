@@ -30,6 +30,7 @@ from robonet.control.policies.base import Observation as ControlObservation
 from robonet.control.policies.base import Policy as ControlPolicy
 from robonet.control.policies.push import PushPolicySpec
 from robonet.control.tasks.push import PushScene, PushTask
+from robonet.errors import ConfigError
 from robonet.format import write
 from robonet.parallel import map_progress, threads_per_worker
 
@@ -185,6 +186,12 @@ class Exploring:
     leave_p: float = PushExploration.leave_p
     graze_p: float = PushExploration.graze_p
 
+    def __post_init__(self) -> None:
+        shares = {"push_p": self.push_p, "leave_p": self.leave_p, "graze_p": self.graze_p}
+        if not all(0 <= p <= 1 for p in shares.values()) or sum(shares.values()) > 1 + 1e-9:
+            raise ConfigError("exploration shares must lie in [0, 1] and sum to at most 1 (the rest go a random "
+                              "way): " + ", ".join(f"{k}={v:g}" for k, v in shares.items()))
+
     def build(self, scene: PushScene) -> Policy:
         return PushExploration(scene, push_p=self.push_p, leave_p=self.leave_p, graze_p=self.graze_p)
 
@@ -264,12 +271,12 @@ def collect_push_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_r
     Files already there are kept (a rerun resumes); the same arguments give the same files
     whatever the worker count or executor (``robonet.parallel``).
     """
-    out = Path(out_dir)
+    out, recipe = Path(out_dir), Exploring(push_p, leave_p, graze_p)
     # Starts with the object hidden stay in the data (since version 2):
     # the model should see the arm cover and uncover objects, even if no task starts so.
     jobs = [_Job(PushTask(robot, i, seed, camera=cameras[i % len(cameras)] if cameras else None,
                           visible_start=False),
-                 str(out / f"push_{robot}_traj{i:05d}.hdf5"), steps, Exploring(push_p, leave_p, graze_p))
+                 str(out / f"push_{robot}_traj{i:05d}.hdf5"), steps, recipe)
             for robot in robots for i in range(n_per_robot)]
     return _collect(jobs, workers, progress, executor, "push data")
 
