@@ -28,6 +28,7 @@ from robonet.control.policies.push import PushPolicySpec
 from robonet.control.push_config import push_planner
 from robonet.control.tasks.push import PushScene, push_tasks
 from robonet.planning import expected_pixels, point_maps
+from robonet.progress import progress_bar
 from robonet.sim.names import robot_list
 
 
@@ -168,9 +169,10 @@ def main() -> None:
     predictor = load_predictor(args.ckpt)
     args.camera = camera_of(args.ckpt, args.camera)
     tasks = push_tasks(args.robots, args.tasks, camera=args.camera)
-    rows = [replay(task, predictor, args.steps) for task in tasks]
-    retreats = [retreat(task, predictor, args.steps // 2) for task in tasks]
-    plans = [planned(task, predictor, args.steps, args.ckpt) for task in tasks] if args.planned else []
+    rows = [replay(task, predictor, args.steps) for task in progress_bar(tasks, desc="oracle pushes", unit="task")]
+    retreats = [retreat(task, predictor, args.steps // 2) for task in progress_bar(tasks, desc="retreats", unit="task")]
+    plans = [planned(task, predictor, args.steps, args.ckpt)
+             for task in progress_bar(tasks, desc="planned pushes", unit="task")] if args.planned else []
     keys = [k for k in rows[0] if k != "task" and not k.endswith("_by_step")]
     back_keys = [k for k in retreats[0] if k != "task"]
     mean = {k: float(np.mean([r[k] for r in rows])) for k in keys}
