@@ -94,21 +94,19 @@ class PushExploration(Policy):
         gap = self.scene.object_position()[:2] - robot.commanded_pose[:2]
         towards = np.arctan2(gap[1], gap[0])
         draw = rng.random()
-        if draw < self.push_p:
-            angle = towards + rng.normal(0, self.heading_jitter)
+        leaving = self.push_p <= draw < self.push_p + self.leave_p
+        if draw < self.push_p + self.leave_p + self.graze_p:  # a heading at a pushing speed
+            if draw < self.push_p:
+                angle = towards + rng.normal(0, self.heading_jitter)
+            elif leaving:
+                angle = towards + np.pi + rng.uniform(-np.pi / 2, np.pi / 2)
+            else:  # grazing
+                side = rng.choice((-1.0, 1.0)) * rng.uniform(*self.graze_offset)
+                beside = gap + side * np.array([-np.sin(towards), np.cos(towards)])
+                angle = np.arctan2(beside[1], beside[0])
             speed = rng.uniform(*self.speed)
-            self._height = self.scene.object_position()[2] + rng.uniform(*self.height)
-            self._std = np.asarray(self.std) / 2
-        elif draw < self.push_p + self.leave_p:
-            angle = towards + np.pi + rng.uniform(-np.pi / 2, np.pi / 2)
-            speed = rng.uniform(*self.speed)
-            self._std = np.asarray(self.std) / 2
-        elif draw < self.push_p + self.leave_p + self.graze_p:
-            side = rng.choice((-1.0, 1.0)) * rng.uniform(*self.graze_offset)
-            beside = gap + side * np.array([-np.sin(towards), np.cos(towards)])
-            angle = np.arctan2(beside[1], beside[0])
-            speed = rng.uniform(*self.speed)
-            self._height = self.scene.object_position()[2] + rng.uniform(*self.height)
+            if not leaving:  # at the object: at a height that meets it
+                self._height = self.scene.object_position()[2] + rng.uniform(*self.height)
             self._std = np.asarray(self.std) / 2
         else:
             angle, speed = rng.uniform(0, 2 * np.pi), rng.uniform(0, self.speed[1])
