@@ -94,6 +94,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ckpt", default=str(DEFAULT_CKPT),
                         help="video model for the learned planner; several, comma-separated, plan as an ensemble")
+    parser.add_argument("--disagreement", type=float, default=0.0,
+                        help="with an ensemble --ckpt, a plan costs the models' mean plus this many standard "
+                             "deviations of their costs")
     parser.add_argument("--learned-policies", type=comma_list, default=",".join(LEARNED),
                         help=f"which learned planners to run, of {', '.join(LEARNED)}")
     parser.add_argument("--configs", default="tiny,base,large")
@@ -118,6 +121,8 @@ def main() -> None:
     for ckpt in checkpoint_list(args.ckpt):
         if not Path(ckpt).exists():
             raise SystemExit(f"{ckpt}: no video model; run benchmarks/bench_train.py first or pass --ckpt")
+    if args.disagreement < 0 or (args.disagreement and len(checkpoint_list(args.ckpt)) < 2):
+        raise SystemExit("--disagreement: a number >= 0, and it needs an ensemble (several comma-separated --ckpt)")
     unknown = [p for p in args.learned_policies if p not in LEARNED]
     if unknown:
         raise SystemExit(f"--learned-policies: unknown {', '.join(unknown)}; known: {', '.join(LEARNED)}")
@@ -151,7 +156,8 @@ def main() -> None:
         return
     out = Path(tempfile.gettempdir()) / "robonet-bench-control"
     cfg = ControlBenchConfig(robots=args.robots, per_robot=args.tasks, steps=args.steps,
-                             ckpt=args.ckpt, oracle=push_planner(args.oracle_samples, args.horizon),
+                             ckpt=args.ckpt, disagreement=args.disagreement,
+                             oracle=push_planner(args.oracle_samples, args.horizon),
                              learned=push_planner(args.learned_samples, args.horizon),
                              camera=camera_of(args.ckpt, args.camera), policies=policies_run,
                              out=str(out))
@@ -212,7 +218,9 @@ def main() -> None:
              f"{cfg.radius * 100:.0f} cm after {cfg.steps} actions; the tool starts 8 cm beside the object, low "
              f"over the table. Planners: CEM over (dx, dy, dz), horizon {args.horizon}, 3 iterations, "
              f"{args.oracle_samples} samples for the oracle (physics rollouts, nothing rendered) and "
-             f"{args.learned_samples} for the learned model ({args.ckpt}), replanning every step, the designated "
+             f"{args.learned_samples} for the learned model ({args.ckpt}"
+             + (f"; a plan costs the models' mean plus {args.disagreement:g} standard deviations"
+                if args.disagreement else "") + "), replanning every step, the designated "
              "pixel carried by predictor propagation (learned) or re-read each step where the simulator puts the "
              f"object, as a perfect point tracker would (learned-tracked). The control part took "
              f"{control_minutes:.1f} minutes on "

@@ -105,16 +105,18 @@ def test_learned_planner_carries_the_pixel_by_predicted_transport():
     assert float(agent.maps.sum()) == pytest.approx(1.0, abs=1e-3)
 
 
-def test_an_ensemble_scores_a_plan_by_its_models_mean_cost():
+def test_an_ensemble_scores_a_plan_by_its_models_mean_cost_or_charges_for_their_disagreement():
     """Averaged maps make the designated-pixel cost the members' mean: a plan is cheap only if
-    every model predicts that it works."""
+    every model predicts that it works. With a disagreement weight the spread of their costs is
+    added."""
     import dataclasses
 
     from robonet.control.learned import EnsemblePredictor, load_predictor
+    from robonet.errors import ConfigError
     from robonet.models.configs import get_config
     from robonet.models.exceptions import ModelError
     from robonet.models.shipped import weights_dir
-    from robonet.planning import pixel_distance_cost
+    from robonet.planning import PixelMPC, PlannerConfig, disagreement_cost, pixel_distance_cost
 
     members = [load_predictor(weights_dir() / "push-base.pt", "fp32") for _ in range(2)]
     torch.manual_seed(1)
@@ -132,6 +134,23 @@ def test_an_ensemble_scores_a_plan_by_its_models_mean_cost():
     mixed = ensemble.predict(frames, actions, future, maps)
     torch.testing.assert_close(pixel_distance_cost(mixed.maps, goals), (costs[0] + costs[1]) / 2, rtol=1e-4,
                                atol=1e-3)
+
+    # Charging for disagreement: the members' own maps come back, and the planner's cost of its
+    # chosen plan is their mean plus one standard deviation (|a - b| / 2 for two).
+    assert mixed.member_maps.shape == (2, *mixed.maps.shape)
+    spread = disagreement_cost(mixed.member_maps, goals, weight=1.0)
+    torch.testing.assert_close(spread, (costs[0] + costs[1]) / 2 + (costs[0] - costs[1]).abs() / 2, rtol=1e-4,
+                               atol=1e-3)
+    mpc = PixelMPC(ensemble, goals, PlannerConfig(samples=6, horizon=3, iterations=1), disagreement=1.0)
+    decision = mpc.act(frames[0], actions[0], maps[0])
+    chosen = ensemble.predict(frames, actions, torch.from_numpy(decision.plan.actions[None]).float(), maps)
+    assert decision.plan.cost == pytest.approx(float(disagreement_cost(chosen.member_maps, goals, 1.0)[0]), rel=1e-3)
+    assert decision.plan.cost > float(pixel_distance_cost(chosen.maps, goals)[0])
+    with pytest.raises(ConfigError, match="ensemble"):
+        PixelMPC(members[0], goals, PlannerConfig(samples=6, horizon=3, iterations=1), disagreement=1.0).act(
+            frames[0], actions[0], maps[0])
+    with pytest.raises(ConfigError, match="ensemble"):
+        PushPolicySpec("learned", ckpt=str(weights_dir() / "push-base.pt"), disagreement=1.0)
     with pytest.raises(ModelError, match="context frames"):
         longer = dataclasses.replace(get_config("tiny"), context_frames=3)
         EnsemblePredictor([members[0], LearnedPredictor(build(longer))])

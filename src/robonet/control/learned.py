@@ -19,6 +19,7 @@ class LearnedRollout:
     frames: Tensor
     maps: Tensor | None
     map_mass: Tensor | None = None  # each map's mass before renormalising (Rollout.map_mass)
+    member_maps: Tensor | None = None  # (K, N, T, M, H, W): an ensemble's models' own maps
 
 
 class LearnedPredictor:
@@ -56,7 +57,9 @@ class EnsemblePredictor:
     is the members' mean cost: a plan looks cheap only if every member predicts it works. The
     learned planner's failure is phantom pushes, a sweep past the object that one model reads
     as a push (docs/models.md, round 9); where models trained on other data or seeds do not
-    share the error, the average stops rewarding it. The frames are the first member's."""
+    share the error, the average stops rewarding it. Each member's maps come back too
+    (``member_maps``), for a planner that charges for their disagreement
+    (:func:`~robonet.planning.costs.disagreement_cost`). The frames are the first member's."""
 
     def __init__(self, members: Sequence[LearnedPredictor]):
         if not members:
@@ -80,8 +83,8 @@ class EnsemblePredictor:
         outs = [m.predict(context_frames, context_actions, future_actions, pixel_maps) for m in self.members]
         if outs[0].maps is None:
             return outs[0]
-        return LearnedRollout(outs[0].frames, torch.stack([o.maps for o in outs]).mean(0),
-                              torch.stack([o.map_mass for o in outs]).mean(0))
+        maps = torch.stack([o.maps for o in outs])
+        return LearnedRollout(outs[0].frames, maps.mean(0), torch.stack([o.map_mass for o in outs]).mean(0), maps)
 
 
 def checkpoint_list(ckpts: str | os.PathLike) -> list[str]:

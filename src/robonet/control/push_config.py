@@ -50,6 +50,8 @@ class ControlBenchConfig:
     ckpt: str | None = field(default=None, metadata=option(
         "video-model checkpoint for the learned planners; several, comma-separated, plan with their ensemble "
         "(a plan costs the models' mean)"))
+    disagreement: float = field(default=0.0, metadata=option(
+        "with an ensemble, a plan costs the models' mean plus this many standard deviations of their costs"))
     oracle: PlannerConfig = field(default_factory=push_planner)
     learned: PlannerConfig = field(default_factory=push_planner)
     precision: str = field(default="auto", metadata=option("the learned model's precision", choices=PRECISIONS))
@@ -69,7 +71,8 @@ class ControlBenchConfig:
         def planner(policy: str) -> PlannerConfig:  # random actions plan nothing; PushPolicySpec rejects unknowns
             return self.oracle if policy == "oracle" else self.learned if policy in LEARNED else PlannerConfig()
 
-        return [PushPolicySpec(p, planner(p), self.ckpt if p in LEARNED else None, self.precision)
+        return [PushPolicySpec(p, planner(p), self.ckpt if p in LEARNED else None, self.precision,
+                               self.disagreement if p in LEARNED else 0.0)
                 for p in self.policies]
 
     def tasks(self) -> list[PushTask]:

@@ -7,7 +7,8 @@ from __future__ import annotations
 from robonet.lazy import lazy_exports
 
 _EXPORTS = {
-    "expected_pixels": "costs", "goal_image_cost": "costs", "pixel_distance_cost": "costs", "point_maps": "costs",
+    "disagreement_cost": "costs", "expected_pixels": "costs", "goal_image_cost": "costs",
+    "pixel_distance_cost": "costs", "point_maps": "costs",
     "Decision": "mpc", "PixelMPC": "mpc",
     "correlated_noise": "noise",
     "PlannerConfig": "optimizer", "PlanResult": "optimizer", "SamplingPlanner": "optimizer",

@@ -8,7 +8,7 @@ from torch import Tensor
 
 from robonet.models.pixel_maps import expected_pixels, point_maps
 
-__all__ = ["expected_pixels", "goal_image_cost", "pixel_distance_cost", "point_maps"]
+__all__ = ["disagreement_cost", "expected_pixels", "goal_image_cost", "pixel_distance_cost", "point_maps"]
 
 
 def pixel_distance_cost(maps: Tensor, goals: Tensor, last_weight: float = 10.0) -> Tensor:
@@ -32,6 +32,18 @@ def pixel_distance_cost(maps: Tensor, goals: Tensor, last_weight: float = 10.0) 
     weights = torch.ones(t, dtype=maps.dtype, device=maps.device)
     weights[-1] = last_weight
     return (expected * weights.view(1, t, 1)).sum(dim=(1, 2))
+
+
+def disagreement_cost(member_maps: Tensor, goals: Tensor, weight: float, last_weight: float = 10.0) -> Tensor:
+    """Several models' designated-pixel costs: their mean plus ``weight`` times their spread.
+
+    ``member_maps`` (K, N, T, M, H, W), one prediction per model. A planner minimising the
+    mean alone still gains from a push that one model imagines and the others do not; the
+    spread (standard deviation over the K models) charges for exactly that disagreement.
+    Returns (N,).
+    """
+    costs = torch.stack([pixel_distance_cost(maps, goals, last_weight) for maps in member_maps])
+    return costs.mean(0) + weight * costs.std(0, correction=0)
 
 
 def goal_image_cost(frames: Tensor, goal: Tensor, last_weight: float = 10.0) -> Tensor:

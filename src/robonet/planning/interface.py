@@ -10,6 +10,8 @@ from torch import Tensor
 class Prediction(Protocol):
     frames: Tensor | None  # (N, T, C, H, W); None from a model that renders nothing (the sim oracle)
     maps: Tensor | None  # (N, T, M, H, W)
+    # An ensemble's prediction may also carry ``member_maps`` (K, N, T, M, H, W), each of its
+    # K models' own maps, for the planner's disagreement cost.
 
 
 class Predictor(Protocol):

@@ -12,7 +12,8 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from robonet.planning.costs import expected_pixels, pixel_distance_cost
+from robonet.errors import ConfigError
+from robonet.planning.costs import disagreement_cost, expected_pixels, pixel_distance_cost
 from robonet.planning.interface import Predictor
 from robonet.planning.optimizer import PlannerConfig, PlanResult, SamplingPlanner
 
@@ -26,14 +27,21 @@ class Decision:
 
 
 class PixelMPC:
-    """Chooses actions that move designated pixels to goal pixels under a :class:`Predictor`."""
+    """Chooses actions that move designated pixels to goal pixels under a :class:`Predictor`.
+
+    Under an ensemble with ``disagreement`` > 0 a plan costs its models' mean plus that many
+    standard deviations of their costs (:func:`disagreement_cost`); otherwise the cost of
+    the (averaged) maps."""
 
     def __init__(self, model: Predictor, goals: Tensor, config: PlannerConfig | None = None,
-                 last_weight: float = 10.0):
+                 last_weight: float = 10.0, disagreement: float = 0.0):
+        if disagreement < 0:
+            raise ConfigError(f"disagreement must be >= 0, got {disagreement}")
         self.model = model
         self.goals = goals.float()
         self.planner = SamplingPlanner(config)
         self.last_weight = last_weight
+        self.disagreement = disagreement
         self._warm: np.ndarray | None = None
 
     def reset(self) -> None:
@@ -49,7 +57,13 @@ class PixelMPC:
             return self.model.predict(frames, actions, future, pixel_maps=pixel_maps)
 
         def cost(sequences: np.ndarray) -> np.ndarray:
-            return pixel_distance_cost(rollout(sequences).maps, self.goals, self.last_weight).numpy()
+            out = rollout(sequences)
+            if not self.disagreement:
+                return pixel_distance_cost(out.maps, self.goals, self.last_weight).numpy()
+            members = getattr(out, "member_maps", None)
+            if members is None:
+                raise ConfigError("a disagreement cost needs an ensemble: several models, each with its own maps")
+            return disagreement_cost(members, self.goals, self.disagreement, self.last_weight).numpy()
 
         plan = self.planner.plan(cost, mean=self._warm)
         # Warm start: the rest of this plan, shifted by the executed step, seeds the next one.

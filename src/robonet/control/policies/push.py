@@ -52,9 +52,9 @@ class PixelPlanner(Policy):
     object in the camera's frames."""
 
     def __init__(self, scene: PushScene, predictor, config: PlannerConfig, context: int, tracked: bool = False,
-                 name: str = "planner"):
+                 name: str = "planner", disagreement: float = 0.0):
         goals = torch.from_numpy(scene.goal_pixel()).float()
-        self.mpc = PixelMPC(predictor, goals, config)
+        self.mpc = PixelMPC(predictor, goals, config, disagreement=disagreement)
         self.maps = _observed(scene)
         self.context, self.tracked, self.name = context, tracked, name
 
@@ -93,12 +93,17 @@ class PushPolicySpec:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     ckpt: str | None = None
     precision: str = "auto"
+    disagreement: float = 0.0  # an ensemble's cost: the models' mean plus this many standard deviations
 
     def __post_init__(self) -> None:
         if self.policy not in POLICIES:
             raise ConfigError(f"unknown {self.policy} policy; known: {', '.join(POLICIES)}")
         if self.policy in LEARNED and not self.ckpt:
             raise ConfigError(f"the {self.policy} policy needs a video-model checkpoint (--ckpt, from robonet train)")
+        if self.disagreement < 0:
+            raise ConfigError(f"disagreement must be >= 0, got {self.disagreement}")
+        if self.disagreement and (self.policy not in LEARNED or len(checkpoint_list(self.ckpt)) < 2):
+            raise ConfigError("a disagreement cost needs an ensemble: several comma-separated checkpoints")
 
     def build(self, scene: PushScene) -> Policy:
         if self.policy == "random":
@@ -111,4 +116,5 @@ class PushPolicySpec:
             raise ValueError(f"{self.ckpt}: the model predicts {predictor.image_size} frames, "
                              f"the task plans at {scene.plan_size}")
         return PixelPlanner(scene, predictor, self.planner, context=predictor.context_frames,
-                            tracked=self.policy == "learned-tracked", name=self.policy)
+                            tracked=self.policy == "learned-tracked", name=self.policy,
+                            disagreement=self.disagreement)
