@@ -24,7 +24,7 @@ import torch
 from common import markdown_table, write_results
 
 import robonet.format.hdf5 as hdf5
-from robonet.control.learned import checkpoint_list, load_predictor
+from robonet.control.learned import EnsemblePredictor, checkpoint_list, load_predictor
 from robonet.data.tracks import pixel_tracks
 from robonet.flags import comma_list
 from robonet.planning import expected_pixels, point_maps
@@ -33,9 +33,10 @@ from robonet.progress import progress_bar
 STILL_PX, PHANTOM_PX, MOVED_PX = 0.5, 2.0, 2.0
 
 
-def replay(path: Path, members: dict, steps: int, size: tuple[int, int]) -> dict | None:
+def replay(path: Path, ensemble: EnsemblePredictor, names: list[str], steps: int) -> dict | None:
     """One episode's figures, or None where the object's pixel is not tracked at the start or
     the end (hidden behind the arm, or out of view)."""
+    size = ensemble.image_size
     with hdf5.open(path) as f:
         tracks, length = pixel_tracks(f, size), f.T
         if tracks is None or length < steps + 2:
@@ -47,17 +48,14 @@ def replay(path: Path, members: dict, steps: int, size: tuple[int, int]) -> dict
         actions = torch.from_numpy(f.actions[:, :4]).float()
     start, true = points[t0, 0, 1], points[t0 + steps, 0, 1]
     maps = point_maps(torch.from_numpy(start[None]), size)[None]
-    predicted = {}
     with torch.no_grad():
-        for name, model in members.items():
-            out = model.predict(frames[None], actions[None, :t0], actions[None, t0:t0 + steps], pixel_maps=maps)
-            predicted[name] = expected_pixels(out.maps[0, -1]).numpy()[0]
-    each = np.stack(list(predicted.values()))
+        out = ensemble.predict(frames[None], actions[None, :t0], actions[None, t0:t0 + steps], pixel_maps=maps)
+    each = expected_pixels(out.member_maps[:, 0, -1, 0]).numpy()  # (K, 2): each model's object pixel at the end
     mean = each.mean(0)
     return {"file": path.name, "folder": path.parent.name, "true_px": float(np.linalg.norm(true - start)),
             "mean_moved_px": float(np.linalg.norm(mean - start)), "mean_error_px": float(np.linalg.norm(mean - true)),
             "spread_px": float(np.linalg.norm(each - mean, axis=1).mean()),
-            **{f"{name}_error_px": float(np.linalg.norm(p - true)) for name, p in predicted.items()}}
+            **{f"{name}_error_px": float(np.linalg.norm(p - true)) for name, p in zip(names, each, strict=True)}}
 
 
 def main() -> None:
@@ -80,9 +78,10 @@ def main() -> None:
     for ckpt in ckpts:
         if not Path(ckpt).is_file():
             raise SystemExit(f"{ckpt}: no such checkpoint")
-    members = {Path(c).stem: load_predictor(c) for c in ckpts}
-    size = next(iter(members.values())).image_size
-    rows = [r for r in (replay(p, members, args.steps, size) for p in progress_bar(files, desc="episodes"))
+    ensemble = EnsemblePredictor([load_predictor(c) for c in ckpts])
+    stems = [Path(c).stem for c in ckpts]
+    names = stems if len(set(stems)) == len(stems) else ckpts  # two runs' last.pt must not share a column
+    rows = [r for r in (replay(p, ensemble, names, args.steps) for p in progress_bar(files, desc="episodes"))
             if r is not None]
     if not rows:
         raise SystemExit("no episode has the object's pixel tracked at its start and end")
@@ -90,7 +89,7 @@ def main() -> None:
               "object still": [r for r in rows if r["true_px"] < STILL_PX],
               "phantom pushes": [r for r in rows if r["true_px"] < STILL_PX and r["mean_moved_px"] > PHANTOM_PX],
               "object moved": [r for r in rows if r["true_px"] >= MOVED_PX]}
-    keys = ["true_px", "mean_moved_px", "mean_error_px", "spread_px", *(f"{n}_error_px" for n in members)]
+    keys = ["true_px", "mean_moved_px", "mean_error_px", "spread_px", *(f"{n}_error_px" for n in names)]
     stats = {g: {"episodes": len(rs), **{k: float(np.mean([r[k] for r in rs])) if rs else float("nan")
                                           for k in keys}} for g, rs in groups.items()}
     phantom = stats["phantom pushes"]
@@ -104,8 +103,9 @@ def main() -> None:
                                                       for g, s in stats.items()])
     print(table)
     notes = (f"Models: {', '.join(ckpts)}. Episodes: {', '.join(args.episodes)} ({len(files)} files, {len(rows)} "
-             f"with the object tracked at the start and after {args.steps} planner actions). Pixels at {size[0]}x"
-             f"{size[1]}. true_px: how far the object's pixel moved; mean_moved_px: how far the models' mean "
+             f"with the object tracked at the start and after {args.steps} planner actions). Pixels at "
+             f"{ensemble.image_size[0]}x{ensemble.image_size[1]}. true_px: how far the object's pixel moved; "
+             "mean_moved_px: how far the models' mean "
              "prediction moved it; mean_error_px: that prediction's distance from the truth; spread_px: the models' "
              f"mean distance from their mean. Object still: true_px < {STILL_PX}; phantom pushes: of those, the mean "
              f"moved it more than {PHANTOM_PX} px. A model's error on episodes it was trained on is in-sample.")

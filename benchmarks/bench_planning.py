@@ -34,8 +34,10 @@ import torch
 from common import DOCS, RESULTS, bar_chart, interleaved_medians, markdown_table, suffixed, write_results
 
 from robonet.control.learned import LearnedPredictor, checkpoint_list
+from robonet.control.policies.push import PushPolicySpec
 from robonet.control.push_benchmark import build_report, episodes_of, format_report, run_control_benchmark
 from robonet.control.push_config import LEARNED, ControlBenchConfig, push_planner
+from robonet.errors import ConfigError
 from robonet.flags import comma_list
 from robonet.models import build
 from robonet.models.precision import autocast, to_channels_last
@@ -121,8 +123,10 @@ def main() -> None:
     for ckpt in checkpoint_list(args.ckpt):
         if not Path(ckpt).exists():
             raise SystemExit(f"{ckpt}: no video model; run benchmarks/bench_train.py first or pass --ckpt")
-    if args.disagreement < 0 or (args.disagreement and len(checkpoint_list(args.ckpt)) < 2):
-        raise SystemExit("--disagreement: a number >= 0, and it needs an ensemble (several comma-separated --ckpt)")
+    try:  # the learned planner's own checks, before any episode runs
+        PushPolicySpec("learned", ckpt=args.ckpt, disagreement=args.disagreement)
+    except ConfigError as e:
+        raise SystemExit(f"--disagreement: {e}") from None
     unknown = [p for p in args.learned_policies if p not in LEARNED]
     if unknown:
         raise SystemExit(f"--learned-policies: unknown {', '.join(unknown)}; known: {', '.join(LEARNED)}")
