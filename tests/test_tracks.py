@@ -152,11 +152,11 @@ def test_objects_that_moved_in_the_clip_weigh_more():
     assert track_loss(maps, future, valid, weights) > plain  # the moved object's error counts 4x
 
 def test_maps_own_masks_start_as_the_frames_and_learn_only_from_tracks():
-    from robonet.models.loading import with_map_masks
+    from robonet.models.loading import with_map_heads
 
     torch.manual_seed(0)
     old = build(get_config("tiny").replace(image_size=(24, 32), map_masks=False))
-    new = with_map_masks(old)
+    new = with_map_heads(old)
     frames, actions = torch.rand(2, 4, 3, 24, 32), torch.randn(2, 3, 4) * 0.03
     start = torch.tensor([[[10.3, 12.6]], [[8.2, 20.4]]])
     a = old(frames, actions, pixel_maps=point_maps(start, (24, 32)))

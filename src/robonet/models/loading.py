@@ -77,14 +77,16 @@ def load_model(path: str | os.PathLike) -> tuple[VideoPredictor | InverseModel, 
     return from_state(state), state
 
 
-def with_map_masks(model: VideoPredictor) -> VideoPredictor:
-    """``model`` with maps' own masks added, for fine-tuning a model trained without them on
-    pixel tracks. The head starts at zero: frames are predicted exactly as before, and maps
-    nearly so (their masks leave out the generated image)."""
-    if model.config.map_masks:
+def with_map_heads(model: VideoPredictor, gate: bool = False) -> VideoPredictor:
+    """``model`` with maps' own masks added (and, with ``gate``, their contact gate), for
+    fine-tuning a model trained without them on pixel tracks. Both heads start where they
+    change nothing of the frames and little of the maps: the masks' correction at zero (they
+    leave out the generated image), the gate open."""
+    wanted = {"map_masks": True, "map_gate": gate or model.config.map_gate}
+    if all(getattr(model.config, k) == v for k, v in wanted.items()):
         return model
-    upgraded = VideoPredictor(model.config.replace(map_masks=True))
+    upgraded = VideoPredictor(model.config.replace(**wanted))
     missing, unexpected = upgraded.load_state_dict(model.state_dict(), strict=False)
-    if unexpected or not all(k.startswith("map_mask_head.") for k in missing):
-        raise ModelError(f"cannot add map masks: missing {missing}, unexpected {unexpected}")
+    if unexpected or not all(k.startswith(("map_mask_head.", "map_gate_head.")) for k in missing):
+        raise ModelError(f"cannot add the maps' heads: missing {missing}, unexpected {unexpected}")
     return upgraded.train(model.training)

@@ -1,8 +1,10 @@
-"""Training losses: reconstruction of the predicted frames (any matching shapes), and the
-distance a transported designated pixel ends from where the world took it."""
+"""Training losses: reconstruction of the predicted frames (any matching shapes), the
+distance a transported designated pixel ends from where the world took it, and the
+cross-entropy of the maps' contact gates against whether each point moved."""
 
 from __future__ import annotations
 
+import torch
 import torch.nn.functional as F
 from torch import Tensor
 
@@ -62,3 +64,14 @@ def track_loss(maps: Tensor, tracks: Tensor, valid: Tensor, point_weights: Tenso
     distance = (error.square().sum(-1) + 0.01).sqrt()
     weight = valid.float() if point_weights is None else valid.float() * point_weights.to(distance)
     return (distance * weight).sum() / weight.sum().clamp_min(1e-6)
+
+
+def gate_loss(gates: Tensor, moved: Tensor, valid: Tensor) -> Tensor:
+    """Mean binary cross-entropy of ``gates`` (B, T, M), the predicted probability that each
+    point moves in each step, against ``moved`` (B, T, M) over the points ``valid`` marks
+    (zero when none does). Computed in float32, outside autocast, whose bf16 the plain
+    cross-entropy of probabilities refuses."""
+    with torch.autocast(gates.device.type, enabled=False):
+        bce = F.binary_cross_entropy(gates.float().clamp(1e-6, 1 - 1e-6), moved.float(), reduction="none")
+    weight = valid.float()
+    return (bce * weight).sum() / weight.sum().clamp_min(1e-6)

@@ -8,7 +8,8 @@ full resolution, :mod:`robonet.models.flow_heads`); at full resolution it emits
 generated pixels and compositing masks. The next frame is the masked sum of the previous
 frame warped, each context frame warped, the previous frame as it was, optional CDNA
 transforms of the previous frame, and the generated pixels. Designated-pixel maps go through
-the same warps, kernels and masks (with nothing in the generated slot) and are renormalised.
+the same warps, kernels and masks (with nothing in the generated slot) and are renormalised;
+with ``map_gate`` each map then moves only by its gate's share, the rest staying put.
 """
 
 from __future__ import annotations
@@ -43,6 +44,10 @@ from robonet.models.warping import flow_to_grid, normalize_maps, resize, sample
 _PREVIOUS_FRAME_LOGIT = 8.0
 # Sequences per chunk of a CPU predict(): small enough for the activations to stay in cache.
 _CPU_CHUNK = 64
+# Initial logit of the maps' contact gate: open (0.98), so a model it is added to first moves
+# its maps as before, and the gate's own loss closes it where points stay still.
+_GATE_OPEN_LOGIT = 4.0
+_GATE_HIDDEN = 32
 
 
 @dataclass
@@ -51,12 +56,14 @@ class Rollout:
     map summing to one (or zero once its mass has left the frame); ``states`` (B, T, S);
     ``map_mass`` (B, T, M), each map's mass after the step's warps and masks, before it was
     renormalised: 1 where the transport kept the mass, below where it lost some, above
-    where backward warping copied it."""
+    where backward warping copied it; ``map_gate`` (B, T, M), with ``map_gate`` in the
+    config, the probability each point moved in each step (its map's share that did)."""
 
     frames: Tensor
     maps: Tensor | None = None
     states: Tensor | None = None
     map_mass: Tensor | None = None
+    map_gate: Tensor | None = None
 
 
 @dataclass
@@ -111,6 +118,15 @@ class VideoPredictor(nn.Module):
                                            padding=1)
             nn.init.zeros_(self.map_mask_head.weight)  # the maps start with the frame's masks
             nn.init.zeros_(self.map_mask_head.bias)
+        self.map_gate_head = None
+        if config.map_gate:
+            # Under the map: the finest features and the frame; and the bottleneck (where the arm
+            # is) and the action, since contact is about the tool's motion relative to the point.
+            gate_in = chans[0] + config.image_channels + chans[-1] + config.action_dim
+            self.map_gate_head = nn.Sequential(nn.Linear(gate_in, _GATE_HIDDEN), nn.LeakyReLU(0.2),
+                                               nn.Linear(_GATE_HIDDEN, 1))
+            nn.init.zeros_(self.map_gate_head[-1].weight)
+            nn.init.constant_(self.map_gate_head[-1].bias, _GATE_OPEN_LOGIT)
         self.cdna_head = (
             nn.Linear(chans[-1], config.num_cdna * config.cdna_kernel_size**2)
             if config.num_cdna else None
@@ -205,6 +221,7 @@ class VideoPredictor(nn.Module):
             states=None if chunks[0].states is None
             else torch.cat([c.states.float() for c in chunks]),
             map_mass=None if maps is None else torch.cat([c.map_mass.float() for c in chunks]),
+            map_gate=None if chunks[0].map_gate is None else torch.cat([c.map_gate.float() for c in chunks]),
         )
 
     def compile_step(self, **options: object) -> VideoPredictor:
@@ -243,10 +260,10 @@ class VideoPredictor(nn.Module):
         """Predict one frame per action, starting from the last context frame."""
         frame = context[:, -1].contiguous()
         maps = None if context_maps is None else context_maps[:, -1].contiguous()
-        frames, all_maps, all_states, all_mass = [], [], [], []
+        frames, all_maps, all_states, all_mass, all_gates = [], [], [], [], []
         for t in range(actions.shape[1]):
             cond = self._condition(actions[:, t], state)
-            frame, maps, mass, state_delta, lstm = self._step(
+            frame, maps, mass, gate, state_delta, lstm = self._step(
                 frame, cond, lstm, context, maps, context_maps
             )
             frames.append(frame)
@@ -256,6 +273,8 @@ class VideoPredictor(nn.Module):
             if maps is not None:
                 all_maps.append(maps)
                 all_mass.append(mass)
+            if gate is not None:
+                all_gates.append(gate)
             if targets is not None and ground_truth_prob > 0.0 and t + 1 < actions.shape[1]:
                 use_truth = choose_rows(frame.shape[0], ground_truth_prob, frame.device)
                 frame = torch.where(use_truth.view(-1, 1, 1, 1), targets[:, t], frame)
@@ -266,6 +285,7 @@ class VideoPredictor(nn.Module):
             maps=torch.stack(all_maps, dim=1) if all_maps else None,
             states=torch.stack(all_states, dim=1) if all_states else None,
             map_mass=torch.stack(all_mass, dim=1) if all_mass else None,
+            map_gate=torch.stack(all_gates, dim=1) if all_gates else None,
         )
 
     def _step(
@@ -276,19 +296,39 @@ class VideoPredictor(nn.Module):
         context: Tensor,
         maps: Tensor | None,
         context_maps: Tensor | None,
-    ) -> tuple[Tensor, Tensor | None, Tensor | None, Tensor | None, list[LSTMState | None]]:
-        """One predicted frame, the maps moved alike and their mass before renormalising,
-        the state change and the LSTM states."""
+    ) -> tuple[Tensor, Tensor | None, Tensor | None, Tensor | None, Tensor | None, list[LSTMState | None]]:
+        """One predicted frame, the maps moved alike, their mass before renormalising and
+        their gates (with ``map_gate``), the state change and the LSTM states."""
         levels, lstm = self._trunk(frame, cond, lstm)
         tf = self._transforms(levels, frame, cond, with_maps=maps is not None)
         predicted = self._render(tf, frame, context, tf.generated, "border")
-        mass = None
+        mass = gate = None
         if maps is not None:
             moved = tf if tf.map_masks is None else replace(tf, masks=tf.map_masks)
-            maps = self._render(moved, maps, context_maps, torch.zeros_like(maps), "zeros")
-            mass = maps.sum(dim=(-2, -1))
-            maps = normalize_maps(maps)
-        return predicted, maps, mass, tf.state_delta, lstm
+            rendered = self._render(moved, maps, context_maps, torch.zeros_like(maps), "zeros")
+            mass = rendered.sum(dim=(-2, -1))
+            if self.map_gate_head is None:
+                maps = normalize_maps(rendered)
+            else:
+                gate = self._gate(levels, frame, cond, maps)
+                share = gate[..., None, None]
+                mass = gate * mass + (1 - gate) * maps.sum(dim=(-2, -1))
+                maps = normalize_maps(share * normalize_maps(rendered) + (1 - share) * maps)
+        return predicted, maps, mass, gate, tf.state_delta, lstm
+
+    def _gate(self, levels: list[Tensor], frame: Tensor, cond: Tensor, maps: Tensor) -> Tensor:
+        """(B, M) probability that each map's point moves in this step, from what lies under
+        the map (its mass-weighted features and colour), the bottleneck and the action."""
+        fine = levels[-1].float()
+        # The maps summed into the finest level's cells, so each weighs that level's features.
+        coarse = F.adaptive_avg_pool2d(maps.float(), fine.shape[-2:]) * (
+            maps.shape[-2] * maps.shape[-1] / (fine.shape[-2] * fine.shape[-1]))
+        under = torch.einsum("bmhw,bchw->bmc", coarse, fine)
+        colour = torch.einsum("bmhw,bchw->bmc", maps.float(), frame.float())
+        m = maps.shape[1]
+        scene = torch.cat([levels[0].float().mean(dim=(-2, -1)), cond[:, : self.config.action_dim].float()], dim=-1)
+        x = torch.cat([under, colour, scene[:, None].expand(-1, m, -1)], dim=-1)
+        return torch.sigmoid(self.map_gate_head(x).float().squeeze(-1))
 
     def _condition(self, action: Tensor, state: Tensor | None) -> Tensor:
         """The per-step vector tiled into the feature maps: action, then state if used."""

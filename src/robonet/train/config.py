@@ -9,6 +9,10 @@ from robonet.errors import ConfigError
 from robonet.flags import option
 from robonet.models.choices import LOSS_NAMES, PRECISIONS
 
+# A point counts as moved in a step beyond this many pixels (at 48x64: an object at rest moves
+# a few thousandths of a pixel, one pushed 0.2-3 px; measured in docs/models.md, round 13).
+GATE_MOVED_PX = 0.25
+
 
 @dataclass
 class TrainConfig:
@@ -25,7 +29,9 @@ class TrainConfig:
     ``object_track_weight`` weighs the objects' points against the tool's, and
     ``moved_track_weight`` multiplies that again for an object the world moved more than a
     pixel within the clip (most clips leave the objects at rest, and an L1 on where they end
-    rewards predicting little motion when unsure).
+    rewards predicting little motion when unsure). ``gate_weight`` > 0 gives the maps a
+    contact gate (``PredictorConfig.map_gate``) and adds, at that weight, its cross-entropy
+    against whether each tracked point moved more than ``GATE_MOVED_PX`` in each step.
     """
 
     data: str = field(default="", metadata=option("collection directory or fsspec URL"))
@@ -49,6 +55,9 @@ class TrainConfig:
                                                                     "that error"))
     moved_track_weight: float = field(default=1.0, metadata=option(
         "a further factor on an object's points in clips where the object moved more than 1 px"))
+    gate_weight: float = field(default=0.0, metadata=option(
+        "weight of the maps' contact gate's cross-entropy against whether each tracked point moved in a step "
+        "(> 0 adds the gate; needs --track-weight)"))
     schedule_k: float = field(default=900.0, metadata=option("scheduled sampling's k"))
     precision: str = field(default="auto", metadata=option(
         "auto: bf16 where the CPU has native bf16 (AMX, AVX-512 BF16), else fp32", choices=PRECISIONS))
@@ -69,9 +78,13 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.loss not in LOSS_NAMES:
             raise ConfigError(f"loss must be one of {list(LOSS_NAMES)}, got {self.loss!r}")
-        weights = (self.track_weight, self.object_track_weight, self.moved_track_weight)
-        if min(weights) < 0:
-            raise ConfigError(f"track weights must be >= 0, got {', '.join(f'{w:g}' for w in weights)}")
+        weights = {name: getattr(self, name)
+                   for name in ("track_weight", "object_track_weight", "moved_track_weight", "gate_weight")}
+        negative = [f"{name}={w:g}" for name, w in weights.items() if w < 0]
+        if negative:
+            raise ConfigError(f"track and gate weights must be >= 0, got {', '.join(negative)}")
+        if self.gate_weight > 0 and self.track_weight == 0:
+            raise ConfigError("gate_weight needs track_weight > 0: the gate moves the maps the track loss scores")
         if self.steps < 1 or self.batch_size < 1:
             raise ConfigError("steps and batch_size must be positive")
         self.img_size = tuple(self.img_size)  # type: ignore[assignment]

@@ -1,6 +1,7 @@
 """Training the video predictor: L1 (or L2, or pyramid L1) on the predicted frames with
 scheduled sampling, plus, where the data carries pixel tracks, the distance its designated
-pixels end from the truth; validated closed loop against copy-last-frame, with prediction GIFs."""
+pixels end from the truth and, with a contact gate, whether it says each point moved; validated
+closed loop against copy-last-frame, with prediction GIFs."""
 
 from __future__ import annotations
 
@@ -15,14 +16,14 @@ from robonet.data.dataset import RoboNetDataset
 from robonet.errors import RoboNetError
 from robonet.media import grid_video
 from robonet.models.configs import get_config
-from robonet.models.loading import with_map_masks
-from robonet.models.losses import LOSSES, l1_loss, track_loss
+from robonet.models.loading import with_map_heads
+from robonet.models.losses import LOSSES, gate_loss, l1_loss, track_loss
 from robonet.models.pixel_maps import expected_pixels, point_maps
 from robonet.models.precision import autocast
 from robonet.models.predictor import VideoPredictor
 from robonet.models.schedule import inverse_sigmoid
 from robonet.train import distributed
-from robonet.train.config import TrainConfig
+from robonet.train.config import GATE_MOVED_PX, TrainConfig
 from robonet.train.metrics import psnr
 from robonet.train.tasks import Start, Task
 
@@ -74,6 +75,25 @@ class Tracked:
         weights[:, 0] = 1.0  # robonet.data.tracks: the tool first, then the objects
         return weights[:, None]
 
+    def step_moved(self) -> tuple[Tensor, Tensor]:
+        """(moved, valid), both (B, T, M): whether each point moved more than
+        ``GATE_MOVED_PX`` in each predicted step, and whether it was tracked at both ends of it."""
+        before = torch.cat([self.start[:, None], self.future[:, :-1]], dim=1)
+        valid = self.valid & torch.cat([torch.ones_like(self.valid[:, :1]), self.valid[:, :-1]], dim=1)
+        return (self.future - before).norm(dim=-1) > GATE_MOVED_PX, valid
+
+    def gate_counts(self, gates: Tensor) -> np.ndarray:
+        """(2, 3): for the objects' still steps, then their moving steps, the number of steps
+        whose gate (B, T, M) said so (below or above one half), the summed gate, and the
+        number of steps counted."""
+        moved, valid = self.step_moved()
+        out = np.zeros((2, 3))
+        for kind, want in enumerate((False, True)):
+            v = valid[:, :, 1:] & (moved[:, :, 1:] == want)  # robonet.data.tracks: the tool first
+            g = gates[:, :, 1:][v].float()
+            out[kind] = [float(((g > 0.5) == want).sum()), float(g.sum()), float(v.sum())]
+        return out
+
     def final_errors(self, maps: Tensor) -> np.ndarray:
         """(2, 3): for the tool, then the objects, the summed last-step error and true
         displacement (pixels) of ``maps`` (B, T, M, H, W), and the number of points counted."""
@@ -97,10 +117,12 @@ def _tracked(batch: dict, n: int, device: torch.device) -> Tracked | None:
 
 
 def _trainable(model: VideoPredictor, cfg: TrainConfig) -> VideoPredictor:
-    """Without tracks the maps' own mask head gets no gradient: frozen, so that distributed
-    training does not wait for it."""
-    if model.map_mask_head is not None and cfg.track_weight == 0:
-        model.map_mask_head.requires_grad_(False)
+    """Without tracks the maps' own heads get no gradient: frozen, so that distributed
+    training does not wait for them."""
+    if cfg.track_weight == 0:
+        for head in (model.map_mask_head, model.map_gate_head):
+            if head is not None:
+                head.requires_grad_(False)
     return model
 
 
@@ -115,10 +137,15 @@ class VideoTask(Task):
             if (mc.action_dim, mc.use_state) != (cfg.target_adim, cfg.use_state):
                 raise RoboNetError(f"{start.path}: model takes {mc.action_dim}-D actions (use_state={mc.use_state}); "
                                    f"the run asks for {cfg.target_adim} (use_state={cfg.use_state})")
-            # Trained on tracks, the maps get masks of their own; they start as the frame's.
-            return _trainable((with_map_masks(model) if cfg.track_weight > 0 else model).train(), cfg)
+            # Trained on tracks, the maps get masks of their own (and their gate when it is
+            # trained); they start as the frame's.
+            if cfg.track_weight > 0:
+                model = with_map_heads(model, gate=cfg.gate_weight > 0)
+            return _trainable(model.train(), cfg)
         mc = get_config(cfg.model).replace(action_dim=cfg.target_adim, state_dim=cfg.target_sdim,
                                            use_state=cfg.use_state, image_size=cfg.img_size)
+        if cfg.gate_weight > 0:
+            mc = mc.replace(map_gate=True)
         return _trainable(VideoPredictor(mc), cfg)
 
     def loss(self, net: nn.Module, batch: dict, device: torch.device, draw: int,
@@ -137,6 +164,10 @@ class VideoTask(Task):
             track = track_loss(rollout.maps, tracked.future, tracked.valid, tracked.weights(cfg))
             loss = loss + cfg.track_weight * track
             scalars["track_px"] = float(track.detach())
+            if cfg.gate_weight > 0:
+                gate = gate_loss(rollout.map_gate, *tracked.step_moved())
+                loss = loss + cfg.gate_weight * gate
+                scalars["gate_bce"] = float(gate.detach())
         return loss, scalars
 
     @torch.no_grad()
@@ -149,6 +180,7 @@ class VideoTask(Task):
         n = model.config.context_frames
         totals = {"l1": 0.0, "psnr": 0.0, "copy_l1": 0.0, "copy_psnr": 0.0}
         track_totals = np.zeros((2, 3))  # tool, objects: summed error, true displacement (px), count
+        gate_totals = np.zeros((2, 3))  # objects' still, moving steps: gate right, summed gate, count
         count = 0
         for i, batch in enumerate(loader):
             if i >= batches:
@@ -160,6 +192,8 @@ class VideoTask(Task):
                             pixel_maps=None if tracked is None else tracked.start_maps(frames.shape[-2:]))
             if tracked is not None:
                 track_totals += tracked.final_errors(out.maps)
+                if out.map_gate is not None:
+                    gate_totals += tracked.gate_counts(out.map_gate)
             target = frames[:, n:]
             copy = frames[:, n - 1 : n].expand_as(target)
             predicted = out.frames.float().clamp(0, 1)
@@ -175,6 +209,10 @@ class VideoTask(Task):
             if points:  # only where the clips carried tracks: no figure claims data it lacks
                 metrics[f"{kind}_track_px"] = error / points
                 metrics[f"{kind}_moved_px"] = moved / points
+        for kind, (right, total, steps) in zip(("still", "moving"), gate_totals, strict=True):
+            if steps:
+                metrics[f"object_gate_{kind}_right"] = right / steps
+                metrics[f"object_gate_{kind}_mean"] = total / steps
         return metrics
 
     def describe(self, metrics: dict[str, float]) -> str:
@@ -184,6 +222,10 @@ class VideoTask(Task):
             if f"{kind}_track_px" in metrics:
                 line += (f", {kind} pixel off by {metrics[f'{kind}_track_px']:.2f} px at the last step "
                          f"(copy-last {metrics[f'{kind}_moved_px']:.2f})")
+        gates = [f"{metrics[f'object_gate_{kind}_right']:.0%} of {kind} steps" for kind in ("still", "moving")
+                 if f"object_gate_{kind}_right" in metrics]
+        if gates:
+            line += f", object gate right on {' and '.join(gates)}"
         return line
 
     def visualise(self, model: VideoPredictor, dataset: RoboNetDataset, device: torch.device) -> np.ndarray:
