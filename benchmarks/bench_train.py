@@ -102,6 +102,8 @@ def main() -> None:
     parser.add_argument("--gate-weight", type=float, default=PUSH_RECIPE.gate_weight,
                         help="> 0 gives the maps a contact gate, trained at this weight on whether each tracked "
                              "point moved in each step")
+    parser.add_argument("--gate-lr", type=float, default=None, help="the contact gate's peak learning rate "
+                        "(default: --lr)")
     parser.add_argument("--planner-data", type=comma_list, default="", metavar="N[,N...]",
                         help="also record N episodes per robot of the learned planner (learned-tracked, the "
                              "benchmark's planner) and train on them and the exploration, balanced half and half; "
@@ -122,9 +124,10 @@ def main() -> None:
         raise SystemExit(f"--push-p/--leave-p/--graze-p: {e}") from None
     try:  # the weights checked before any data is collected
         dataclasses.replace(PUSH_RECIPE, object_track_weight=args.object_track_weight,
-                            moved_track_weight=args.moved_track_weight, gate_weight=args.gate_weight)
+                            moved_track_weight=args.moved_track_weight, gate_weight=args.gate_weight,
+                            gate_lr=args.gate_lr)
     except ConfigError as e:
-        raise SystemExit(f"--object-track-weight/--moved-track-weight/--gate-weight: {e}") from None
+        raise SystemExit(f"--object-track-weight/--moved-track-weight/--gate-weight/--gate-lr: {e}") from None
     out = Path(args.out)
     ckpts = args.planner_ckpt or ([args.init_from] if args.init_from and args.planner_data else [])
     if len(ckpts) != len(args.planner_data):
@@ -168,12 +171,13 @@ def main() -> None:
     if args.moved_track_weight != PUSH_RECIPE.moved_track_weight:
         run += f"-moved{args.moved_track_weight:g}"
     if args.gate_weight != PUSH_RECIPE.gate_weight:
-        run += f"-gate{args.gate_weight:g}"
+        run += f"-gate{args.gate_weight:g}" + ("" if args.gate_lr is None else f"-lr{args.gate_lr:g}")
     if args.init_from:
         run += "-from-" + Path(args.init_from).parent.name
     cfg = dataclasses.replace(PUSH_RECIPE, data=str(data), out=str(out / run), model=args.model,
                               budget_minutes=args.minutes, object_track_weight=args.object_track_weight,
-                              moved_track_weight=args.moved_track_weight, gate_weight=args.gate_weight, lr=args.lr,
+                              moved_track_weight=args.moved_track_weight, gate_weight=args.gate_weight,
+                              gate_lr=args.gate_lr, lr=args.lr,
                               balance_by=balance)
     t1 = time.time()
     if args.eval_only:

@@ -120,3 +120,18 @@ def test_a_gate_without_tracks_is_refused():
         TrainConfig(gate_weight=1.0)
     with pytest.raises(ConfigError, match=">= 0"):
         TrainConfig(track_weight=0.05, gate_weight=-1.0)
+
+
+def test_a_gate_added_to_a_trained_model_learns_at_its_own_rate():
+    from robonet.train.video_task import VideoTask
+
+    model = with_map_heads(build(get_config("tiny").replace(image_size=SIZE)), gate=True)
+    cfg = TrainConfig(track_weight=0.05, gate_weight=0.1, lr=3e-4, gate_lr=3e-3)
+    rest, gate = VideoTask(cfg).param_groups(model)
+    assert (rest["lr"], gate["lr"]) == (3e-4, 3e-3)
+    assert {id(p) for p in gate["params"]} == {id(p) for p in model.map_gate_head.parameters()}
+    assert len(rest["params"]) + len(gate["params"]) == len(list(model.parameters()))
+    (whole,) = VideoTask(TrainConfig(track_weight=0.05, gate_weight=0.1, lr=3e-4)).param_groups(model)
+    assert whole["lr"] == 3e-4 and len(whole["params"]) == len(list(model.parameters()))
+    with pytest.raises(ConfigError, match="gate_lr"):
+        TrainConfig(track_weight=0.05, gate_weight=0.1, gate_lr=0.0)

@@ -58,6 +58,9 @@ class TrainConfig:
     gate_weight: float = field(default=0.0, metadata=option(
         "weight of the maps' contact gate's cross-entropy against whether each tracked point moved in a step "
         "(> 0 adds the gate; needs --track-weight)"))
+    gate_lr: float | None = field(default=None, metadata=option(
+        "peak learning rate of the contact gate (default: --lr's); a gate added to a trained model starts "
+        "from nothing"))
     schedule_k: float = field(default=900.0, metadata=option("scheduled sampling's k"))
     precision: str = field(default="auto", metadata=option(
         "auto: bf16 where the CPU has native bf16 (AMX, AVX-512 BF16), else fp32", choices=PRECISIONS))
@@ -83,6 +86,8 @@ class TrainConfig:
         negative = [f"{name}={w:g}" for name, w in weights.items() if w < 0]
         if negative:
             raise ConfigError(f"track and gate weights must be >= 0, got {', '.join(negative)}")
+        if self.gate_lr is not None and self.gate_lr <= 0:
+            raise ConfigError(f"gate_lr must be positive, got {self.gate_lr:g}")
         if self.gate_weight > 0 and self.track_weight == 0:
             raise ConfigError("gate_weight needs track_weight > 0: the gate moves the maps the track loss scores")
         if self.steps < 1 or self.batch_size < 1:

@@ -101,8 +101,9 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
     if cfg.channels_last:
         to_channels_last(model)
     if world.main:
-        print(f"{cfg.model}: {task.precision(world.device.type)}, lr {cfg.lr:g}")
-    optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+        print(f"{cfg.model}: {task.precision(world.device.type)}, lr {cfg.lr:g}"
+              + ("" if cfg.gate_lr is None else f" (contact gate {cfg.gate_lr:g})"))
+    optimizer = torch.optim.Adam(task.param_groups(model), lr=cfg.lr)
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: max(0.0, 1.0 - s / cfg.steps))
     start, spent = 0, 0.0
     if resume and (out / LAST).exists():
@@ -156,8 +157,8 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
         if budget is None:
             scheduler.step()
         else:
-            for group in optimizer.param_groups:
-                group["lr"] = cfg.lr * max(0.0, 1.0 - seconds / budget)
+            for group in optimizer.param_groups:  # each from its own peak (LambdaLR's initial_lr)
+                group["lr"] = group["initial_lr"] * max(0.0, 1.0 - seconds / budget)
         loss_value = distributed.mean(loss_item, world)
         bar.update()
         # A budgeted bar has no total, hence no ETA of its own: the budget's remainder is one.

@@ -63,6 +63,10 @@ class Task(ABC):
     def describe(self, metrics: dict[str, float]) -> str:
         """One line of :meth:`validate`'s metrics for the console."""
 
+    def param_groups(self, model: nn.Module) -> list[dict]:
+        """The optimiser's parameter groups, each with its peak ``lr`` (annealed alike)."""
+        return [{"params": list(model.parameters()), "lr": self.cfg.lr}]
+
     def precision(self, device_type: str) -> str:
         """The run log's line on the arithmetic this task trains in."""
         return precision.describe(self.cfg.precision, device_type)

@@ -148,6 +148,16 @@ class VideoTask(Task):
             mc = mc.replace(map_gate=True)
         return _trainable(VideoPredictor(mc), cfg)
 
+    def param_groups(self, model: nn.Module) -> list[dict]:
+        """A contact gate added to a trained model starts from nothing while the rest is only
+        adjusted: it gets its own peak learning rate, ``gate_lr``, where the run sets one."""
+        gate = model.map_gate_head
+        if gate is None or self.cfg.gate_lr is None:
+            return super().param_groups(model)
+        own = {id(p) for p in gate.parameters()}
+        return [{"params": [p for p in model.parameters() if id(p) not in own], "lr": self.cfg.lr},
+                {"params": list(gate.parameters()), "lr": self.cfg.gate_lr}]
+
     def loss(self, net: nn.Module, batch: dict, device: torch.device, draw: int,
              schedule_step: float) -> tuple[Tensor, dict]:
         cfg = self.cfg
