@@ -1,6 +1,6 @@
 """Do an ensemble's models disagree where the planner's pushes fool them?
 
-Run: python benchmarks/bench_disagreement.py --ckpt A.pt,B.pt,C.pt --episodes DIR[,DIR...]
+Run: python benchmarks/bench_disagreement.py --ckpt A.pt[,B.pt,...] --episodes DIR[,DIR...]
 
 A pessimistic planner (``--disagreement``, docs/models.md round 12) charges for the spread of
 its models' costs, so it can only avoid a phantom push (a push the model imagines) where the
@@ -9,8 +9,9 @@ models disagree about it. This replays recorded episodes of a learned planner (t
 from the episode's first two frames, with a designated pixel on the object, and compares the
 models' object pixels after ``--steps`` planner actions with the truth and with each other.
 A phantom push here is an episode whose object stayed within 0.5 px while the models' mean
-moved it more than 2 px. Writes benchmarks/results/disagreement.json and
-docs/benchmarks/disagreement.md.
+moved it more than 2 px. With one checkpoint it screens that model alone: how far it moves
+still objects on a planner's pushes (the spread is then zero). Writes
+benchmarks/results/disagreement.json and docs/benchmarks/disagreement.md.
 """
 
 from __future__ import annotations
@@ -60,15 +61,15 @@ def replay(path: Path, ensemble: EnsemblePredictor, names: list[str], steps: int
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--ckpt", required=True, help="the ensemble's checkpoints, comma-separated")
+    parser.add_argument("--ckpt", required=True, help="the ensemble's checkpoints, comma-separated (or one model)")
     parser.add_argument("--episodes", type=comma_list, required=True,
                         help="folders of recorded planner episodes (bench_train.py --planner-data), comma-separated")
     parser.add_argument("--steps", type=int, default=8, help="planner actions replayed")
     args = parser.parse_args()
     torch.set_num_threads(os.cpu_count() or 1)
     ckpts = checkpoint_list(args.ckpt)
-    if len(ckpts) < 2:
-        raise SystemExit("--ckpt: an ensemble needs at least two comma-separated checkpoints")
+    if not ckpts:
+        raise SystemExit("--ckpt: name at least one checkpoint")
     files = []
     for folder in map(Path, args.episodes):
         found = sorted(folder.glob("*.hdf5")) if folder.is_dir() else []
@@ -98,7 +99,8 @@ def main() -> None:
                "phantom_spread_over_error": phantom["spread_px"] / phantom["mean_error_px"]
                if phantom["episodes"] else float("nan"),
                "spread_error_correlation": float(np.corrcoef([r["spread_px"] for r in rows],
-                                                             [r["mean_error_px"] for r in rows])[0, 1])}
+                                                             [r["mean_error_px"] for r in rows])[0, 1])
+               if len(ckpts) > 1 else float("nan")}
     table = markdown_table(["episodes", "n", *keys], [[g, s["episodes"], *(s[k] for k in keys)]
                                                       for g, s in stats.items()])
     print(table)

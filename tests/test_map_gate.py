@@ -27,8 +27,8 @@ def _clip(batch: int = 2, steps: int = 3, seed: int = 0) -> tuple[torch.Tensor, 
 
 
 def _with_gate_logit(model, logit: float):
-    torch.nn.init.zeros_(model.map_gate_head[-1].weight)
-    torch.nn.init.constant_(model.map_gate_head[-1].bias, logit)
+    torch.nn.init.zeros_(model.map_gate.head[-1].weight)
+    torch.nn.init.constant_(model.map_gate.head[-1].bias, logit)
     return model
 
 
@@ -74,7 +74,7 @@ def test_the_gate_learns_from_tracks_which_points_a_step_moves():
     clips it never saw."""
     torch.manual_seed(0)
     model = with_map_heads(build(get_config("tiny").replace(image_size=SIZE)), gate=True)
-    opt = torch.optim.Adam(model.map_gate_head.parameters(), lr=1e-2)
+    opt = torch.optim.Adam(model.map_gate.parameters(), lr=3e-3)
 
     def batch(seed: int) -> tuple[torch.Tensor, torch.Tensor, Tracked]:
         frames, actions, start = _clip(batch=16, steps=4, seed=seed)
@@ -87,7 +87,7 @@ def test_the_gate_learns_from_tracks_which_points_a_step_moves():
         future = start[:, None] + step.cumsum(dim=1)
         return frames, actions, Tracked(start=start, future=future, valid=torch.ones(16, 3, 2, dtype=torch.bool))
 
-    for i in range(80):
+    for i in range(150):
         frames, actions, tracked = batch(100 + i)
         out = model(frames, actions, pixel_maps=tracked.start_maps(SIZE))
         loss = gate_loss(out.map_gate, *tracked.step_moved())
@@ -129,9 +129,22 @@ def test_a_gate_added_to_a_trained_model_learns_at_its_own_rate():
     cfg = TrainConfig(track_weight=0.05, gate_weight=0.1, lr=3e-4, gate_lr=3e-3)
     rest, gate = VideoTask(cfg).param_groups(model)
     assert (rest["lr"], gate["lr"]) == (3e-4, 3e-3)
-    assert {id(p) for p in gate["params"]} == {id(p) for p in model.map_gate_head.parameters()}
+    assert {id(p) for p in gate["params"]} == {id(p) for p in model.map_gate.parameters()}
     assert len(rest["params"]) + len(gate["params"]) == len(list(model.parameters()))
     (whole,) = VideoTask(TrainConfig(track_weight=0.05, gate_weight=0.1, lr=3e-4)).param_groups(model)
     assert whole["lr"] == 3e-4 and len(whole["params"]) == len(list(model.parameters()))
     with pytest.raises(ConfigError, match="gate_lr"):
         TrainConfig(track_weight=0.05, gate_weight=0.1, gate_lr=0.0)
+
+
+def test_a_glimpse_is_the_patch_around_its_point_and_zero_beyond_the_frame():
+    from robonet.models.warping import glimpses
+
+    images = torch.rand(1, 3, 24, 32)
+    # A 4x4 patch centred at (10.5, 20.5) covers rows 9-12 and columns 19-22 exactly.
+    patches = glimpses(images, torch.tensor([[[10.5, 20.5], [0.5, 0.5]]]), 4)
+    assert patches.shape == (1, 2, 3, 4, 4)
+    torch.testing.assert_close(patches[0, 0], images[0, :, 9:13, 19:23])
+    torch.testing.assert_close(patches[0, 1, :, 1:, 1:], images[0, :, :3, :3])  # its first row and column lie outside
+    torch.testing.assert_close(patches[0, 1, :, 0], torch.zeros(3, 4), atol=1e-5, rtol=0)
+    torch.testing.assert_close(patches[0, 1, :, :, 0], torch.zeros(3, 4), atol=1e-5, rtol=0)

@@ -87,6 +87,6 @@ def with_map_heads(model: VideoPredictor, gate: bool = False) -> VideoPredictor:
         return model
     upgraded = VideoPredictor(model.config.replace(**wanted))
     missing, unexpected = upgraded.load_state_dict(model.state_dict(), strict=False)
-    if unexpected or not all(k.startswith(("map_mask_head.", "map_gate_head.")) for k in missing):
+    if unexpected or not all(k.startswith(("map_mask_head.", "map_gate.")) for k in missing):
         raise ModelError(f"cannot add the maps' heads: missing {missing}, unexpected {unexpected}")
     return upgraded.train(model.training)

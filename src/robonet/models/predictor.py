@@ -23,6 +23,7 @@ from torch import Tensor, nn
 from robonet.models.cdna import apply_cdna, normalize_kernels
 from robonet.models.compositing import composite
 from robonet.models.configs import PredictorConfig
+from robonet.models.contact_gate import ContactGate
 from robonet.models.convlstm import ConvLSTMCell, LSTMState
 from robonet.models.exceptions import ModelError
 from robonet.models.flow_heads import FlowHeads
@@ -44,10 +45,6 @@ from robonet.models.warping import flow_to_grid, normalize_maps, resize, sample
 _PREVIOUS_FRAME_LOGIT = 8.0
 # Sequences per chunk of a CPU predict(): small enough for the activations to stay in cache.
 _CPU_CHUNK = 64
-# Initial logit of the maps' contact gate: open (0.98), so a model it is added to first moves
-# its maps as before, and the gate's own loss closes it where points stay still.
-_GATE_OPEN_LOGIT = 4.0
-_GATE_HIDDEN = 32
 
 
 @dataclass
@@ -118,15 +115,7 @@ class VideoPredictor(nn.Module):
                                            padding=1)
             nn.init.zeros_(self.map_mask_head.weight)  # the maps start with the frame's masks
             nn.init.zeros_(self.map_mask_head.bias)
-        self.map_gate_head = None
-        if config.map_gate:
-            # Under the map: the finest features and the frame; and the bottleneck (where the arm
-            # is) and the action, since contact is about the tool's motion relative to the point.
-            gate_in = chans[0] + config.image_channels + chans[-1] + config.action_dim
-            self.map_gate_head = nn.Sequential(nn.Linear(gate_in, _GATE_HIDDEN), nn.LeakyReLU(0.2),
-                                               nn.Linear(_GATE_HIDDEN, 1))
-            nn.init.zeros_(self.map_gate_head[-1].weight)
-            nn.init.constant_(self.map_gate_head[-1].bias, _GATE_OPEN_LOGIT)
+        self.map_gate = ContactGate(config) if config.map_gate else None
         self.cdna_head = (
             nn.Linear(chans[-1], config.num_cdna * config.cdna_kernel_size**2)
             if config.num_cdna else None
@@ -307,28 +296,14 @@ class VideoPredictor(nn.Module):
             moved = tf if tf.map_masks is None else replace(tf, masks=tf.map_masks)
             rendered = self._render(moved, maps, context_maps, torch.zeros_like(maps), "zeros")
             mass = rendered.sum(dim=(-2, -1))
-            if self.map_gate_head is None:
+            if self.map_gate is None:
                 maps = normalize_maps(rendered)
             else:
-                gate = self._gate(levels, frame, cond, maps)
+                gate = self.map_gate(levels, frame, cond[:, : self.config.action_dim], maps)
                 share = gate[..., None, None]
                 mass = gate * mass + (1 - gate) * maps.sum(dim=(-2, -1))
                 maps = normalize_maps(share * normalize_maps(rendered) + (1 - share) * maps)
         return predicted, maps, mass, gate, tf.state_delta, lstm
-
-    def _gate(self, levels: list[Tensor], frame: Tensor, cond: Tensor, maps: Tensor) -> Tensor:
-        """(B, M) probability that each map's point moves in this step, from what lies under
-        the map (its mass-weighted features and colour), the bottleneck and the action."""
-        fine = levels[-1].float()
-        # The maps summed into the finest level's cells, so each weighs that level's features.
-        coarse = F.adaptive_avg_pool2d(maps.float(), fine.shape[-2:]) * (
-            maps.shape[-2] * maps.shape[-1] / (fine.shape[-2] * fine.shape[-1]))
-        under = torch.einsum("bmhw,bchw->bmc", coarse, fine)
-        colour = torch.einsum("bmhw,bchw->bmc", maps.float(), frame.float())
-        m = maps.shape[1]
-        scene = torch.cat([levels[0].float().mean(dim=(-2, -1)), cond[:, : self.config.action_dim].float()], dim=-1)
-        x = torch.cat([under, colour, scene[:, None].expand(-1, m, -1)], dim=-1)
-        return torch.sigmoid(self.map_gate_head(x).float().squeeze(-1))
 
     def _condition(self, action: Tensor, state: Tensor | None) -> Tensor:
         """The per-step vector tiled into the feature maps: action, then state if used."""

@@ -38,6 +38,21 @@ def sample(images: Tensor, grid: Tensor, padding_mode: str = "border") -> Tensor
     )
 
 
+def glimpses(images: Tensor, centres: Tensor, size: int) -> Tensor:
+    """(B, M, C, size, size) patches of ``images`` (B, C, H, W), one centred on each of the
+    (row, col) ``centres`` (B, M, 2) at the images' own pixel pitch; outside the frame, zeros."""
+    b, c, h, w = images.shape
+    m = centres.shape[1]
+    offsets = torch.arange(size, device=images.device, dtype=centres.dtype) - (size - 1) / 2
+    rows = centres[..., 0, None, None] + offsets.view(1, 1, size, 1)  # (B, M, size, 1)
+    cols = centres[..., 1, None, None] + offsets.view(1, 1, 1, size)
+    grid = torch.stack([(cols * (2.0 / max(w - 1, 1)) - 1.0).expand(b, m, size, size),
+                        (rows * (2.0 / max(h - 1, 1)) - 1.0).expand(b, m, size, size)], dim=-1)
+    patches = F.grid_sample(images, grid.flatten(1, 2).to(images.dtype), mode="bilinear", padding_mode="zeros",
+                            align_corners=True)  # (B, C, M * size, size)
+    return patches.view(b, c, m, size, size).transpose(1, 2)
+
+
 def warp(images: Tensor, flow: Tensor, padding_mode: str = "border") -> Tensor:
     """Warp ``images`` (B, C, H, W), any C, by ``flow`` (B, 2, H, W) in pixels.
 

@@ -107,7 +107,7 @@ class Tracked:
         return out
 
 
-def _tracked(batch: dict, n: int, device: torch.device) -> Tracked | None:
+def tracked_points(batch: dict, n: int, device: torch.device) -> Tracked | None:
     """The batch's :class:`Tracked`, or None when no clip in it carries tracks."""
     if "tracks" not in batch or not bool(batch["track_valid"].any()):
         return None
@@ -120,7 +120,7 @@ def _trainable(model: VideoPredictor, cfg: TrainConfig) -> VideoPredictor:
     """Without tracks the maps' own heads get no gradient: frozen, so that distributed
     training does not wait for them."""
     if cfg.track_weight == 0:
-        for head in (model.map_mask_head, model.map_gate_head):
+        for head in (model.map_mask_head, model.map_gate):
             if head is not None:
                 head.requires_grad_(False)
     return model
@@ -151,7 +151,7 @@ class VideoTask(Task):
     def param_groups(self, model: nn.Module) -> list[dict]:
         """A contact gate added to a trained model starts from nothing while the rest is only
         adjusted: it gets its own peak learning rate, ``gate_lr``, where the run sets one."""
-        gate = model.map_gate_head
+        gate = model.map_gate
         if gate is None or self.cfg.gate_lr is None:
             return super().param_groups(model)
         own = {id(p) for p in gate.parameters()}
@@ -164,7 +164,7 @@ class VideoTask(Task):
         frames, actions, states = clip_tensors(batch, device)
         prob = inverse_sigmoid(schedule_step, cfg.schedule_k)
         n = distributed.unwrap(net).config.context_frames
-        tracked = _tracked(batch, n, device) if cfg.track_weight > 0 else None
+        tracked = tracked_points(batch, n, device) if cfg.track_weight > 0 else None
         with autocast(cfg.precision):
             rollout = net(frames, actions, states if cfg.use_state else None, ground_truth_prob=prob,
                           pixel_maps=None if tracked is None else tracked.start_maps(frames.shape[-2:]))
@@ -196,7 +196,7 @@ class VideoTask(Task):
             if i >= batches:
                 break
             frames, actions, states = clip_tensors(batch, device)
-            tracked = _tracked(batch, n, device)
+            tracked = tracked_points(batch, n, device)
             with autocast(cfg.precision):
                 out = model(frames, actions, states if cfg.use_state else None, ground_truth_prob=0.0,
                             pixel_maps=None if tracked is None else tracked.start_maps(frames.shape[-2:]))
