@@ -23,6 +23,7 @@ import torch
 from common import markdown_table, write_results
 from torch.utils.data import DataLoader
 
+from robonet.errors import RoboNetError
 from robonet.models.loading import load_model
 from robonet.train.config import GATE_MOVED_PX, TrainConfig
 from robonet.train.datasets import datasets
@@ -55,7 +56,10 @@ def main() -> None:
         raise SystemExit(f"{args.ckpt}: weights only; the gate is scored on its run's data, named by a training "
                          "checkpoint's train_config")
     cfg = TrainConfig.from_dict(state["train_config"])
-    clips = datasets(cfg, names=(args.split,), progress=False)[args.split]
+    try:
+        clips = datasets(cfg, names=(args.split,), progress=False)[args.split]
+    except RoboNetError as e:
+        raise SystemExit(f"{args.ckpt}: its run's data: {e}") from None
     loader = DataLoader(clips, batch_size=16, shuffle=True, generator=torch.Generator().manual_seed(0))
     n = model.config.context_frames
     rows, modes = [], {}

@@ -52,10 +52,11 @@ class PredictorConfig:
     by default: trained from scratch with them, ``base`` learned almost nothing of the frames
     (+0.08 dB over copy-last, against +1.96 without them; docs/models.md, round 4). Fine-tuning
     on tracks adds them (:func:`~robonet.models.loading.with_map_heads`).
-    ``map_gate`` adds a contact gate to each designated pixel's map: a small head reads the
-    features and the frame under the map, the scene's bottleneck and the step's action, and
-    says how likely the point moves in this step; the map is then that share of its
-    transported self plus the rest left where it was. Without it an object's pixel moves
+    ``map_gate`` adds a contact gate to each designated pixel's map
+    (:class:`~robonet.models.contact_gate.ContactGate`): it reads the features and the frame
+    under the map, a glimpse of the frame around its point, the scene's bottleneck and the
+    step's action, and says how likely the point moves in this step; the map is then that
+    share of its transported self plus the rest left where it was. Without it an object's pixel moves
     through the same flow field as the tool passing beside it, and the planner found plans
     whose sweeps move a still object's pixel as far as a real push (docs/models.md, rounds
     9-12). Training from the simulator's tracks supervises the gate with whether each point
