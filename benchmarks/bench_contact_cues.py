@@ -14,8 +14,9 @@ is labelled moved when the object's pixel moved more than ``GATE_MOVED_PX``. The
 - history: how far the object's pixel moved in the step before;
 - both.
 A small network fitted on 80% of the files predicts the label from each set of cues, scored
-by ROC AUC on the other 20%. Writes benchmarks/results/contact_cues.json and
-docs/benchmarks/contact_cues.md.
+by ROC AUC on the other 20%. The onset rows fit and score geometry only on the steps whose
+object was still in the step before: can where the tool is call the steps where contact
+begins? Writes benchmarks/results/contact_cues.json and docs/benchmarks/contact_cues.md.
 """
 
 from __future__ import annotations
@@ -54,7 +55,8 @@ def steps_of(path: Path) -> dict[str, np.ndarray] | None:
         world = 100 * np.stack([f.env_array("eef_pose")[:, :3], f.env_array("object_poses")[:, 0, :3]], axis=1)
     window = np.stack([t - 1, t, t + 1], axis=1)  # (S, 3)
     moved = np.linalg.norm(pixels[t + 1, 1] - pixels[t, 1], axis=-1) > GATE_MOVED_PX
-    return {"pixels": pixels[window], "world": world[window], "moved": moved}
+    after_still = np.linalg.norm(pixels[t, 1] - pixels[t - 1, 1], axis=-1) <= GATE_MOVED_PX
+    return {"pixels": pixels[window], "world": world[window], "moved": moved, "after_still": after_still}
 
 
 def cues(positions: np.ndarray, kind: str) -> np.ndarray:
@@ -109,6 +111,7 @@ def main() -> None:
     split = int(0.8 * len(per_file))
     parts = {"train": per_file[:split], "test": per_file[split:]}
     labels = {k: np.concatenate([s["moved"] for s in v]) for k, v in parts.items()}
+    calm = {k: np.concatenate([s["after_still"] for s in v]) for k, v in parts.items()}
     rng = np.random.default_rng(0)
     rows, results = [], {}
     variants = [("pixels", float(n)) for n in args.noise] + [("world", 0.0)]
@@ -120,6 +123,11 @@ def main() -> None:
             name = f"{kind}_{space}" + (f"_noise{noise:g}px" if space == "pixels" else "")
             results[name] = auc
             rows.append([kind, space, noise if space == "pixels" else "", auc])
+        # The onset: geometry alone, on steps after a still one (history is zero there by definition).
+        x = {k: cues(noisy[k], "geometry")[calm[k]] for k in parts}
+        auc = fit_auc(x["train"], labels["train"][calm["train"]], x["test"], labels["test"][calm["test"]])
+        results[f"onset_geometry_{space}" + (f"_noise{noise:g}px" if space == "pixels" else "")] = auc
+        rows.append(["geometry, onset steps only", space, noise if space == "pixels" else "", auc])
     table = markdown_table(["cues", "positions", "noise (px)", "ROC AUC"], rows)
     print(table)
     summary = {f"auc_{k.replace('.', '_')}": v for k, v in results.items()}
@@ -131,7 +139,9 @@ def main() -> None:
              "the simulator, plus the noise.")
     write_results("contact_cues", summary, {"auc": results, "files": len(per_file),
                                             "steps": {k: int(len(v)) for k, v in labels.items()},
-                                            "test_moving_share": float(labels["test"].mean())}, table, notes)
+                                            "test_moving_share": float(labels["test"].mean()),
+                                            "test_onsets": int(labels["test"][calm["test"]].sum()),
+                                            "test_after_still": int(calm["test"].sum())}, table, notes)
 
 
 if __name__ == "__main__":

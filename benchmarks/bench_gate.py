@@ -8,8 +8,10 @@ pixel's map only by its gate's share. On clips of the run's own held-out split (
 each object more than ``GATE_MOVED_PX`` in each predicted step, teacher-forced (the model
 sees the true frames) and closed loop (its own, as a planner's model does): the area under
 the ROC curve (0.5 is chance), the mean gate on still and moving steps, and how often the
-gate is on the right side of one half. Writes benchmarks/results/gate.json and
-docs/benchmarks/gate.md.
+gate is on the right side of one half. The onset column scores the gate only on steps whose
+object was still in the step before: does it call the steps where contact begins, the part
+that the object's own motion cannot tell (docs/models.md, round 13)? Writes
+benchmarks/results/gate.json and docs/benchmarks/gate.md.
 """
 
 from __future__ import annotations
@@ -64,7 +66,7 @@ def main() -> None:
     n = model.config.context_frames
     rows, modes = [], {}
     for mode, truth in (("teacher-forced", 1.0), ("closed loop", 0.0)):
-        gates, moved = [], []
+        gates, moved, onset = [], [], []
         for i, batch in enumerate(loader):
             if i >= args.batches:
                 break
@@ -78,20 +80,28 @@ def main() -> None:
             objects = valid[:, :, 1:]  # robonet.data.tracks: the tool first
             gates.append(out.map_gate[:, :, 1:][objects].numpy())
             moved.append(step_moved[:, :, 1:][objects].numpy())
+            # Steps after a tracked still step: the first predicted step has none before it here.
+            before_still = torch.zeros_like(step_moved)
+            before_still[:, 1:] = ~step_moved[:, :-1] & valid[:, :-1]
+            onset.append(before_still[:, :, 1:][objects].numpy())
         if not gates:
             raise SystemExit(f"{args.ckpt}: no clip of the {args.split} split carries object tracks")
-        g, y = np.concatenate(gates), np.concatenate(moved)
+        g, y, after_still = np.concatenate(gates), np.concatenate(moved), np.concatenate(onset)
         modes[mode] = {"object_steps": int(len(g)), "moving_share": float(y.mean()), "auc": roc_auc(g, y),
+                       "onset_auc": roc_auc(g[after_still], y[after_still]),
+                       "onset_steps": int(y[after_still].sum()), "after_still_steps": int(after_still.sum()),
                        "still_gate_mean": float(g[~y].mean()), "moving_gate_mean": float(g[y].mean()),
                        "still_right": float((g[~y] <= 0.5).mean()), "moving_right": float((g[y] > 0.5).mean())}
         m = modes[mode]
-        rows.append([mode, m["object_steps"], m["moving_share"], m["auc"], m["still_gate_mean"],
+        rows.append([mode, m["object_steps"], m["moving_share"], m["auc"],
+                     f"{m['onset_auc']:.3f} ({m['onset_steps']} of {m['after_still_steps']})", m["still_gate_mean"],
                      m["moving_gate_mean"], m["still_right"], m["moving_right"]])
-    table = markdown_table(["rollout", "object steps", "moving share", "ROC AUC", "gate, still steps",
-                            "gate, moving steps", "right, still", "right, moving"], rows)
+    table = markdown_table(["rollout", "object steps", "moving share", "ROC AUC", "onset ROC AUC (onsets of steps)",
+                            "gate, still steps", "gate, moving steps", "right, still", "right, moving"], rows)
     print(table)
     closed, forced = modes["closed loop"], modes["teacher-forced"]
     summary = {"object_gate_auc": closed["auc"], "object_gate_auc_teacher_forced": forced["auc"],
+               "onset_gate_auc": closed["onset_auc"], "onset_gate_auc_teacher_forced": forced["onset_auc"],
                "still_gate_mean": closed["still_gate_mean"], "moving_gate_mean": closed["moving_gate_mean"]}
     notes = (f"Model: {args.ckpt}. Clips: {args.batches} batches of 16 from the {args.split} split of {cfg.data}. "
              f"A step moves an object when its tracked pixel moved more than {GATE_MOVED_PX} px (at "
