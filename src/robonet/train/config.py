@@ -10,7 +10,7 @@ from robonet.flags import option
 from robonet.models.choices import LOSS_NAMES, PRECISIONS
 
 # A point counts as moved in a step beyond this many pixels (at 48x64: an object at rest moves
-# a few thousandths of a pixel, one pushed 0.2-3 px; measured in docs/models.md, round 13).
+# a few thousandths of a pixel, one pushed 0.2-3 px; docs/models.md, round 13).
 GATE_MOVED_PX = 0.25
 
 
