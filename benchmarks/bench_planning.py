@@ -96,6 +96,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ckpt", default=str(DEFAULT_CKPT),
                         help="video model for the learned planner; several, comma-separated, plan as an ensemble")
+    parser.add_argument("--gate-sharpness", type=float, default=1.0,
+                        help="a factor on the models' contact-gate logits (above 1: each gate nearer 0 or 1)")
     parser.add_argument("--disagreement", type=float, default=0.0,
                         help="with an ensemble --ckpt, a plan costs the models' mean plus this many standard "
                              "deviations of their costs")
@@ -124,9 +126,9 @@ def main() -> None:
         if not Path(ckpt).exists():
             raise SystemExit(f"{ckpt}: no video model; run benchmarks/bench_train.py first or pass --ckpt")
     try:  # the learned planner's own checks, before any episode runs
-        PushPolicySpec("learned", ckpt=args.ckpt, disagreement=args.disagreement)
+        PushPolicySpec("learned", ckpt=args.ckpt, disagreement=args.disagreement, gate_sharpness=args.gate_sharpness)
     except ConfigError as e:
-        raise SystemExit(f"--disagreement: {e}") from None
+        raise SystemExit(f"--disagreement/--gate-sharpness: {e}") from None
     unknown = [p for p in args.learned_policies if p not in LEARNED]
     if unknown:
         raise SystemExit(f"--learned-policies: unknown {', '.join(unknown)}; known: {', '.join(LEARNED)}")
@@ -160,7 +162,7 @@ def main() -> None:
         return
     out = Path(tempfile.gettempdir()) / "robonet-bench-control"
     cfg = ControlBenchConfig(robots=args.robots, per_robot=args.tasks, steps=args.steps,
-                             ckpt=args.ckpt, disagreement=args.disagreement,
+                             ckpt=args.ckpt, disagreement=args.disagreement, gate_sharpness=args.gate_sharpness,
                              oracle=push_planner(args.oracle_samples, args.horizon),
                              learned=push_planner(args.learned_samples, args.horizon),
                              camera=camera_of(args.ckpt, args.camera), policies=policies_run,
@@ -224,7 +226,9 @@ def main() -> None:
              f"{args.oracle_samples} samples for the oracle (physics rollouts, nothing rendered) and "
              f"{args.learned_samples} for the learned model ({args.ckpt}"
              + (f"; a plan costs the models' mean plus {args.disagreement:g} standard deviations"
-                if args.disagreement else "") + "), replanning every step, the designated "
+                if args.disagreement else "")
+             + (f"; contact-gate logits times {args.gate_sharpness:g}" if args.gate_sharpness != 1 else "")
+             + "), replanning every step, the designated "
              "pixel carried by predictor propagation (learned) or re-read each step where the simulator puts the "
              f"object, as a perfect point tracker would (learned-tracked). The control part took "
              f"{control_minutes:.1f} minutes on "

@@ -148,3 +148,33 @@ def test_a_glimpse_is_the_patch_around_its_point_and_zero_beyond_the_frame():
     torch.testing.assert_close(patches[0, 1, :, 1:, 1:], images[0, :, :3, :3])  # its first row and column lie outside
     torch.testing.assert_close(patches[0, 1, :, 0], torch.zeros(3, 4), atol=1e-5, rtol=0)
     torch.testing.assert_close(patches[0, 1, :, :, 0], torch.zeros(3, 4), atol=1e-5, rtol=0)
+
+
+@torch.no_grad()
+def test_a_sharpened_gate_pushes_each_gate_towards_zero_or_one():
+    model = with_map_heads(build(get_config("tiny").replace(image_size=SIZE)), gate=True).eval()
+    torch.nn.init.normal_(model.map_gate.head[-1].weight, std=0.05)  # gates spread around the open start
+    torch.nn.init.constant_(model.map_gate.head[-1].bias, 0.0)
+    frames, actions, start = _clip(batch=4, steps=3)
+    maps = point_maps(start, SIZE)
+    plain = model(frames, actions, pixel_maps=maps).map_gate
+    model.map_gate.sharpness = 4.0
+    sharp = model(frames, actions, pixel_maps=maps).map_gate
+    assert not torch.allclose(plain, torch.full_like(plain, 0.5), atol=1e-3)
+    # The same side of one half, and further from it.
+    assert torch.equal(plain > 0.5, sharp > 0.5)
+    assert torch.all((sharp - 0.5).abs() >= (plain - 0.5).abs() - 1e-6)
+
+
+def test_only_a_gated_model_can_be_sharpened(tmp_path):
+    from robonet.control.learned import load_predictor
+    from robonet.control.policies.push import PushPolicySpec
+    from robonet.models.exceptions import ModelError
+    from robonet.models.shipped import weights_dir
+
+    with pytest.raises(ModelError, match="no contact gate"):
+        load_predictor(weights_dir() / "push-base.pt", "fp32", gate_sharpness=4.0)
+    with pytest.raises(ConfigError, match="positive"):
+        PushPolicySpec("learned", ckpt="x.pt", gate_sharpness=0.0)
+    with pytest.raises(ConfigError, match="no contact gate"):
+        PushPolicySpec("oracle", gate_sharpness=4.0)

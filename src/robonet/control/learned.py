@@ -93,12 +93,17 @@ def checkpoint_list(ckpts: str | os.PathLike) -> list[str]:
     return [c for c in str(ckpts).split(",") if c]
 
 
-def load_predictor(ckpt: str | os.PathLike, precision: str = "auto") -> LearnedPredictor:
-    """The planner's predictor from a video-model checkpoint."""
+def load_predictor(ckpt: str | os.PathLike, precision: str = "auto", gate_sharpness: float = 1.0) -> LearnedPredictor:
+    """The planner's predictor from a video-model checkpoint; ``gate_sharpness`` multiplies its
+    maps' contact-gate logits (:class:`~robonet.models.contact_gate.ContactGate`)."""
     from robonet.models.loading import load_model
     from robonet.models.predictor import VideoPredictor
 
     model, _ = load_model(ckpt)
     if not isinstance(model, VideoPredictor):
         raise ModelError(f"{ckpt}: an inverse model; the planner needs a video model")
+    if gate_sharpness != 1.0:
+        if model.map_gate is None:
+            raise ModelError(f"{ckpt}: the model has no contact gate to sharpen (trained without --gate-weight)")
+        model.map_gate.sharpness = gate_sharpness
     return LearnedPredictor(model, precision)

@@ -52,6 +52,8 @@ class ControlBenchConfig:
         "(a plan costs the models' mean)"))
     disagreement: float = field(default=0.0, metadata=option(
         "with an ensemble, a plan costs the models' mean plus this many standard deviations of their costs"))
+    gate_sharpness: float = field(default=1.0, metadata=option(
+        "a factor on the learned models' contact-gate logits: above 1 pushes each gate towards 0 or 1"))
     oracle: PlannerConfig = field(default_factory=push_planner)
     learned: PlannerConfig = field(default_factory=push_planner)
     precision: str = field(default="auto", metadata=option("the learned model's precision", choices=PRECISIONS))
@@ -72,7 +74,8 @@ class ControlBenchConfig:
             return self.oracle if policy == "oracle" else self.learned if policy in LEARNED else PlannerConfig()
 
         return [PushPolicySpec(p, planner(p), self.ckpt if p in LEARNED else None, self.precision,
-                               self.disagreement if p in LEARNED else 0.0)
+                               self.disagreement if p in LEARNED else 0.0,
+                               self.gate_sharpness if p in LEARNED else 1.0)
                 for p in self.policies]
 
     def tasks(self) -> list[PushTask]:

@@ -30,10 +30,15 @@ class ContactGate(nn.Module):
     weighted by the map), a glimpse of the frame around its point through a small network of
     its own, the bottleneck's mean (where the arm is) and the step's action, since contact is
     about the tool's motion relative to the point. The trunk's features alone told moving steps
-    from still ones little better than chance (ROC AUC 0.70, docs/models.md round 13)."""
+    from still ones little better than chance (ROC AUC 0.70, docs/models.md round 13).
+
+    ``sharpness`` multiplies the gate's logit: 1 as trained; above 1 (a planner's choice, not
+    a weight) pushes each gate towards 0 or 1, so that a push the model half believes moves
+    the map little."""
 
     def __init__(self, config: PredictorConfig):
         super().__init__()
+        self.sharpness = 1.0
         chans, c = config.channels, config.image_channels
         self.glimpse = nn.Sequential(
             nn.Conv2d(c, 16, 3, stride=2, padding=1), nn.LeakyReLU(0.2),
@@ -57,4 +62,4 @@ class ContactGate(nn.Module):
         seen = self.glimpse(patches.flatten(0, 1)).float().view(b, m, -1)
         scene = torch.cat([levels[0].float().mean(dim=(-2, -1)), action.float()], dim=-1)
         x = torch.cat([under, colour, scene[:, None].expand(-1, m, -1), seen], dim=-1)
-        return torch.sigmoid(self.head(x).float().squeeze(-1))
+        return torch.sigmoid(self.sharpness * self.head(x).float().squeeze(-1))

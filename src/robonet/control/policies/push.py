@@ -72,17 +72,17 @@ class PixelPlanner(Policy):
 
 
 @lru_cache(maxsize=4)
-def _learned(ckpt: str, precision: str) -> LearnedPredictor:
+def _learned(ckpt: str, precision: str, gate_sharpness: float) -> LearnedPredictor:
     # One model load per worker process, however many tasks it runs.
-    return load_predictor(ckpt, precision)
+    return load_predictor(ckpt, precision, gate_sharpness)
 
 
-def _predictor(ckpts: str, precision: str) -> LearnedPredictor | EnsemblePredictor:
+def _predictor(ckpts: str, precision: str, gate_sharpness: float) -> LearnedPredictor | EnsemblePredictor:
     """One checkpoint's predictor, or comma-separated checkpoints' ensemble."""
     names = checkpoint_list(ckpts)
     if len(names) == 1:
-        return _learned(names[0], precision)
-    return EnsemblePredictor([_learned(c, precision) for c in names])
+        return _learned(names[0], precision, gate_sharpness)
+    return EnsemblePredictor([_learned(c, precision, gate_sharpness) for c in names])
 
 
 @dataclass(frozen=True)
@@ -94,6 +94,7 @@ class PushPolicySpec:
     ckpt: str | None = None
     precision: str = "auto"
     disagreement: float = 0.0  # an ensemble's cost: the models' mean plus this many standard deviations
+    gate_sharpness: float = 1.0  # a factor on the models' contact-gate logits (ContactGate.sharpness)
 
     def __post_init__(self) -> None:
         if self.policy not in POLICIES:
@@ -104,6 +105,10 @@ class PushPolicySpec:
             raise ConfigError(f"disagreement must be >= 0, got {self.disagreement}")
         if self.disagreement and (self.policy not in LEARNED or len(checkpoint_list(self.ckpt)) < 2):
             raise ConfigError("a disagreement cost needs an ensemble: several comma-separated checkpoints")
+        if self.gate_sharpness <= 0:
+            raise ConfigError(f"gate_sharpness must be positive, got {self.gate_sharpness}")
+        if self.gate_sharpness != 1.0 and self.policy not in LEARNED:
+            raise ConfigError(f"the {self.policy} policy has no contact gate to sharpen")
 
     def build(self, scene: PushScene) -> Policy:
         if self.policy == "random":
@@ -111,7 +116,7 @@ class PushPolicySpec:
         if self.policy == "oracle":
             oracle = SimOracle(scene.robot, [scene.body], scene.matrix, scene.plan_size)
             return PixelPlanner(scene, oracle, self.planner, context=1, name=self.policy)
-        predictor = _predictor(self.ckpt, self.precision)
+        predictor = _predictor(self.ckpt, self.precision, self.gate_sharpness)
         if predictor.image_size != scene.plan_size:
             raise ValueError(f"{self.ckpt}: the model predicts {predictor.image_size} frames, "
                              f"the task plans at {scene.plan_size}")
