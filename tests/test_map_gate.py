@@ -178,3 +178,7 @@ def test_only_a_gated_model_can_be_sharpened(tmp_path):
         PushPolicySpec("learned", ckpt="x.pt", gate_sharpness=0.0)
     with pytest.raises(ConfigError, match="no contact gate"):
         PushPolicySpec("oracle", gate_sharpness=4.0)
+    from robonet.control.push_config import ControlBenchConfig
+
+    with pytest.raises(ConfigError, match="--gate-sharpness: only a learned planner uses it"):
+        ControlBenchConfig(policies=("random", "oracle"), gate_sharpness=4.0).specs()

@@ -69,6 +69,13 @@ class ControlBenchConfig:
 
         if not self.policies:
             raise ConfigError("no policies to run")
+        if not set(self.policies) & set(LEARNED):
+            given = [f"--{flag}" for flag, value, default in (("disagreement", self.disagreement, 0.0),
+                                                             ("gate-sharpness", self.gate_sharpness, 1.0))
+                     if value != default]
+            if given:
+                raise ConfigError(f"{' and '.join(given)}: only a learned planner uses "
+                                  f"{'it' if len(given) == 1 else 'them'}, and none is run")
 
         def planner(policy: str) -> PlannerConfig:  # random actions plan nothing; PushPolicySpec rejects unknowns
             return self.oracle if policy == "oracle" else self.learned if policy in LEARNED else PlannerConfig()
