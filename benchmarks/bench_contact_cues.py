@@ -27,8 +27,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from bench_gate import roc_auc
-from common import markdown_table, write_results
+from common import markdown_table, roc_auc, trajectory_files, write_results
 from torch import nn
 
 import robonet.format.hdf5 as hdf5
@@ -98,12 +97,7 @@ def main() -> None:
                         help="pixels of position error for the image's cues, comma-separated")
     args = parser.parse_args()
     torch.set_num_threads(os.cpu_count() or 1)
-    files = []
-    for folder in map(Path, args.data):
-        found = sorted(folder.glob("*.hdf5")) if folder.is_dir() else []
-        if not found:
-            raise SystemExit(f"{folder}: no trajectories (*.hdf5)")
-        files += found
+    files = trajectory_files(args.data, "no trajectories (*.hdf5)")
     files = files[:: max(1, len(files) // args.files)][: args.files]
     per_file = [s for s in (steps_of(p) for p in progress_bar(files, desc="files")) if s is not None]
     if len(per_file) < 5:

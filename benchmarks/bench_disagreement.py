@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from common import markdown_table, write_results
+from common import markdown_table, trajectory_files, write_results
 
 import robonet.format.hdf5 as hdf5
 from robonet.control.learned import EnsemblePredictor, checkpoint_list, load_predictor
@@ -70,12 +70,7 @@ def main() -> None:
     ckpts = checkpoint_list(args.ckpt)
     if not ckpts:
         raise SystemExit("--ckpt: name at least one checkpoint")
-    files = []
-    for folder in map(Path, args.episodes):
-        found = sorted(folder.glob("*.hdf5")) if folder.is_dir() else []
-        if not found:
-            raise SystemExit(f"{folder}: no recorded episodes (*.hdf5); bench_train.py --planner-data writes them")
-        files += found
+    files = trajectory_files(args.episodes, "no recorded episodes (*.hdf5); bench_train.py --planner-data writes them")
     for ckpt in ckpts:
         if not Path(ckpt).is_file():
             raise SystemExit(f"{ckpt}: no such checkpoint")

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from common import markdown_table, write_results
+from common import markdown_table, roc_auc, write_results
 from torch.utils.data import DataLoader
 
 from robonet.errors import RoboNetError
@@ -30,16 +30,6 @@ from robonet.models.loading import load_model
 from robonet.train.config import GATE_MOVED_PX, TrainConfig
 from robonet.train.datasets import datasets
 from robonet.train.video_task import clip_tensors, tracked_points
-
-
-def roc_auc(scores: np.ndarray, positive: np.ndarray) -> float:
-    """The probability that a random positive scores above a random negative (ties count half)."""
-    pos, neg = scores[positive], scores[~positive]
-    if not len(pos) or not len(neg):
-        return float("nan")
-    below = np.searchsorted(np.sort(neg), pos, side="left")
-    tied = np.searchsorted(np.sort(neg), pos, side="right") - below
-    return float((below + tied / 2).sum() / (len(pos) * len(neg)))
 
 
 def main() -> None:
@@ -76,14 +66,8 @@ def main() -> None:
                 continue
             with torch.no_grad():
                 out = model(frames, actions, ground_truth_prob=truth, pixel_maps=tracked.start_maps(frames.shape[-2:]))
-            step_moved, valid = tracked.step_moved()
-            objects = valid[:, :, 1:]  # robonet.data.tracks: the tool first
-            gates.append(out.map_gate[:, :, 1:][objects].numpy())
-            moved.append(step_moved[:, :, 1:][objects].numpy())
-            # Steps after a tracked still step: the first predicted step has none before it here.
-            before_still = torch.zeros_like(step_moved)
-            before_still[:, 1:] = ~step_moved[:, :-1] & valid[:, :-1]
-            onset.append(before_still[:, :, 1:][objects].numpy())
+            for kept, values in zip((gates, moved, onset), tracked.object_gates(out.map_gate), strict=True):
+                kept.append(values.numpy())
         if not gates:
             raise SystemExit(f"{args.ckpt}: no clip of the {args.split} split carries object tracks")
         g, y, after_still = np.concatenate(gates), np.concatenate(moved), np.concatenate(onset)

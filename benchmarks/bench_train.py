@@ -122,10 +122,10 @@ def main() -> None:
         Exploring(args.push_p, args.leave_p, args.graze_p)
     except ConfigError as e:
         raise SystemExit(f"--push-p/--leave-p/--graze-p: {e}") from None
-    try:  # the weights checked before any data is collected
-        dataclasses.replace(PUSH_RECIPE, object_track_weight=args.object_track_weight,
-                            moved_track_weight=args.moved_track_weight, gate_weight=args.gate_weight,
-                            gate_lr=args.gate_lr)
+    try:  # the recipe's weights checked before any data is collected
+        recipe = dataclasses.replace(PUSH_RECIPE, object_track_weight=args.object_track_weight,
+                                     moved_track_weight=args.moved_track_weight, gate_weight=args.gate_weight,
+                                     gate_lr=args.gate_lr, lr=args.lr)
     except ConfigError as e:
         raise SystemExit(f"--object-track-weight/--moved-track-weight/--gate-weight/--gate-lr: {e}") from None
     out = Path(args.out)
@@ -174,11 +174,8 @@ def main() -> None:
         run += f"-gate{args.gate_weight:g}" + ("" if args.gate_lr is None else f"-lr{args.gate_lr:g}")
     if args.init_from:
         run += "-from-" + Path(args.init_from).parent.name
-    cfg = dataclasses.replace(PUSH_RECIPE, data=str(data), out=str(out / run), model=args.model,
-                              budget_minutes=args.minutes, object_track_weight=args.object_track_weight,
-                              moved_track_weight=args.moved_track_weight, gate_weight=args.gate_weight,
-                              gate_lr=args.gate_lr, lr=args.lr,
-                              balance_by=balance)
+    cfg = dataclasses.replace(recipe, data=str(data), out=str(out / run), model=args.model,
+                              budget_minutes=args.minutes, balance_by=balance)
     t1 = time.time()
     if args.eval_only:
         ckpt = Path(cfg.out) / "last.pt"

@@ -13,6 +13,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 DOCS = ROOT / "docs" / "benchmarks"
@@ -121,3 +123,28 @@ def markdown_table(header: list[str], rows: list[list]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(fmt(v) for v in row) + " |" for row in rows]
     return "\n".join(lines)
+
+
+def roc_auc(scores: np.ndarray, positive: np.ndarray) -> float:
+    """The probability that a random positive scores above a random negative (ties count half);
+    NaN without both."""
+    pos, neg = scores[positive], np.sort(scores[~positive])
+    if not len(pos) or not len(neg):
+        return float("nan")
+    below = np.searchsorted(neg, pos, side="left")
+    tied = np.searchsorted(neg, pos, side="right") - below
+    return float((below + tied / 2).sum() / (len(pos) * len(neg)))
+
+
+def trajectory_files(folders: list[str], missing: str) -> list[Path]:
+    """Every trajectory file in ``folders``, in order (as :func:`robonet.format.hdf5.iter_files`
+    finds them); a folder with none ends the benchmark in one line, ``missing`` after its name."""
+    from robonet.format.hdf5 import iter_files
+
+    files: list[Path] = []
+    for folder in map(Path, folders):
+        found = [Path(p) for p in iter_files(folder)] if folder.is_dir() else []
+        if not found:
+            raise SystemExit(f"{folder}: {missing}")
+        files += found
+    return files

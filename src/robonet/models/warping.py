@@ -18,16 +18,20 @@ import torch.nn.functional as F
 from torch import Tensor
 
 
+def _grid(x: Tensor, y: Tensor, h: int, w: int) -> Tensor:
+    """Pixel coordinates (columns ``x``, rows ``y``, same shape) of an H x W image as a
+    ``grid_sample`` grid (..., 2): align_corners=True maps pixel centres 0 and W-1 to -1 and
+    +1 exactly."""
+    return torch.stack([x * (2.0 / max(w - 1, 1)) - 1.0, y * (2.0 / max(h - 1, 1)) - 1.0], dim=-1)
+
+
 def flow_to_grid(flow: Tensor) -> Tensor:
     """Sampling grid (B, H, W, 2) in ``grid_sample``'s [-1, 1] units for a pixel ``flow``."""
     b, _, h, w = flow.shape
     ys = torch.arange(h, device=flow.device, dtype=flow.dtype)
     xs = torch.arange(w, device=flow.device, dtype=flow.dtype)
     base_y, base_x = torch.meshgrid(ys, xs, indexing="ij")
-    # align_corners=True maps pixel centres 0 and W-1 to -1 and +1 exactly.
-    x = (base_x + flow[:, 0]) * (2.0 / max(w - 1, 1)) - 1.0
-    y = (base_y + flow[:, 1]) * (2.0 / max(h - 1, 1)) - 1.0
-    return torch.stack([x, y], dim=-1)
+    return _grid(base_x + flow[:, 0], base_y + flow[:, 1], h, w)
 
 
 def sample(images: Tensor, grid: Tensor, padding_mode: str = "border") -> Tensor:
@@ -44,12 +48,9 @@ def glimpses(images: Tensor, centres: Tensor, size: int) -> Tensor:
     b, c, h, w = images.shape
     m = centres.shape[1]
     offsets = torch.arange(size, device=images.device, dtype=centres.dtype) - (size - 1) / 2
-    rows = centres[..., 0, None, None] + offsets.view(1, 1, size, 1)  # (B, M, size, 1)
-    cols = centres[..., 1, None, None] + offsets.view(1, 1, 1, size)
-    grid = torch.stack([(cols * (2.0 / max(w - 1, 1)) - 1.0).expand(b, m, size, size),
-                        (rows * (2.0 / max(h - 1, 1)) - 1.0).expand(b, m, size, size)], dim=-1)
-    patches = F.grid_sample(images, grid.flatten(1, 2).to(images.dtype), mode="bilinear", padding_mode="zeros",
-                            align_corners=True)  # (B, C, M * size, size)
+    rows = (centres[..., 0, None, None] + offsets.view(1, 1, size, 1)).expand(b, m, size, size)
+    cols = (centres[..., 1, None, None] + offsets.view(1, 1, 1, size)).expand(b, m, size, size)
+    patches = sample(images, _grid(cols, rows, h, w).flatten(1, 2), "zeros")  # (B, C, M * size, size)
     return patches.view(b, c, m, size, size).transpose(1, 2)
 
 

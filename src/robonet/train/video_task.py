@@ -82,16 +82,25 @@ class Tracked:
         valid = self.valid & torch.cat([torch.ones_like(self.valid[:, :1]), self.valid[:, :-1]], dim=1)
         return (self.future - before).norm(dim=-1) > GATE_MOVED_PX, valid
 
+    def object_gates(self, gates: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """The objects' tracked steps, flattened: their gates (from (B, T, M)), whether each
+        moved, and whether it follows a tracked still step (the first predicted step has no
+        step before it here)."""
+        moved, valid = self.step_moved()
+        after_still = torch.zeros_like(moved)
+        after_still[:, 1:] = ~moved[:, :-1] & valid[:, :-1]
+        objects = valid[:, :, 1:]  # robonet.data.tracks: the tool first
+        return gates[:, :, 1:][objects].float(), moved[:, :, 1:][objects], after_still[:, :, 1:][objects]
+
     def gate_counts(self, gates: Tensor) -> np.ndarray:
         """(2, 3): for the objects' still steps, then their moving steps, the number of steps
         whose gate (B, T, M) said so (below or above one half), the summed gate, and the
         number of steps counted."""
-        moved, valid = self.step_moved()
+        g, moved, _ = self.object_gates(gates)
         out = np.zeros((2, 3))
         for kind, want in enumerate((False, True)):
-            v = valid[:, :, 1:] & (moved[:, :, 1:] == want)  # robonet.data.tracks: the tool first
-            g = gates[:, :, 1:][v].float()
-            out[kind] = [float(((g > 0.5) == want).sum()), float(g.sum()), float(v.sum())]
+            here = g[moved == want]
+            out[kind] = [float(((here > 0.5) == want).sum()), float(here.sum()), float(here.numel())]
         return out
 
     def final_errors(self, maps: Tensor) -> np.ndarray:
