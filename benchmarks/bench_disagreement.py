@@ -10,8 +10,10 @@ from the episode's first two frames, with a designated pixel on the object, and 
 models' object pixels after ``--steps`` planner actions with the truth and with each other.
 A phantom push here is an episode whose object stayed within 0.5 px while the models' mean
 moved it more than 2 px. With one checkpoint it screens that model alone: how far it moves
-still objects on a planner's pushes (the spread is then zero). Writes
-benchmarks/results/disagreement.json and docs/benchmarks/disagreement.md.
+still objects on a planner's pushes (the spread is then zero). It also records how near the
+tool came to the object on the table, and films the largest phantom push (what happened
+above what was predicted). Writes benchmarks/results/disagreement.json,
+docs/benchmarks/disagreement.md and, when there is a phantom push, disagreement.png.
 """
 
 from __future__ import annotations
@@ -22,16 +24,18 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from common import markdown_table, trajectory_files, write_results
+from common import DOCS, markdown_table, suffixed, trajectory_files, write_results
 
 import robonet.format.hdf5 as hdf5
 from robonet.control.learned import EnsemblePredictor, checkpoint_list, load_predictor
 from robonet.data.tracks import pixel_tracks
 from robonet.flags import comma_list
+from robonet.media import draw_points, save_png
 from robonet.planning import expected_pixels, point_maps
 from robonet.progress import progress_bar
 
 STILL_PX, PHANTOM_PX, MOVED_PX = 0.5, 2.0, 2.0
+OBJECT, TOOL, BELIEF = (40, 120, 255), (40, 220, 40), (255, 40, 40)
 
 
 def replay(path: Path, ensemble: EnsemblePredictor, names: list[str], steps: int) -> dict | None:
@@ -45,18 +49,52 @@ def replay(path: Path, ensemble: EnsemblePredictor, names: list[str], steps: int
         (points, valid), t0 = tracks, 1  # step 0 is the task's still step; the planner acts from 1
         if not (valid[t0, 0, 1] and valid[t0 + steps, 0, 1]):
             return None
-        frames = torch.from_numpy(f.frames(0, 0, t0 + 1, size=size)).permute(0, 3, 1, 2).float() / 255
+        frames = torch.from_numpy(f.frames(0, 0, t0 + steps + 1, size=size)).permute(0, 3, 1, 2).float() / 255
         actions = torch.from_numpy(f.actions[:, :4]).float()
+        # How near the tool came to the object on the table: a pass that never comes within
+        # reach cannot have pushed it, whatever the image shows.
+        tool, objects = f.env_array("eef_pose"), f.env_array("object_poses")
+        nearest_cm = 100 * float(np.linalg.norm(tool[t0:t0 + steps + 1, :2] - objects[t0:t0 + steps + 1, 0, :2],
+                                                axis=1).min())
     start, true = points[t0, 0, 1], points[t0 + steps, 0, 1]
     maps = point_maps(torch.from_numpy(start[None]), size)[None]
     with torch.no_grad():
-        out = ensemble.predict(frames[None], actions[None, :t0], actions[None, t0:t0 + steps], pixel_maps=maps)
+        out = ensemble.predict(frames[None, :t0 + 1], actions[None, :t0], actions[None, t0:t0 + steps],
+                               pixel_maps=maps)
     each = expected_pixels(out.member_maps[:, 0, -1, 0]).numpy()  # (K, 2): each model's object pixel at the end
     mean = each.mean(0)
+    shown = valid[t0 + 1:t0 + steps + 1, 0]
+    sheet = {"true": frames[t0 + 1:], "object": (points[t0 + 1:t0 + steps + 1, 0, 1], shown[:, 1]),
+             "tool": (points[t0 + 1:t0 + steps + 1, 0, 0], shown[:, 0]),
+             "start": (np.repeat(start[None], steps, axis=0), np.ones(steps, bool)),
+             "predicted": out.frames[0].float(),  # the first model's frames, the models' mean pixel
+             "model": (expected_pixels(out.maps[0, :, 0]).numpy(), np.ones(steps, bool))}
     return {"file": path.name, "folder": path.parent.name, "true_px": float(np.linalg.norm(true - start)),
             "mean_moved_px": float(np.linalg.norm(mean - start)), "mean_error_px": float(np.linalg.norm(mean - true)),
-            "spread_px": float(np.linalg.norm(each - mean, axis=1).mean()),
-            **{f"{name}_error_px": float(np.linalg.norm(p - true)) for name, p in zip(names, each, strict=True)}}
+            "spread_px": float(np.linalg.norm(each - mean, axis=1).mean()), "nearest_tool_cm": nearest_cm,
+            **{f"{name}_error_px": float(np.linalg.norm(p - true)) for name, p in zip(names, each, strict=True)},
+            "_sheet": sheet}
+
+
+def phantom_sheet(row: dict, scale: int = 4) -> np.ndarray:
+    """One episode as two rows of frames, enlarged: what happened (the object's true pixel
+    blue, the tool's green) above what the model predicted (its object pixel red, where the
+    object started blue)."""
+    sheet = row["_sheet"]
+
+    def strip(frames: torch.Tensor, marks: list[tuple[str, tuple[int, int, int]]]) -> np.ndarray:
+        out = []
+        for t, frame in enumerate((frames.clamp(0, 1).permute(0, 2, 3, 1).numpy() * 255).astype(np.uint8)):
+            big = frame.repeat(scale, axis=0).repeat(scale, axis=1)
+            for key, colour in marks:
+                points, shown = sheet[key]
+                if shown[t]:
+                    big = draw_points(big, (points[t] + 0.5) * scale, colour, radius=2)
+            out.append(big)
+        return np.concatenate(out, axis=1)
+
+    return np.concatenate([strip(sheet["true"], [("object", OBJECT), ("tool", TOOL)]),
+                           strip(sheet["predicted"], [("start", OBJECT), ("model", BELIEF)])], axis=0)
 
 
 def main() -> None:
@@ -85,7 +123,8 @@ def main() -> None:
               "object still": [r for r in rows if r["true_px"] < STILL_PX],
               "phantom pushes": [r for r in rows if r["true_px"] < STILL_PX and r["mean_moved_px"] > PHANTOM_PX],
               "object moved": [r for r in rows if r["true_px"] >= MOVED_PX]}
-    keys = ["true_px", "mean_moved_px", "mean_error_px", "spread_px", *(f"{n}_error_px" for n in names)]
+    keys = ["true_px", "mean_moved_px", "mean_error_px", "spread_px", "nearest_tool_cm",
+            *(f"{n}_error_px" for n in names)]
     stats = {g: {"episodes": len(rs), **{k: float(np.mean([r[k] for r in rs])) if rs else float("nan")
                                           for k in keys}} for g, rs in groups.items()}
     phantom = stats["phantom pushes"]
@@ -93,6 +132,8 @@ def main() -> None:
                "phantom_spread_px": phantom["spread_px"], "phantom_error_px": phantom["mean_error_px"],
                "phantom_spread_over_error": phantom["spread_px"] / phantom["mean_error_px"]
                if phantom["episodes"] else float("nan"),
+               "phantom_nearest_tool_cm": phantom["nearest_tool_cm"],
+               "moved_nearest_tool_cm": stats["object moved"]["nearest_tool_cm"],
                "spread_error_correlation": float(np.corrcoef([r["spread_px"] for r in rows],
                                                              [r["mean_error_px"] for r in rows])[0, 1])
                if len(ckpts) > 1 else float("nan")}
@@ -104,8 +145,23 @@ def main() -> None:
              f"{ensemble.image_size[0]}x{ensemble.image_size[1]}. true_px: how far the object's pixel moved; "
              "mean_moved_px: how far the models' mean "
              "prediction moved it; mean_error_px: that prediction's distance from the truth; spread_px: the models' "
-             f"mean distance from their mean. Object still: true_px < {STILL_PX}; phantom pushes: of those, the mean "
-             f"moved it more than {PHANTOM_PX} px. A model's error on episodes it was trained on is in-sample.")
+             "mean distance from their mean; nearest_tool_cm: the tool's (end effector's) nearest approach to the "
+             f"object's centre on the table over those actions. Object still: true_px < {STILL_PX}; phantom "
+             f"pushes: of those, the mean moved it more than {PHANTOM_PX} px. A model's error on episodes it was "
+             "trained on is in-sample.")
+    figure = DOCS / f"{suffixed('disagreement')}.png"
+    phantoms = groups["phantom pushes"]
+    if phantoms:
+        worst = max(phantoms, key=lambda r: r["mean_moved_px"])
+        save_png(phantom_sheet(worst), figure)
+        notes += (f" The figure: the largest phantom push ({worst['folder']}/{worst['file']}, the tool's nearest "
+                  f"approach {worst['nearest_tool_cm']:.1f} cm), what happened above (object blue, tool green) "
+                  f"and what was predicted below ({names[0]}'s frames, the models' mean object pixel red, the start "
+                  "blue).")
+    else:
+        figure.unlink(missing_ok=True)  # the page must not show an earlier run's phantom
+    for r in rows:
+        del r["_sheet"]
     write_results("disagreement", summary, {"groups": stats, "episodes": rows}, table, notes)
 
 

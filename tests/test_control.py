@@ -297,6 +297,33 @@ def test_exploration_shares_out_of_range_are_refused_before_anything_is_recorded
     assert not (tmp_path / "data").exists()
 
 
+def test_the_overhead_camera_keeps_heights_from_looking_like_nearness():
+    """Seen from workspace-close, a hand 10 cm above the table lands in the image where the
+    table is ~8 cm further on, so an arm passing an object that far away overlaps it; seen
+    from workspace-top, under 3 cm. workspace-top still frames each robot's whole pushing
+    workspace, and a 12 cm push spans more pixels than from workspace-close."""
+    from robonet.control.oracle import pixel_rc
+
+    for robot in ("sawyer", "panda", "widowx"):
+        scenes = {cam: PushScene(PushTask(robot, 0, camera=cam)) for cam in ("workspace-close", "workspace-top")}
+        offsets = {}
+        for cam, scene in scenes.items():
+            obj = scene.object_position()
+            along = pixel_rc(scene.matrix, np.array([obj, obj + [0.01, 0, 0], obj + [0, 0.01, 0], obj + [0, 0, 0.1]]))
+            per_cm = np.stack([along[1] - along[0], along[2] - along[0]], axis=1)  # pixels per cm on the table
+            offsets[cam] = np.linalg.norm(np.linalg.solve(per_cm, along[3] - along[0]))  # the rise, in table cm
+        assert offsets["workspace-close"] > 6 and offsets["workspace-top"] < 3, (robot, offsets)
+        top, close = scenes["workspace-top"], scenes["workspace-close"]
+        low, high = top.robot.bounds.low, top.robot.bounds.high
+        corners = np.array([[x, y, low[2]] for x in (low[0], high[0]) for y in (low[1], high[1])])
+        rc = pixel_rc(top.matrix, corners)
+        assert np.all(rc >= 0) and np.all(rc < [48, 64]), (robot, rc)
+        push = [np.linalg.norm(s.goal_pixel() - s.object_pixel()) for s in (top, close)]
+        assert push[0] > push[1], (robot, push)
+        for scene in scenes.values():
+            scene.close()
+
+
 def test_the_close_camera_frames_every_robots_workspace_with_more_pixels():
     """workspace-close is placed, not drawn: tasks and collections never pick it by chance.
     It sees each robot's whole pushing workspace, and a task's 12 cm push spans at least
