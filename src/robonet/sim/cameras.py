@@ -82,7 +82,7 @@ DRAWN_CAMERAS: dict[str, CameraConfig] = _named()
 PLACED_CAMERAS: dict[str, CameraConfig] = {
     "workspace-close": CameraConfig("workspace-close", azimuth=-35.0, elevation=50.0, distance=0.8,
                                     lookat=(0.0, 0.0, 0.02), fovy=38.0),
-    # From almost overhead, with the robot at the top of the frame. At workspace-close's 50
+    # From almost overhead, the arms reaching in from the top or left edge. At workspace-close's 50
     # degrees a hand 10 cm above the table lands 7-10 cm further along it in the image, so an
     # arm passing 6-8 cm from an object overlaps it, and the video model dragged still objects
     # with such passes (docs/models.md, round 14). At 80 degrees that offset is under 3 cm,
