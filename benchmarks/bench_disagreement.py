@@ -38,9 +38,14 @@ STILL_PX, PHANTOM_PX, MOVED_PX = 0.5, 2.0, 2.0
 OBJECT, TOOL, BELIEF = (40, 120, 255), (40, 220, 40), (255, 40, 40)
 
 
-def replay(path: Path, ensemble: EnsemblePredictor, names: list[str], steps: int) -> dict | None:
-    """One episode's figures, or None where the object's pixel is not tracked at the start or
-    the end (hidden behind the arm, or out of view)."""
+def is_phantom(row: dict) -> bool:
+    """A still object that the models' mean moved."""
+    return row["true_px"] < STILL_PX and row["mean_moved_px"] > PHANTOM_PX
+
+
+def replay(path: Path, ensemble: EnsemblePredictor, names: list[str], steps: int) -> tuple[dict, dict] | None:
+    """One episode's figures and what :func:`phantom_sheet` films of it, or None where the
+    object's pixel is not tracked at the start or the end (hidden behind the arm, or out of view)."""
     size = ensemble.image_size
     with hdf5.open(path) as f:
         tracks, length = pixel_tracks(f, size), f.T
@@ -63,24 +68,22 @@ def replay(path: Path, ensemble: EnsemblePredictor, names: list[str], steps: int
                                pixel_maps=maps)
     each = expected_pixels(out.member_maps[:, 0, -1, 0]).numpy()  # (K, 2): each model's object pixel at the end
     mean = each.mean(0)
-    shown = valid[t0 + 1:t0 + steps + 1, 0]
-    sheet = {"true": frames[t0 + 1:], "object": (points[t0 + 1:t0 + steps + 1, 0, 1], shown[:, 1]),
-             "tool": (points[t0 + 1:t0 + steps + 1, 0, 0], shown[:, 0]),
-             "start": (np.repeat(start[None], steps, axis=0), np.ones(steps, bool)),
+    after, shown = points[t0 + 1:t0 + steps + 1, 0], valid[t0 + 1:t0 + steps + 1, 0]
+    sheet = {"true": frames[t0 + 1:], "object": (after[:, 1], shown[:, 1]), "tool": (after[:, 0], shown[:, 0]),
+             "start": (np.broadcast_to(start, (steps, 2)), None),
              "predicted": out.frames[0].float(),  # the first model's frames, the models' mean pixel
-             "model": (expected_pixels(out.maps[0, :, 0]).numpy(), np.ones(steps, bool))}
-    return {"file": path.name, "folder": path.parent.name, "true_px": float(np.linalg.norm(true - start)),
+             "model": (expected_pixels(out.maps[0, :, 0]).numpy(), None)}
+    row = {"file": path.name, "folder": path.parent.name, "true_px": float(np.linalg.norm(true - start)),
             "mean_moved_px": float(np.linalg.norm(mean - start)), "mean_error_px": float(np.linalg.norm(mean - true)),
             "spread_px": float(np.linalg.norm(each - mean, axis=1).mean()), "nearest_tool_cm": nearest_cm,
-            **{f"{name}_error_px": float(np.linalg.norm(p - true)) for name, p in zip(names, each, strict=True)},
-            "_sheet": sheet}
+            **{f"{name}_error_px": float(np.linalg.norm(p - true)) for name, p in zip(names, each, strict=True)}}
+    return row, sheet
 
 
-def phantom_sheet(row: dict, scale: int = 4) -> np.ndarray:
+def phantom_sheet(sheet: dict, scale: int = 4) -> np.ndarray:
     """One episode as two rows of frames, enlarged: what happened (the object's true pixel
     blue, the tool's green) above what the model predicted (its object pixel red, where the
-    object started blue)."""
-    sheet = row["_sheet"]
+    object started blue). Each mark is (T, 2) points and where each is shown (None: always)."""
 
     def strip(frames: torch.Tensor, marks: list[tuple[str, tuple[int, int, int]]]) -> np.ndarray:
         out = []
@@ -88,7 +91,7 @@ def phantom_sheet(row: dict, scale: int = 4) -> np.ndarray:
             big = frame.repeat(scale, axis=0).repeat(scale, axis=1)
             for key, colour in marks:
                 points, shown = sheet[key]
-                if shown[t]:
+                if shown is None or shown[t]:
                     big = draw_points(big, (points[t] + 0.5) * scale, colour, radius=2)
             out.append(big)
         return np.concatenate(out, axis=1)
@@ -115,13 +118,19 @@ def main() -> None:
     ensemble = EnsemblePredictor([load_predictor(c) for c in ckpts])
     stems = [Path(c).stem for c in ckpts]
     names = stems if len(set(stems)) == len(stems) else ckpts  # two runs' last.pt must not share a column
-    rows = [r for r in (replay(p, ensemble, names, args.steps) for p in progress_bar(files, desc="episodes"))
-            if r is not None]
+    rows, sheets = [], {}
+    for path in progress_bar(files, desc="episodes"):
+        replayed = replay(path, ensemble, names, args.steps)
+        if replayed is not None:
+            row, sheet = replayed
+            rows.append(row)
+            if is_phantom(row):  # only a phantom may be filmed: the rest need not keep their frames
+                sheets[id(row)] = sheet
     if not rows:
         raise SystemExit("no episode has the object's pixel tracked at its start and end")
     groups = {"all": rows,
               "object still": [r for r in rows if r["true_px"] < STILL_PX],
-              "phantom pushes": [r for r in rows if r["true_px"] < STILL_PX and r["mean_moved_px"] > PHANTOM_PX],
+              "phantom pushes": [r for r in rows if is_phantom(r)],
               "object moved": [r for r in rows if r["true_px"] >= MOVED_PX]}
     keys = ["true_px", "mean_moved_px", "mean_error_px", "spread_px", "nearest_tool_cm",
             *(f"{n}_error_px" for n in names)]
@@ -153,15 +162,13 @@ def main() -> None:
     phantoms = groups["phantom pushes"]
     if phantoms:
         worst = max(phantoms, key=lambda r: r["mean_moved_px"])
-        save_png(phantom_sheet(worst), figure)
+        save_png(phantom_sheet(sheets[id(worst)]), figure)
         notes += (f" The figure: the largest phantom push ({worst['folder']}/{worst['file']}, the tool's nearest "
                   f"approach {worst['nearest_tool_cm']:.1f} cm), what happened above (object blue, tool green) "
                   f"and what was predicted below ({names[0]}'s frames, the models' mean object pixel red, the start "
                   "blue).")
     else:
         figure.unlink(missing_ok=True)  # the page must not show an earlier run's phantom
-    for r in rows:
-        del r["_sheet"]
     write_results("disagreement", summary, {"groups": stats, "episodes": rows}, table, notes)
 
 

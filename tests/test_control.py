@@ -297,6 +297,16 @@ def test_exploration_shares_out_of_range_are_refused_before_anything_is_recorded
     assert not (tmp_path / "data").exists()
 
 
+def _assert_frames_workspace(scene: PushScene) -> None:
+    """Every corner of the robot's pushing workspace, at table height, is inside the 48x64 frame."""
+    from robonet.control.oracle import pixel_rc
+
+    low, high = scene.robot.bounds.low, scene.robot.bounds.high
+    corners = np.array([[x, y, low[2]] for x in (low[0], high[0]) for y in (low[1], high[1])])
+    rc = pixel_rc(scene.matrix, corners)
+    assert np.all(rc >= 0) and np.all(rc < [48, 64]), (scene.name, scene.camera_name, rc)
+
+
 def test_the_overhead_camera_keeps_heights_from_looking_like_nearness():
     """Seen from workspace-close, a hand 10 cm above the table lands in the image where the
     table is ~8 cm further on, so an arm passing an object that far away overlaps it; seen
@@ -314,10 +324,7 @@ def test_the_overhead_camera_keeps_heights_from_looking_like_nearness():
             offsets[cam] = np.linalg.norm(np.linalg.solve(per_cm, along[3] - along[0]))  # the rise, in table cm
         assert offsets["workspace-close"] > 6 and offsets["workspace-top"] < 3, (robot, offsets)
         top, close = scenes["workspace-top"], scenes["workspace-close"]
-        low, high = top.robot.bounds.low, top.robot.bounds.high
-        corners = np.array([[x, y, low[2]] for x in (low[0], high[0]) for y in (low[1], high[1])])
-        rc = pixel_rc(top.matrix, corners)
-        assert np.all(rc >= 0) and np.all(rc < [48, 64]), (robot, rc)
+        _assert_frames_workspace(top)
         push = [np.linalg.norm(s.goal_pixel() - s.object_pixel()) for s in (top, close)]
         assert push[0] > push[1], (robot, push)
         for scene in scenes.values():
@@ -328,7 +335,6 @@ def test_the_close_camera_frames_every_robots_workspace_with_more_pixels():
     """workspace-close is placed, not drawn: tasks and collections never pick it by chance.
     It sees each robot's whole pushing workspace, and a task's 12 cm push spans at least
     8 px at 48x64, about twice what sim055 (the earlier training camera) gives."""
-    from robonet.control.oracle import pixel_rc
     from robonet.sim.cameras import DRAWN_CAMERAS, NAMED_CAMERAS, PLACED_CAMERAS
     from robonet.sim.randomize import SceneRandomization
 
@@ -342,10 +348,7 @@ def test_the_close_camera_frames_every_robots_workspace_with_more_pixels():
         own = PushScene(PushTask(robot, 0))
         assert own.camera_name in DRAWN_CAMERAS
         own.close()
-        low, high = close.robot.bounds.low, close.robot.bounds.high
-        corners = np.array([[x, y, low[2]] for x in (low[0], high[0]) for y in (low[1], high[1])])
-        rc = pixel_rc(close.matrix, corners)
-        assert np.all(rc >= 0) and np.all(rc < [48, 64]), (robot, rc)
+        _assert_frames_workspace(close)
         push = [np.linalg.norm(s.goal_pixel() - s.object_pixel()) for s in (close, far)]
         assert push[0] > 8 and push[0] > 1.8 * push[1], (robot, push)
         close.close()
