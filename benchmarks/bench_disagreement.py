@@ -56,6 +56,7 @@ def replay(path: Path, ensemble: EnsemblePredictor, names: list[str], steps: int
             return None
         frames = torch.from_numpy(f.frames(0, 0, t0 + steps + 1, size=size)).permute(0, 3, 1, 2).float() / 255
         actions = torch.from_numpy(f.actions[:, :4]).float()
+        states = torch.from_numpy(np.asarray(f.states[:t0 + 1], dtype=np.float32))
         # How near the tool came to the object on the table: a pass that never comes within
         # reach cannot have pushed it, whatever the image shows.
         tool, objects = f.env_array("eef_pose"), f.env_array("object_poses")
@@ -65,7 +66,7 @@ def replay(path: Path, ensemble: EnsemblePredictor, names: list[str], steps: int
     maps = point_maps(torch.from_numpy(start[None]), size)[None]
     with torch.no_grad():
         out = ensemble.predict(frames[None, :t0 + 1], actions[None, :t0], actions[None, t0:t0 + steps],
-                               pixel_maps=maps)
+                               pixel_maps=maps, context_states=states[None])
     each = expected_pixels(out.member_maps[:, 0, -1, 0]).numpy()  # (K, 2): each model's object pixel at the end
     mean = each.mean(0)
     after, shown = points[t0 + 1:t0 + steps + 1, 0], valid[t0 + 1:t0 + steps + 1, 0]

@@ -33,7 +33,7 @@ from robonet.sim.names import robot_list
 
 
 def _open_loop(task, predictor, act) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Execute ``act(scene, frames, actions)`` (it steps the robot from the task's start,
+    """Execute ``act(scene, frames, actions, states)`` (it steps the robot from the task's start,
     yielding each action as executed) in the task's scene, then replay those actions
     open-loop through the model from the same start: the start (M, 2), true (T, M, 2) and
     predicted (T, M, 2) pixels of the object and of the tool, and whether the arm hid the
@@ -47,16 +47,17 @@ def _open_loop(task, predictor, act) -> tuple[np.ndarray, np.ndarray, np.ndarray
         def pixels() -> np.ndarray:
             return pixel_rc(scene.matrix, scene.robot.data.xpos[tracked])
 
-        (first, second), (still,) = scene.start()
+        (first, second), (still,), states = scene.start()
         start = pixels()
         actions, true, hidden = [], [], []
-        for action in act(scene, [first, second], [still]):
+        for action in act(scene, [first, second], [still], list(states)):
             actions.append(action)
             true.append(pixels())
             hidden.append(not scene.object_visible())
         out = predictor.predict(torch.stack([first, second])[None], torch.tensor(still[:4])[None, None].float(),
                                 torch.tensor(np.stack(actions))[None].float(),
-                                pixel_maps=point_maps(torch.from_numpy(start), scene.plan_size)[None])
+                                pixel_maps=point_maps(torch.from_numpy(start), scene.plan_size)[None],
+                                context_states=torch.from_numpy(np.stack(states))[None].float())
         return (start, np.stack(true), expected_pixels(out.maps[0]).numpy(), np.array(hidden),
                 out.map_mass[0].numpy())
     finally:
@@ -92,9 +93,9 @@ def _moves(prefix: str, start: np.ndarray, true: np.ndarray, predicted: np.ndarr
 
 def replay(task, predictor, steps: int) -> dict[str, float]:
     """The oracle planner pushes for ``steps`` actions."""
-    def push(scene, frames, actions) -> Iterator[np.ndarray]:
+    def push(scene, frames, actions, states) -> Iterator[np.ndarray]:
         oracle = PushPolicySpec("oracle", push_planner()).build(scene)
-        obs = Observation(frames, actions, 0, scene, scene.rng)  # the oracle plans in the physics: no frames read
+        obs = Observation(frames, actions, 0, scene, scene.rng, states)  # the oracle plans in the physics
         for t in range(1, steps + 1):
             obs.t = t
             yield scene.step(oracle.act(obs).action, t)[:4]
@@ -114,16 +115,17 @@ def planned(task, predictor, steps: int, ckpt: str) -> dict[str, float]:
     heights = []  # after each step, cm: the end effector over its start, and the object below its start
     goals = []  # the goal's pixel, read from the one scene the replay opens
 
-    def plan(scene, frames, actions) -> Iterator[np.ndarray]:
+    def plan(scene, frames, actions, states) -> Iterator[np.ndarray]:
         goals.append(scene.goal_pixel()[0])
         policy = PushPolicySpec("learned-tracked", push_planner(), ckpt).build(scene)
-        obs = Observation(frames, actions, 0, scene, scene.rng)
+        obs = Observation(frames, actions, 0, scene, scene.rng, states)
         start = (float(scene.robot.state()[2]), float(scene.object_position()[2]))
         for t in range(1, steps + 1):
             obs.t = t
             action = scene.step(policy.act(obs).action, t)
             obs.actions.append(action)
             obs.frames.append(scene.observe())
+            obs.states.append(scene.robot.state())
             heights.append((100 * (float(scene.robot.state()[2]) - start[0]),
                             100 * (start[1] - float(scene.object_position()[2]))))
             yield action[:4]

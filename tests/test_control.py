@@ -156,6 +156,35 @@ def test_an_ensemble_scores_a_plan_by_its_models_mean_cost_or_charges_for_their_
         EnsemblePredictor([members[0], LearnedPredictor(build(longer))])
 
 
+def test_a_planner_with_a_state_reading_model_plans_from_the_states_the_episode_reports():
+    """The robot's proprioception reaches a model conditioned on states: the episode reports
+    one state per frame, the plan depends on them, and a model that needs them says so."""
+    from robonet.models.configs import get_config
+    from robonet.models.exceptions import ModelError
+
+    torch.manual_seed(0)
+    predictor = LearnedPredictor(build(get_config("tiny").replace(use_state=True)), "fp32")
+    scene = PushScene(EASY)
+    try:
+        frames, actions, states = scene.start()
+        assert len(states) == len(frames) == 2
+        np.testing.assert_allclose(states[-1], scene.robot.state())
+        config = push_planner(samples=8, horizon=3, iterations=1)
+
+        def plan(reported: list[np.ndarray]) -> np.ndarray:
+            agent = PixelPlanner(scene, predictor, config, context=2)
+            return agent.act(Observation(frames, actions, 1, scene, scene.rng, reported)).action
+
+        np.testing.assert_array_equal(plan(states), plan(states))  # the planner's seed, not chance
+        assert not np.allclose(plan(states), plan([s + [0.3, -0.3, 0.3, 0, 0] for s in states]))
+        with pytest.raises(ModelError, match="needs states"):
+            plan([])
+        result = run_episode(scene, PixelPlanner(scene, predictor, config, context=2), steps=2)
+        assert result.steps == 2 and np.isfinite(result.final_distance)
+    finally:
+        scene.close()
+
+
 def test_tracked_planner_rereads_the_pixel_the_propagating_one_keeps_its_belief():
     scene = PushScene(EASY)
     frame = scene.policy_frame(scene.frame())

@@ -44,7 +44,7 @@ def test_the_tool_pixel_follows_a_push_on_an_unseen_task(robot):
     scene = PushScene(task)
     try:
         tool = int(scene.robot.scene.tool_body)
-        (first, second), (still,) = scene.start()
+        (first, second), (still,), _ = scene.start()
         start = pixel_rc(scene.matrix, scene.robot.data.xpos[[tool]])
         heading = scene.object_position()[:2] - scene.robot.data.xpos[tool][:2]
         step = 0.03 * heading / np.linalg.norm(heading)

@@ -77,6 +77,36 @@ def test_finetune_starts_from_the_checkpoint(collection, tmp_path):
         train(_cfg(collection, tmp_path / "bad", target_adim=5), init_from=str(base))
 
 
+def test_a_model_trained_without_states_learns_to_read_and_predict_them(collection, tmp_path):
+    """Fine-tuned with ``use_state``, a model starts as it was (the state's weights at zero)
+    and learns to predict the states it will read open loop: better than holding the last."""
+    from robonet.data import LoaderConfig, RoboNetDataset
+    from robonet.models.loading import with_state
+
+    base = train(_cfg(collection, tmp_path / "base"))
+    old, _ = checkpoint.load_model(base)
+    new = with_state(old, 5)
+    frames, actions = torch.rand(2, 4, 3, 24, 32), torch.randn(2, 3, 4)
+    torch.testing.assert_close(new(frames, actions, torch.rand(2, 4, 5)).frames, old(frames, actions).frames,
+                               rtol=0, atol=0)
+
+    tuned = train(_cfg(collection, tmp_path / "tuned", use_state=True, steps=100, val_every=1000,
+                       checkpoint_every=1000, gif_every=1000), init_from=str(base))
+    model, state = checkpoint.load_model(tuned)
+    assert model.config.use_state and state["train_config"]["use_state"]
+    cat = Catalog.build(collection)
+    clips = RoboNetDataset(cat, LoaderConfig(load_T=6, img_size=(24, 32)))
+    batch = {k: torch.stack([clips[i][k] for i in range(len(clips))]) for k in ("images", "actions", "states")}
+    frames, actions, states = batch["images"][:, :, 0].float() / 255, batch["actions"], batch["states"]
+    with torch.no_grad():
+        predicted = model(frames, actions, states, ground_truth_prob=0.0).states
+    # x and y follow the actions; z stops at the workspace's floor and the gripper is autograsp's.
+    held = (states[:, 1:2, :2] - states[:, 2:, :2]).abs().mean()
+    assert float((predicted[..., :2] - states[:, 2:, :2]).abs().mean()) < 0.3 * float(held)
+    with pytest.raises(RoboNetError, match="5-D states; the run asks for 4-D actions and no states"):
+        train(_cfg(collection, tmp_path / "back", steps=1), init_from=str(tuned))
+
+
 def test_evaluate_reports_per_step_metrics_against_copy_last(collection, tmp_path):
     path = train(_cfg(collection, tmp_path / "run"))
     result = evaluate(path, split="train", max_batches=2, batch_size=4)

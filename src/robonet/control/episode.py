@@ -39,8 +39,8 @@ def run_episode(scene: TaskScene, policy: Policy, steps: int, gif: str | os.Path
     each executed and observed; with ``gif``, the scene's view of every step is saved there.
     The scene is left as the episode ends: its owner closes it."""
     initial = scene.distance()
-    frames, actions = scene.start()
-    obs = Observation(frames, actions, 0, scene, scene.rng)
+    frames, actions, states = scene.start()
+    obs = Observation(frames, actions, 0, scene, scene.rng, states)
     shown, seconds = [], []  # views only for a GIF: drawing every frame is work no one looks at otherwise
     for t in range(1, steps + 1):
         obs.t = t
@@ -51,6 +51,7 @@ def run_episode(scene: TaskScene, policy: Policy, steps: int, gif: str | os.Path
             shown.append(scene.view(choice))
         obs.actions.append(scene.step(choice.action, t))
         obs.frames.append(scene.observe())
+        obs.states.append(scene.robot.state())
     final = scene.distance()
     path = None
     if gif is not None:

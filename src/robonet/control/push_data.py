@@ -156,6 +156,7 @@ class PlannerRecording(Policy):
         super().reset(rng)
         self._frames: list = []
         self._actions: list[np.ndarray] = []
+        self._states: list[np.ndarray] = []
         self._pose: np.ndarray | None = None
         self._grasp = Autograsp()
 
@@ -165,9 +166,10 @@ class PlannerRecording(Policy):
             self._actions.append(np.array([*(robot.commanded_pose - self._pose), robot.gripper_command]))
         self._pose = robot.commanded_pose
         self._frames.append(self.scene.observe())
+        self._states.append(obs.state)
         cartesian = np.zeros(4)
         if obs.t > 0:
-            seen = ControlObservation(self._frames, self._actions, obs.t, self.scene, self.scene.rng)
+            seen = ControlObservation(self._frames, self._actions, obs.t, self.scene, self.scene.rng, self._states)
             cartesian = np.asarray(self.planner.act(seen).action, dtype=np.float64)[:4]
         return np.array([*cartesian, self._grasp.gripper(obs)])
 

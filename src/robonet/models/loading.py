@@ -90,3 +90,26 @@ def with_map_heads(model: VideoPredictor, gate: bool = False) -> VideoPredictor:
     if unexpected or not all(k.startswith(("map_mask_head.", "map_gate.")) for k in missing):
         raise ModelError(f"cannot add the maps' heads: missing {missing}, unexpected {unexpected}")
     return upgraded.train(model.training)
+
+
+def with_state(model: VideoPredictor, state_dim: int) -> VideoPredictor:
+    """``model``, trained without the robot's state, now conditioned on it too: the state's
+    channels join the action's in every encoder input with zero weights, and the state
+    head starts at no change, so the frames and maps are the old model's until training
+    gives the state a use."""
+    if model.config.use_state:
+        return model
+    upgraded = VideoPredictor(model.config.replace(use_state=True, state_dim=state_dim))
+    old = model.state_dict()
+    weights = {}
+    for name, value in upgraded.state_dict().items():
+        if name.startswith("state_head."):
+            weights[name] = torch.zeros_like(value)
+        elif name.startswith("enc_convs.") and name.endswith(".weight"):
+            # The tiled condition comes last in each encoder input (VideoPredictor._trunk).
+            weights[name] = torch.cat([old[name], value.new_zeros(value.shape[0], state_dim, *value.shape[2:])],
+                                      dim=1)
+        else:
+            weights[name] = old[name]
+    upgraded.load_state_dict(weights)
+    return upgraded.train(model.training)

@@ -48,13 +48,16 @@ class PixelMPC:
         self._warm = None
 
     @torch.no_grad()
-    def act(self, context_frames: Tensor, context_actions: Tensor, maps: Tensor) -> Decision:
-        """``context_frames`` (n, C, H, W) in [0, 1], ``context_actions`` (n-1, A), ``maps`` (M, H, W)."""
+    def act(self, context_frames: Tensor, context_actions: Tensor, maps: Tensor,
+            context_states: Tensor | None = None) -> Decision:
+        """``context_frames`` (n, C, H, W) in [0, 1], ``context_actions`` (n-1, A), ``maps`` (M, H, W),
+        ``context_states`` (n, S): the robot's state at each context frame, for a model that reads it."""
         frames, actions, pixel_maps = context_frames[None], context_actions[None].float(), maps[None]
+        states = None if context_states is None else context_states[None].float()
 
         def rollout(sequences: np.ndarray):
             future = torch.from_numpy(sequences).float()
-            return self.model.predict(frames, actions, future, pixel_maps=pixel_maps)
+            return self.model.predict(frames, actions, future, pixel_maps=pixel_maps, context_states=states)
 
         def cost(sequences: np.ndarray) -> np.ndarray:
             out = rollout(sequences)

@@ -43,6 +43,8 @@ class TrainConfig:
     target_adim: int = field(default=4, metadata=option("action dimensions the model sees", flag="adim"))
     target_sdim: int = field(default=5, metadata=option("state dimensions the model sees", flag="sdim"))
     use_state: bool = field(default=False, metadata=option("condition on the robot's state too"))
+    state_weight: float = field(default=1.0, metadata=option(
+        "weight of the L1 error of the predicted states, with --use-state (the planner feeds them back)"))
     batch_size: int = 16
     steps: int = field(default=2000, metadata=option("optimiser updates (an upper bound with --minutes)"))
     lr: float | None = field(default=None, metadata=option(

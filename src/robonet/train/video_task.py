@@ -16,7 +16,7 @@ from robonet.data.dataset import RoboNetDataset
 from robonet.errors import RoboNetError
 from robonet.media import grid_video
 from robonet.models.configs import get_config
-from robonet.models.loading import with_map_heads
+from robonet.models.loading import with_map_heads, with_state
 from robonet.models.losses import LOSSES, gate_loss, l1_loss, track_loss
 from robonet.models.pixel_maps import expected_pixels, point_maps
 from robonet.models.precision import autocast
@@ -142,10 +142,14 @@ class VideoTask(Task):
         cfg = self.cfg
         if start:
             model = start.model
+            if cfg.use_state:  # a model trained without the state learns to read it
+                model = with_state(model, cfg.target_sdim)
             mc = model.config
-            if (mc.action_dim, mc.use_state) != (cfg.target_adim, cfg.use_state):
-                raise RoboNetError(f"{start.path}: model takes {mc.action_dim}-D actions (use_state={mc.use_state}); "
-                                   f"the run asks for {cfg.target_adim} (use_state={cfg.use_state})")
+            if (mc.action_dim, mc.use_state, mc.state_dim) != (cfg.target_adim, cfg.use_state, cfg.target_sdim):
+                states = f"{mc.state_dim}-D states" if mc.use_state else "no states"
+                wanted = f"{cfg.target_sdim}-D states" if cfg.use_state else "no states"
+                raise RoboNetError(f"{start.path}: model takes {mc.action_dim}-D actions and {states}; "
+                                   f"the run asks for {cfg.target_adim}-D actions and {wanted}")
             # Trained on tracks, the maps get masks of their own (and their gate when it is
             # trained); they start as the frame's.
             if cfg.track_weight > 0:
@@ -179,6 +183,11 @@ class VideoTask(Task):
                           pixel_maps=None if tracked is None else tracked.start_maps(frames.shape[-2:]))
         loss = LOSSES[cfg.loss](rollout.frames.float(), frames[:, n:])
         scalars = {"ground_truth_prob": prob}
+        if cfg.use_state:
+            # Open loop the model reads its own predicted states, so they must stay true.
+            state = l1_loss(rollout.states, states[:, n:])
+            loss = loss + cfg.state_weight * state
+            scalars["state_l1"] = float(state.detach())
         if tracked is not None:
             track = track_loss(rollout.maps, tracked.future, tracked.valid, tracked.weights(cfg))
             loss = loss + cfg.track_weight * track

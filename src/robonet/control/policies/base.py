@@ -8,7 +8,7 @@ metadata. A control policy sees camera frames and a goal, as a deployed one woul
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -21,8 +21,9 @@ if TYPE_CHECKING:
 class Observation:
     """What a policy may use at its ``t``-th decision (from 1): the camera's frames so far in
     the task's form (the latest is the current one), the actions executed between them
-    (as executed, 5-D with the gripper), the episode's random stream (the same for every
-    policy on a task), and the task's live scene. The scene gives the goal as a user would
+    (as executed, 5-D with the gripper), the robot's RoboNet state at each frame (its
+    proprioception, as a deployed robot reports it), the episode's random stream (the same
+    for every policy on a task), and the task's live scene. The scene gives the goal as a user would
     pose it (a goal image, goal pixels); only an oracle or a tracker looks inside its
     simulator."""
 
@@ -31,6 +32,7 @@ class Observation:
     t: int
     scene: TaskScene
     rng: np.random.Generator
+    states: list[np.ndarray] = field(default_factory=list)
 
 
 @dataclass

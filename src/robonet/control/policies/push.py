@@ -65,8 +65,10 @@ class PixelPlanner(Policy):
         context_frames = torch.stack(obs.frames[-n:])
         context_actions = torch.from_numpy(np.stack(obs.actions[-(n - 1):])[:, :4]).float() if n > 1 \
             else torch.zeros(0, 4)
+        # A model that reads states raises without them; one that does not drops them.
+        context_states = torch.from_numpy(np.stack(obs.states[-n:])).float() if obs.states else None
         belief = expected_pixels(self.maps).numpy()
-        decision = self.mpc.act(context_frames, context_actions, self.maps)
+        decision = self.mpc.act(context_frames, context_actions, self.maps, context_states)
         self.maps = decision.maps
         return Choice(decision.action, belief, decision.predicted_track)
 

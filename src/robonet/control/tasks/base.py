@@ -24,8 +24,9 @@ class TaskScene(ABC):
     _last: np.ndarray | None = None  # the frame observe() saw last, for view()
 
     @abstractmethod
-    def start(self) -> tuple[list[Any], list[np.ndarray]]:
-        """The frames and executed actions a policy sees before its first decision."""
+    def start(self) -> tuple[list[Any], list[np.ndarray], list[np.ndarray]]:
+        """The frames, executed actions and robot states (one per frame) a policy sees before
+        its first decision."""
 
     @abstractmethod
     def step(self, action: np.ndarray, t: int) -> np.ndarray:

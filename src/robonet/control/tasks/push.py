@@ -167,11 +167,11 @@ class PushScene(TaskScene):
         image = torch.from_numpy(frame).permute(2, 0, 1).float().div_(255)[None]
         return F.interpolate(image, size=self.plan_size, mode="area")[0]
 
-    def start(self) -> tuple[list[torch.Tensor], list[np.ndarray]]:
+    def start(self) -> tuple[list[torch.Tensor], list[np.ndarray], list[np.ndarray]]:
         """One still step first, so that every policy has two context frames."""
-        first = self.frame()
+        first, before = self.frame(), self.robot.state()
         still = self.step(np.zeros(4), 0)
-        return [self.policy_frame(first), self.observe()], [still]
+        return [self.policy_frame(first), self.observe()], [still], [before, self.robot.state()]
 
     def step(self, action: np.ndarray, t: int) -> np.ndarray:
         """The Cartesian part of ``action``, the gripper left to autograsp as in the data."""

@@ -117,8 +117,8 @@ class ReachScene(TaskScene):
         self.goal_pose, self.goal_image = robot.tool_pose(), self.frame()
         robot.set_state(start_state)
 
-    def start(self) -> tuple[list[np.ndarray], list[np.ndarray]]:
-        return [self.observe()], []
+    def start(self) -> tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray]]:
+        return [self.observe()], [], [self.robot.state()]
 
     def step(self, action: np.ndarray, t: int) -> np.ndarray:
         return self.robot.step(action)
