@@ -145,9 +145,9 @@ class VideoTask(Task):
             if cfg.use_state:  # a model trained without the state learns to read it
                 model = with_state(model, cfg.target_sdim)
             mc = model.config
-            if (mc.action_dim, mc.use_state, mc.state_dim) != (cfg.target_adim, cfg.use_state, cfg.target_sdim):
-                states = f"{mc.state_dim}-D states" if mc.use_state else "no states"
-                wanted = f"{cfg.target_sdim}-D states" if cfg.use_state else "no states"
+            states = f"{mc.state_dim}-D states" if mc.use_state else "no states"
+            wanted = f"{cfg.target_sdim}-D states" if cfg.use_state else "no states"
+            if (mc.action_dim, states) != (cfg.target_adim, wanted):
                 raise RoboNetError(f"{start.path}: model takes {mc.action_dim}-D actions and {states}; "
                                    f"the run asks for {cfg.target_adim}-D actions and {wanted}")
             # Trained on tracks, the maps get masks of their own (and their gate when it is
