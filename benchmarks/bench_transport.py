@@ -147,7 +147,7 @@ def retreat(task, predictor, steps: int, speed: float = 0.03) -> dict[str, float
     """The tool moves straight away from the object, which stays: any motion the model gives
     the object's pixel is drag (a model whose flows follow the tool without contact predicts
     pulls that do not happen, which a planner then exploits)."""
-    def away(scene, frames, actions) -> Iterator[np.ndarray]:
+    def away(scene, frames, actions, states) -> Iterator[np.ndarray]:  # blind: it reads none of them
         direction = scene.robot.data.xpos[int(scene.robot.scene.tool_body)][:2] - scene.object_position()[:2]
         direction = speed * direction / max(float(np.linalg.norm(direction)), 1e-6)
         for t in range(1, steps + 1):
