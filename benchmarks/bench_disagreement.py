@@ -12,7 +12,9 @@ A phantom push here is an episode whose object stayed within 0.5 px while the mo
 moved it more than 2 px. With one checkpoint it screens that model alone: how far it moves
 still objects on a planner's pushes (the spread is then zero). It also records how near the
 tool came to the object on the table, and films the largest phantom push (what happened
-above what was predicted). Writes benchmarks/results/disagreement.json,
+above what was predicted). With ``--state-dz`` a model that reads the robot's state is told
+the arm was that much higher (normalised z) than it was: whether its predicted pushes change
+says whether it reads the height. Writes benchmarks/results/disagreement.json,
 docs/benchmarks/disagreement.md and, when there is a phantom push, disagreement.png.
 """
 
@@ -43,7 +45,8 @@ def is_phantom(row: dict) -> bool:
     return row["true_px"] < STILL_PX and row["mean_moved_px"] > PHANTOM_PX
 
 
-def replay(path: Path, ensemble: EnsemblePredictor, names: list[str], steps: int) -> tuple[dict, dict] | None:
+def replay(path: Path, ensemble: EnsemblePredictor, names: list[str], steps: int,
+           state_dz: float = 0.0) -> tuple[dict, dict] | None:
     """One episode's figures and what :func:`phantom_sheet` films of it, or None where the
     object's pixel is not tracked at the start or the end (hidden behind the arm, or out of view)."""
     size = ensemble.image_size
@@ -57,6 +60,7 @@ def replay(path: Path, ensemble: EnsemblePredictor, names: list[str], steps: int
         frames = torch.from_numpy(f.frames(0, 0, t0 + steps + 1, size=size)).permute(0, 3, 1, 2).float() / 255
         actions = torch.from_numpy(f.actions[:, :4]).float()
         states = torch.from_numpy(np.asarray(f.states[:t0 + 1], dtype=np.float32))
+        states[:, 2] += state_dz
         # How near the tool came to the object on the table: a pass that never comes within
         # reach cannot have pushed it, whatever the image shows.
         tool, objects = f.env_array("eef_pose"), f.env_array("object_poses")
@@ -107,6 +111,8 @@ def main() -> None:
     parser.add_argument("--episodes", type=comma_list, required=True,
                         help="folders of recorded planner episodes (bench_train.py --planner-data), comma-separated")
     parser.add_argument("--steps", type=int, default=8, help="planner actions replayed")
+    parser.add_argument("--state-dz", type=float, default=0.0,
+                        help="report the arm this much higher (normalised z) to a model that reads states")
     args = parser.parse_args()
     torch.set_num_threads(os.cpu_count() or 1)
     ckpts = checkpoint_list(args.ckpt)
@@ -117,11 +123,14 @@ def main() -> None:
         if not Path(ckpt).is_file():
             raise SystemExit(f"{ckpt}: no such checkpoint")
     ensemble = EnsemblePredictor([load_predictor(c) for c in ckpts])
+    blind = [c for c, m in zip(ckpts, ensemble.members, strict=True) if not m.model.config.use_state]
+    if args.state_dz and blind:
+        raise SystemExit(f"--state-dz: {', '.join(blind)} reads no states")
     stems = [Path(c).stem for c in ckpts]
     names = stems if len(set(stems)) == len(stems) else ckpts  # two runs' last.pt must not share a column
     rows, sheets = [], {}
     for path in progress_bar(files, desc="episodes"):
-        replayed = replay(path, ensemble, names, args.steps)
+        replayed = replay(path, ensemble, names, args.steps, args.state_dz)
         if replayed is not None:
             row, sheet = replayed
             rows.append(row)
@@ -158,7 +167,8 @@ def main() -> None:
              "mean distance from their mean; nearest_tool_cm: the tool's (end effector's) nearest approach to the "
              f"object's centre on the table over those actions. Object still: true_px < {STILL_PX}; phantom "
              f"pushes: of those, the mean moved it more than {PHANTOM_PX} px. A model's error on episodes it was "
-             "trained on is in-sample.")
+             "trained on is in-sample." + (f" The models were told the arm was {args.state_dz:g} higher (normalised "
+                                           "z) than recorded." if args.state_dz else ""))
     figure = DOCS / f"{suffixed('disagreement')}.png"
     phantoms = groups["phantom pushes"]
     if phantoms:
@@ -170,7 +180,8 @@ def main() -> None:
                   "blue).")
     else:
         figure.unlink(missing_ok=True)  # the page must not show an earlier run's phantom
-    write_results("disagreement", summary, {"groups": stats, "episodes": rows}, table, notes)
+    write_results("disagreement", summary, {"groups": stats, "episodes": rows, "state_dz": args.state_dz}, table,
+                  notes)
 
 
 if __name__ == "__main__":
