@@ -53,11 +53,12 @@ class PixelMPC:
         """``context_frames`` (n, C, H, W) in [0, 1], ``context_actions`` (n-1, A), ``maps`` (M, H, W),
         ``context_states`` (n, S): the robot's state at each context frame, for a model that reads it."""
         frames, actions, pixel_maps = context_frames[None], context_actions[None].float(), maps[None]
-        states = None if context_states is None else context_states[None].float()
+        # Only given states are passed, so a predictor written without them still plans.
+        states = {} if context_states is None else {"context_states": context_states[None].float()}
 
         def rollout(sequences: np.ndarray):
             future = torch.from_numpy(sequences).float()
-            return self.model.predict(frames, actions, future, pixel_maps=pixel_maps, context_states=states)
+            return self.model.predict(frames, actions, future, pixel_maps=pixel_maps, **states)
 
         def cost(sequences: np.ndarray) -> np.ndarray:
             out = rollout(sequences)
