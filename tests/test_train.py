@@ -105,6 +105,8 @@ def test_a_model_trained_without_states_learns_to_read_and_predict_them(collecti
     assert float((predicted[..., :2] - states[:, 2:, :2]).abs().mean()) < 0.3 * float(held)
     with pytest.raises(RoboNetError, match="5-D states; the run asks for 4-D actions and no states"):
         train(_cfg(collection, tmp_path / "back", steps=1), init_from=str(tuned))
+    with pytest.raises(RoboNetError, match="state_weight=-1"):
+        TrainConfig(use_state=True, state_weight=-1.0)
 
 
 def test_evaluate_reports_per_step_metrics_against_copy_last(collection, tmp_path):

@@ -84,10 +84,11 @@ class TrainConfig:
         if self.loss not in LOSS_NAMES:
             raise ConfigError(f"loss must be one of {list(LOSS_NAMES)}, got {self.loss!r}")
         weights = {name: getattr(self, name)
-                   for name in ("track_weight", "object_track_weight", "moved_track_weight", "gate_weight")}
+                   for name in ("track_weight", "object_track_weight", "moved_track_weight", "gate_weight",
+                                "state_weight")}
         negative = [f"{name}={w:g}" for name, w in weights.items() if w < 0]
         if negative:
-            raise ConfigError(f"track and gate weights must be >= 0, got {', '.join(negative)}")
+            raise ConfigError(f"track, gate and state weights must be >= 0, got {', '.join(negative)}")
         if self.gate_lr is not None and self.gate_lr <= 0:
             raise ConfigError(f"gate_lr must be positive, got {self.gate_lr:g}")
         if self.gate_weight > 0 and self.track_weight == 0:
