@@ -123,10 +123,8 @@ def planned(task, predictor, steps: int, ckpt: str) -> dict[str, float]:
         for t in range(1, steps + 1):
             obs.t = t
             action = scene.step(policy.act(obs).action, t)
-            obs.actions.append(action)
-            obs.frames.append(scene.observe())
-            obs.states.append(scene.robot.state())
-            heights.append((100 * (float(scene.robot.state()[2]) - start[0]),
+            obs.record(action, scene.observe(), scene.robot.state())
+            heights.append((100 * (float(obs.states[-1][2]) - start[0]),
                             100 * (start[1] - float(scene.object_position()[2]))))
             yield action[:4]
 

@@ -49,9 +49,8 @@ def run_episode(scene: TaskScene, policy: Policy, steps: int, gif: str | os.Path
         seconds.append(time.perf_counter() - began)
         if gif is not None:
             shown.append(scene.view(choice))
-        obs.actions.append(scene.step(choice.action, t))
-        obs.frames.append(scene.observe())
-        obs.states.append(scene.robot.state())
+        executed = scene.step(choice.action, t)
+        obs.record(executed, scene.observe(), scene.robot.state())
     final = scene.distance()
     path = None
     if gif is not None:

@@ -34,6 +34,12 @@ class Observation:
     rng: np.random.Generator
     states: list[np.ndarray] = field(default_factory=list)
 
+    def record(self, action: np.ndarray, frame: Any, state: np.ndarray) -> None:
+        """The step just taken: its action as executed, and the frame and state after it."""
+        self.actions.append(action)
+        self.frames.append(frame)
+        self.states.append(state)
+
 
 @dataclass
 class Choice:
