@@ -115,6 +115,9 @@ def main() -> None:
                         help="also write the model into the package as robonet.models.pretrained(NAME)")
     parser.add_argument("--use-state", action="store_true",
                         help="condition on the robot's state too (a model from --init-from learns to read it)")
+    parser.add_argument("--tool-points", action="store_true",
+                        help="draw the commanded tool's footprint beside each frame (a model from --init-from "
+                             "learns to read it)")
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1,
                         help="torch threads (1 leaves a core to other work: two OpenMP teams on shared cores "
                              "slowed each other down 5-10x here)")
@@ -127,7 +130,8 @@ def main() -> None:
     try:  # the recipe's weights checked before any data is collected
         recipe = dataclasses.replace(PUSH_RECIPE, object_track_weight=args.object_track_weight,
                                      moved_track_weight=args.moved_track_weight, gate_weight=args.gate_weight,
-                                     gate_lr=args.gate_lr, lr=args.lr, use_state=args.use_state)
+                                     gate_lr=args.gate_lr, lr=args.lr, use_state=args.use_state,
+                                     tool_points=args.tool_points)
     except ConfigError as e:
         raise SystemExit(f"--object-track-weight/--moved-track-weight/--gate-weight/--gate-lr: {e}") from None
     out = Path(args.out)
@@ -176,6 +180,8 @@ def main() -> None:
         run += f"-gate{args.gate_weight:g}" + ("" if args.gate_lr is None else f"-lr{args.gate_lr:g}")
     if args.use_state:
         run += "-state"
+    if args.tool_points:
+        run += "-tool"
     if args.init_from:
         run += "-from-" + Path(args.init_from).parent.name
     cfg = dataclasses.replace(recipe, data=str(data), out=str(out / run), model=args.model,

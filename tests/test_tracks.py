@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -14,7 +15,7 @@ pytest.importorskip("robonet.sim.env")  # sets MUJOCO_GL before MuJoCo loads
 from robonet.catalog import Catalog  # noqa: E402
 from robonet.data import RoboNetDataset  # noqa: E402
 from robonet.data.config import LoaderConfig  # noqa: E402
-from robonet.data.tracks import POINTS, pixel_tracks  # noqa: E402
+from robonet.data.tracks import LOW_HEIGHT_M, POINTS, pixel_tracks, tool_footprints  # noqa: E402
 from robonet.format.exceptions import FormatError  # noqa: E402
 from robonet.format.hdf5 import TrajectoryFile  # noqa: E402
 from robonet.models import build  # noqa: E402
@@ -67,10 +68,12 @@ def test_an_object_hidden_behind_the_arm_is_not_tracked(pushes, tmp_path):
 
 def test_files_without_annotations_are_untracked(samples):
     with TrajectoryFile(samples[0]) as f:
-        assert pixel_tracks(f, (48, 64)) is None
-    data = RoboNetDataset(Catalog.build(samples[0].parent, progress=False), LoaderConfig(load_T=5, tracks=True))
+        assert pixel_tracks(f, (48, 64)) is None and tool_footprints(f, (48, 64)) is None
+    data = RoboNetDataset(Catalog.build(samples[0].parent, progress=False),
+                          LoaderConfig(load_T=5, tracks=True, tool_points=True))
     item = data[0]
     assert item["tracks"].shape == (5, 1, POINTS, 2) and not item["track_valid"].any()
+    assert item["tool_points"].shape == (5, 1, 3) and not item["tool_points"].any()
 
 
 def test_malformed_annotations_name_the_file_and_keep_its_clips(pushes, tmp_path):
@@ -83,10 +86,12 @@ def test_malformed_annotations_name_the_file_and_keep_its_clips(pushes, tmp_path
         f["env/camera_matrices"] = np.zeros((10**6, 1, 3, 4), np.float32)[:1]  # wrong length
     with TrajectoryFile(bad) as f, pytest.raises(FormatError, match="push_bad.hdf5.*camera_matrices"):
         pixel_tracks(f, (48, 64))
-    data = RoboNetDataset(Catalog.build(bad.parent, progress=False), LoaderConfig(load_T=5, tracks=True))
-    with pytest.warns(UserWarning, match="push_bad.hdf5"):
+    data = RoboNetDataset(Catalog.build(bad.parent, progress=False),
+                          LoaderConfig(load_T=5, tracks=True, tool_points=True))
+    with pytest.warns(UserWarning, match="push_bad.hdf5.*no tracks"), \
+            pytest.warns(UserWarning, match="push_bad.hdf5.*no tool points"):
         item = data[0]
-    assert item["images"].shape[0] == 5 and not item["track_valid"].any()
+    assert item["images"].shape[0] == 5 and not item["track_valid"].any() and not item["tool_points"].any()
 
 
 def test_dataset_clips_carry_their_tracks(pushes):
@@ -169,3 +174,35 @@ def test_maps_own_masks_start_as_the_frames_and_learn_only_from_tracks():
     assert new.map_mask_head.weight.grad is None or not new.map_mask_head.weight.grad.any()
     track_loss(b.maps, start[:, None].expand(2, 2, 1, 2) + 1.0, torch.ones(2, 2, 1, dtype=torch.bool)).backward()
     assert new.map_mask_head.weight.grad.abs().sum() > 0
+
+
+def test_tool_footprints_follow_the_command_and_say_how_low_the_tool_is(pushes, tmp_path):
+    """The footprint is the commanded tool's spot on the table at its lowest reach, and its
+    lowness falls with the commanded height: on a copy whose tool is moved onto its command
+    and down to that reach, the footprint is where the camera sees the tool."""
+    out, paths = pushes
+    for path in paths:
+        with TrajectoryFile(path) as f:
+            points, seen = tool_footprints(f, (48, 64)), pixel_tracks(f, (48, 64))[0][:, 0, 0]
+            tool, actions = f.env_array("eef_pose"), f.actions
+            low, frames = f.env_array("low_bound")[0, :3], f.T
+        assert points.shape == (frames, 1, 3) and points.dtype == np.float32
+        commanded = tool[0, :3] + np.concatenate([np.zeros((1, 3)), np.cumsum(actions[:, :3], axis=0)])
+        np.testing.assert_allclose(points[:, 0, 2], np.exp(-(commanded[:, 2] - low[2]) / LOW_HEIGHT_M), rtol=1e-4)
+        lowered = tmp_path / Path(path).name
+        shutil.copyfile(path, lowered)
+        with h5py.File(lowered, "a") as h:
+            h["env/eef_pose"][:, :3] = np.concatenate([commanded[:, :2], np.full((frames, 1), low[2])], axis=1)
+            flat = h["policy/actions"][()]
+            flat[:, 2] = 0.0
+            h["policy/actions"][...] = flat
+        with TrajectoryFile(lowered) as f:
+            down, tracks = tool_footprints(f, (48, 64)), pixel_tracks(f, (48, 64))[0]
+        np.testing.assert_allclose(down[:, 0, :2], tracks[:, 0, 0], atol=1e-3)
+        np.testing.assert_allclose(down[:, 0, 2], 1.0)
+        # Raised, the tool is drawn elsewhere than the spot it would touch.
+        assert np.abs(points[:, 0, :2] - seen).max() > 0.5
+    data = RoboNetDataset(Catalog.build(out, progress=False), LoaderConfig(load_T=5, tool_points=True))
+    item = data[0]
+    with TrajectoryFile(out / item["file"]) as f:
+        np.testing.assert_array_equal(item["tool_points"].numpy(), tool_footprints(f, (48, 64))[item["start"]:][:5])

@@ -42,13 +42,15 @@ class LearnedPredictor:
         return int(self.model.config.context_frames)
 
     def predict(self, context_frames: Tensor, context_actions: Tensor, future_actions: Tensor,
-                pixel_maps: Tensor | None = None, context_states: Tensor | None = None) -> LearnedRollout:
-        """``context_states`` go to a model that reads states (it raises without them) and
-        are dropped for one that does not."""
-        states = context_states if self.model.config.use_state else None
+                pixel_maps: Tensor | None = None, context_states: Tensor | None = None,
+                tool_points: Tensor | None = None) -> LearnedRollout:
+        """``context_states`` and ``tool_points`` go to a model that reads them (it raises
+        without them) and are dropped for one that does not."""
+        config = self.model.config
         with autocast(self.precision):
             out = self.model.predict(context_frames, context_actions, future_actions, pixel_maps=pixel_maps,
-                                     context_states=states)
+                                     context_states=context_states if config.use_state else None,
+                                     tool_points=tool_points if config.tool_points else None)
         if out.maps is None:
             return LearnedRollout(out.frames, None)
         return LearnedRollout(out.frames, out.maps.float(), out.map_mass.float())
@@ -83,8 +85,9 @@ class EnsemblePredictor:
         return self.members[0].context_frames
 
     def predict(self, context_frames: Tensor, context_actions: Tensor, future_actions: Tensor,
-                pixel_maps: Tensor | None = None, context_states: Tensor | None = None) -> LearnedRollout:
-        outs = [m.predict(context_frames, context_actions, future_actions, pixel_maps, context_states)
+                pixel_maps: Tensor | None = None, context_states: Tensor | None = None,
+                tool_points: Tensor | None = None) -> LearnedRollout:
+        outs = [m.predict(context_frames, context_actions, future_actions, pixel_maps, context_states, tool_points)
                 for m in self.members]
         if outs[0].maps is None:
             return outs[0]

@@ -46,8 +46,9 @@ class SimOracle:
         return pixel_rc(self.matrix, self.robot.data.xpos[self.bodies])
 
     def predict(self, context_frames: Tensor, context_actions: Tensor, future_actions: Tensor,
-                pixel_maps: Tensor | None = None, context_states: Tensor | None = None) -> OracleRollout:
-        """Context frames, maps and states are ignored: the simulator's state is the context."""
+                pixel_maps: Tensor | None = None, context_states: Tensor | None = None,
+                tool_points: Tensor | None = None) -> OracleRollout:
+        """Context frames, maps, states and footprints are ignored: the simulator's state is the context."""
         actions = future_actions.detach().cpu().double().numpy()
         n, t, _ = actions.shape
         start = self.robot.get_state()

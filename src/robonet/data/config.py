@@ -15,7 +15,9 @@ class LoaderConfig:
     ``cams=None`` picks one random camera per sample, as the original did; a list loads
     those cameras in that order. Zero padding is allowed by default, truncation is not
     (it drops information, so it must be asked for). ``tracks`` adds the tool's and the
-    objects' pixel tracks where files carry them (:mod:`robonet.data.tracks`).
+    objects' pixel tracks where files carry them (:mod:`robonet.data.tracks`);
+    ``tool_points`` the commanded tool's footprint at every frame
+    (:func:`~robonet.data.tracks.tool_footprints`), zeros where files lack calibration.
     """
 
     load_T: int = 15
@@ -32,6 +34,7 @@ class LoaderConfig:
     color_augment: float = 0.0
     image_dtype: str = "uint8"
     tracks: bool = False
+    tool_points: bool = False
     seed: int = 0
 
     def __post_init__(self) -> None:

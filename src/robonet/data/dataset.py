@@ -8,6 +8,8 @@ Each item is a dict:
 - with ``config.tracks``: ``tracks`` (load_T, ncams, POINTS, 2) float32 pixel (row, col) at
   ``img_size`` of the tool and the objects, and ``track_valid`` (load_T, ncams, POINTS) bool
   (all false for a file without annotations).
+- with ``config.tool_points``: ``tool_points`` (load_T, ncams, 3) float32, the commanded
+  tool's footprint (row, col, lowness) at every frame (all zero for a file without them).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from robonet.data.adapt import fit_actions, fit_states, usable_length
 from robonet.data.augment import color_jitter
 from robonet.data.cache import FrameCache
 from robonet.data.config import LoaderConfig
-from robonet.data.tracks import POINTS, pixel_tracks
+from robonet.data.tracks import POINTS, pixel_tracks, tool_footprints
 from robonet.format.exceptions import FormatError
 from robonet.format.hdf5 import TrajectoryFile
 
@@ -64,7 +66,7 @@ class RoboNetDataset(Dataset):
         self.epoch = 0
         self._open: OrderedDict[str, TrajectoryFile] = OrderedDict()
         self._fitted: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self._tracks: dict[int, tuple[np.ndarray, np.ndarray] | None] = {}
+        self._annotations: dict[tuple[str, int], Any] = {}
         self._pid = os.getpid()
         self.stats = load_or_compute_stats(self) if self.config.normalize else None
 
@@ -117,16 +119,26 @@ class RoboNetDataset(Dataset):
         return fit_actions(actions, states, row, self.config, row["path"]), fit_states(states, self.config, row["path"])
 
     def tracks(self, index: int) -> tuple[np.ndarray, np.ndarray] | None:
-        """Full-length ``(tracks, valid)`` of one file (:func:`~robonet.data.tracks.pixel_tracks`),
-        read once per process; None without annotations. Malformed ones are reported by name
-        and the file is trained on without them."""
-        if index not in self._tracks:
+        """Full-length ``(tracks, valid)`` of one file (:func:`~robonet.data.tracks.pixel_tracks`);
+        None without annotations."""
+        return self._annotation(index, "tracks", pixel_tracks)
+
+    def tool_points(self, index: int) -> np.ndarray | None:
+        """Full-length commanded tool footprints of one file
+        (:func:`~robonet.data.tracks.tool_footprints`); None without calibration."""
+        return self._annotation(index, "tool points", tool_footprints)
+
+    def _annotation(self, index: int, what: str, read: Any) -> Any:
+        """``read(file, img_size)``, once per process and file. Malformed annotations are
+        reported by name and the file is trained on without them."""
+        key = (what, index)
+        if key not in self._annotations:
             try:
-                self._tracks[index] = pixel_tracks(self._file(self.rows[index]["path"]), self.config.img_size)
+                self._annotations[key] = read(self._file(self.rows[index]["path"]), self.config.img_size)
             except FormatError as exc:
-                warnings.warn(f"{exc}; its clips carry no tracks", stacklevel=2)
-                self._tracks[index] = None
-        return self._tracks[index]
+                warnings.warn(f"{exc}; its clips carry no {what}", stacklevel=3)
+                self._annotations[key] = None
+        return self._annotations[key]
 
     def __getitem__(self, key: int | tuple[int, int]) -> dict[str, Any]:
         """Item ``key``: an index (its clip drawn from the epoch), or ``(index, draw)`` as a
@@ -165,6 +177,10 @@ class RoboNetDataset(Dataset):
             else:
                 item["tracks"] = torch.from_numpy(found[0][start:stop][:, cams])
                 item["track_valid"] = torch.from_numpy(found[1][start:stop][:, cams])
+        if cfg.tool_points:
+            points = self.tool_points(index)
+            item["tool_points"] = torch.zeros(cfg.load_T, len(cams), 3) if points is None \
+                else torch.from_numpy(points[start:stop][:, cams])
         return item
 
     def _frames(self, row: dict[str, Any], cam: int, start: int, stop: int) -> np.ndarray:

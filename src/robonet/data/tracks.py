@@ -73,3 +73,70 @@ def pixel_tracks(f: TrajectoryFile, size: tuple[int, int]) -> tuple[np.ndarray, 
                          & (rows >= 0) & (rows <= height - 1) & (cols >= 0) & (cols <= width - 1))
     tracks[~valid] = 0.0
     return tracks, valid
+
+
+# The tool's height over its lowest reach at which its footprint's "low" channel falls to 1/e:
+# the objects' centres stand 0.4-3 cm above that reach, so a tool 4 cm up still grazes the taller ones.
+LOW_HEIGHT_M = 0.04
+
+
+def footprints(matrix: np.ndarray, positions: np.ndarray, low_z: float) -> np.ndarray:
+    """(..., 3) float32 (row, col, lowness) of tool ``positions`` (..., 3), world metres.
+
+    The (row, col) is where the point straight below the tool at its lowest reach ``low_z``
+    projects through ``matrix`` (3x4, already at the image size, pixel centres at +0.5): the
+    table spot the tool would touch if lowered, which a camera seeing the tool raised draws
+    elsewhere. ``lowness`` is exp(-height above ``low_z`` / :data:`LOW_HEIGHT_M`), 1 at the
+    lowest reach. A point behind the camera gets lowness 0 (and row, col 0)."""
+    positions = np.asarray(positions, np.float64)
+    ground = np.concatenate([positions[..., :2], np.full_like(positions[..., :1], low_z),
+                             np.ones_like(positions[..., :1])], axis=-1)
+    hom = ground @ np.asarray(matrix, np.float64).T
+    depth = hom[..., 2]
+    ahead = depth > 1e-9
+    safe = np.where(ahead, depth, 1.0)
+    rows, cols = hom[..., 1] / safe - 0.5, hom[..., 0] / safe - 0.5
+    lowness = np.exp(-np.clip(positions[..., 2] - low_z, 0.0, None) / LOW_HEIGHT_M)
+    out = np.stack([rows, cols, lowness], axis=-1)
+    out[~ahead] = 0.0
+    return out.astype(np.float32)
+
+
+def commanded_positions(start: np.ndarray, actions: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """(..., T + 1, 3) commanded tool positions from ``start`` (..., 3) and Cartesian ``actions``
+    (..., T, >= 3): each step adds its delta and clips into the bounds (``low``/``high``, xyz),
+    as :meth:`robonet.collect.Robot.step` does; recorded actions are already clipped, so on a
+    file this only sums them."""
+    actions = np.asarray(actions, np.float64)
+    position = np.broadcast_to(np.clip(np.asarray(start, np.float64), low, high), (*actions.shape[:-2], 3))
+    out = [position]
+    for k in range(actions.shape[-2]):
+        position = np.clip(position + actions[..., k, :3], low, high)
+        out.append(position)
+    return np.stack(out, axis=-2)
+
+
+def tool_footprints(f: TrajectoryFile, size: tuple[int, int]) -> np.ndarray | None:
+    """(T, ncam, 3) :func:`footprints` of the commanded tool at every frame of a file, at image
+    ``size`` (H, W); None when the file has no camera matrices or tool pose (real RoboNet
+    files). The command is the first recorded pose plus the executed actions: what a planner
+    can compute for actions it has not taken yet, so a model trained on it is given at
+    planning time exactly what it learned from."""
+    t, ncam = f.T, f.ncam
+    matrices = _array(f, "camera_matrices", (t, ncam, 3, 4))
+    tool = _array(f, "eef_pose", (t, 7))
+    low, high = _array(f, "low_bound", (t, 5)), _array(f, "high_bound", (t, 5))
+    if matrices is None or tool is None or low is None or high is None:
+        return None
+    actions = f.actions
+    if actions.ndim != 2 or actions.shape[0] != t - 1 or actions.shape[1] < 3:
+        raise FormatError(f.path, f"policy/actions has shape {actions.shape}, expected ({t - 1}, >= 3)")
+    commanded = commanded_positions(tool[0, :3], actions, low[0, :3], high[0, :3])
+    height, width = size
+    out = np.zeros((t, ncam, 3), np.float32)
+    for cam in range(ncam):
+        native_h, native_w = f.frame_shape(cam)[:2]
+        scale = np.diag([width / native_w, height / native_h, 1.0])
+        for k in range(t):
+            out[k, cam] = footprints(scale @ matrices[k, cam], commanded[k], float(low[0, 2]))
+    return out

@@ -62,6 +62,12 @@ class PredictorConfig:
     9-12). Training from the simulator's tracks supervises the gate with whether each point
     moved in each step (``TrainConfig.gate_weight``); it starts open, so a model it is added
     to first moves its maps as before. It changes only the maps, never the frames.
+
+    ``tool_points`` gives the encoder, beside each input frame, two images of where the
+    commanded tool will be after the step's action: a blob at its footprint on the table and
+    the same blob times how low it is (:func:`robonet.data.tracks.footprints`). The planner
+    computes them from the actions it tries and the calibrated camera, so the model need not
+    guess, from a frame that barely shows height, whether the tool is down at the object.
     """
 
     name: str
@@ -83,6 +89,7 @@ class PredictorConfig:
     action_flow: bool = True
     map_masks: bool = False
     map_gate: bool = False
+    tool_points: bool = False
 
     def __post_init__(self) -> None:
         if self.context_frames < 1:

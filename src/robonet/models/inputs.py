@@ -25,6 +25,32 @@ def context_maps(pixel_maps: Tensor, n: int, size: tuple[int, int]) -> Tensor:
     return pixel_maps.float()
 
 
+TOOL_CHANNELS = 2  # the footprint's blob, and the blob times its lowness
+TOOL_SIGMA_PX = 1.5
+
+
+def tool_images(points: Tensor, size: tuple[int, int], dtype: torch.dtype) -> Tensor:
+    """(B, 2, H, W) images of footprints ``points`` (B, 3) as (row, col, lowness): a Gaussian
+    blob of :data:`TOOL_SIGMA_PX` at (row, col), then the same blob times the lowness."""
+    h, w = size
+    rows = torch.arange(h, device=points.device, dtype=torch.float32).view(1, h, 1)
+    cols = torch.arange(w, device=points.device, dtype=torch.float32).view(1, 1, w)
+    p = points.float()
+    blob = torch.exp(-((rows - p[:, 0, None, None]) ** 2 + (cols - p[:, 1, None, None]) ** 2)
+                     / (2 * TOOL_SIGMA_PX**2))
+    return torch.stack([blob, blob * p[:, 2, None, None]], dim=1).to(dtype)
+
+
+def check_tool_points(config: PredictorConfig, points: Tensor | None, batch: int, frames: int) -> None:
+    """Footprints (B or 1, >= frames, 3) where the config reads them, None where it does not."""
+    if not config.tool_points:
+        _check(points is None, "this config does not read tool points; pass tool_points=None")
+        return
+    _check(points is not None and points.dim() == 3 and points.shape[0] in (1, batch)
+           and points.shape[1] >= frames and points.shape[2] == 3,
+           f"this config needs tool_points (B, {frames}, 3): the commanded tool's footprint at every frame")
+
+
 def tile(vector: Tensor, like: Tensor) -> Tensor:
     """Broadcast ``vector`` (B, D) over the spatial size of ``like`` (B, C, H, W)."""
     b, _, h, w = like.shape

@@ -22,6 +22,7 @@ from robonet.models.configs import (
     kind_of_config,
 )
 from robonet.models.exceptions import ModelError
+from robonet.models.inputs import TOOL_CHANNELS
 from robonet.models.inverse import InverseModel
 from robonet.models.predictor import VideoPredictor
 
@@ -111,5 +112,21 @@ def with_state(model: VideoPredictor, state_dim: int) -> VideoPredictor:
                                       dim=1)
         else:
             weights[name] = old[name]
+    upgraded.load_state_dict(weights)
+    return upgraded.train(model.training)
+
+
+def with_tool_points(model: VideoPredictor) -> VideoPredictor:
+    """``model``, trained without them, now reading the commanded tool's footprints: their
+    images join the frame in the first encoder input with zero weights, so the frames and
+    maps are the old model's until training gives them a use."""
+    if model.config.tool_points:
+        return model
+    upgraded = VideoPredictor(model.config.replace(tool_points=True))
+    weights = model.state_dict()
+    first = weights["enc_convs.0.weight"]
+    image = model.config.image_channels  # the frame comes first in the encoder's input (VideoPredictor._trunk)
+    extra = first.new_zeros(first.shape[0], TOOL_CHANNELS, *first.shape[2:])
+    weights["enc_convs.0.weight"] = torch.cat([first[:, :image], extra, first[:, image:]], dim=1)
     upgraded.load_state_dict(weights)
     return upgraded.train(model.training)

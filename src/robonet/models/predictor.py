@@ -28,14 +28,17 @@ from robonet.models.convlstm import ConvLSTMCell, LSTMState
 from robonet.models.exceptions import ModelError
 from robonet.models.flow_heads import FlowHeads
 from robonet.models.inputs import (
+    TOOL_CHANNELS,
     action_unit,
     check_clip,
     check_predict_inputs,
+    check_tool_points,
     choose_rows,
     context_maps,
     materialise,
     shared_rows,
     tile,
+    tool_images,
 )
 from robonet.models.warping import flow_to_grid, normalize_maps, resize, sample
 
@@ -84,7 +87,7 @@ class VideoPredictor(nn.Module):
         chans = config.channels
         k = config.kernel_size
         cond = config.action_dim + (config.state_dim if config.use_state else 0)
-        enc_in = [config.image_channels, *chans[:-1]]
+        enc_in = [config.image_channels + (TOOL_CHANNELS if config.tool_points else 0), *chans[:-1]]
         self.enc_convs = nn.ModuleList(
             nn.Conv2d(c_in + cond, c, k, stride=2, padding=k // 2)
             for c_in, c in zip(enc_in, chans, strict=True)
@@ -131,6 +134,7 @@ class VideoPredictor(nn.Module):
         states: Tensor | None = None,
         ground_truth_prob: float = 0.0,
         pixel_maps: Tensor | None = None,
+        tool_points: Tensor | None = None,
     ) -> Rollout:
         """Predict frames ``context_frames..T-1`` of a training clip.
 
@@ -140,11 +144,13 @@ class VideoPredictor(nn.Module):
         sampling, see :func:`~robonet.models.schedule.inverse_sigmoid`), else its own
         previous prediction; 1.0 is teacher forcing, 0.0 a closed-loop rollout.
         ``pixel_maps`` (as in :meth:`predict`) are transported along, differentiably, so that
-        training can supervise where designated pixels go.
+        training can supervise where designated pixels go. ``tool_points`` (B, T, 3), the
+        commanded tool's footprint at every frame, when the config reads them.
         """
         n = self.config.context_frames
         t = check_clip(self.config, frames, actions, states)
-        lstm = self._warm_up(frames[:, :n], actions[:, : n - 1], states)
+        check_tool_points(self.config, tool_points, frames.shape[0], t)
+        lstm = self._warm_up(frames[:, :n], actions[:, : n - 1], states, tool_points)
         return self._rollout(
             lstm,
             context=frames[:, :n],
@@ -154,6 +160,7 @@ class VideoPredictor(nn.Module):
             target_states=None if states is None else states[:, n:],
             ground_truth_prob=ground_truth_prob,
             context_maps=None if pixel_maps is None else context_maps(pixel_maps, n, frames.shape[-2:]),
+            tool_points=None if tool_points is None else tool_points[:, n:t],
         )
 
     @torch.no_grad()
@@ -165,6 +172,7 @@ class VideoPredictor(nn.Module):
         pixel_maps: Tensor | None = None,
         context_states: Tensor | None = None,
         chunk_size: int | None = None,
+        tool_points: Tensor | None = None,
     ) -> Rollout:
         """Roll out one future per action sequence in ``future_actions`` (N, T, A).
 
@@ -173,7 +181,9 @@ class VideoPredictor(nn.Module):
         a batch of 1 is shared by all N sequences (and its warm-up computed once).
         ``pixel_maps`` (N or 1, M, H, W) are probability maps at the last context frame, or
         (N or 1, context_frames, M, H, W) at each context frame. ``context_states``
-        (N or 1, context_frames, S) is required when the config uses states.
+        (N or 1, context_frames, S) is required when the config uses states, ``tool_points``
+        (N or 1, context_frames + T, 3), the commanded tool's footprint at every context and
+        predicted frame, when it reads them.
         Sequences are rolled out ``chunk_size`` at a time (default: 64 on a CPU, where a
         working set that stays in cache made 600 sequences 1.3-1.6x faster than one batch;
         all at once elsewhere). Returns the N predicted futures of T frames, with the
@@ -183,8 +193,11 @@ class VideoPredictor(nn.Module):
         n = cfg.context_frames
         check_predict_inputs(cfg, context_frames, context_actions, future_actions, context_states)
         batch = future_actions.shape[0]
+        check_tool_points(cfg, tool_points, batch, n + future_actions.shape[1])
         maps = None if pixel_maps is None else context_maps(pixel_maps, n, context_frames.shape[-2:])
-        lstm = self._warm_up(context_frames, context_actions, context_states)
+        # The context's footprints are history, the same for every sequence.
+        lstm = self._warm_up(context_frames, context_actions, context_states,
+                             None if tool_points is None else tool_points[:1].expand(context_frames.shape[0], -1, -1))
         if chunk_size is None:
             chunk_size = _CPU_CHUNK if future_actions.device.type == "cpu" else batch
         chunks = []
@@ -203,6 +216,7 @@ class VideoPredictor(nn.Module):
                 state=None if context_states is None
                 else shared_rows(context_states[:, -1], rows, batch),
                 context_maps=None if maps is None else shared_rows(maps, rows, batch),
+                tool_points=None if tool_points is None else shared_rows(tool_points[:, n:], rows, batch),
             ))
         return Rollout(
             frames=torch.cat([c.frames.float() for c in chunks]),
@@ -226,13 +240,15 @@ class VideoPredictor(nn.Module):
     # -- recurrence -----------------------------------------------------------------------
 
     def _warm_up(
-        self, frames: Tensor, actions: Tensor, states: Tensor | None
+        self, frames: Tensor, actions: Tensor, states: Tensor | None, tool_points: Tensor | None = None
     ) -> list[LSTMState | None]:
-        """Feed context frames 0..n-2 with their actions; only the LSTM states are kept."""
+        """Feed context frames 0..n-2 with their actions (and the footprints the actions led
+        to, frames 1..n-1); only the LSTM states are kept."""
         lstm: list[LSTMState | None] = [None] * (len(self.enc_lstms) + len(self.dec_lstms))
         for t in range(frames.shape[1] - 1):
             state = None if states is None else states[:, t]
-            _, lstm = self._trunk(frames[:, t], self._condition(actions[:, t], state), lstm)
+            guide = None if tool_points is None else tool_points[:, t + 1]
+            _, lstm = self._trunk(frames[:, t], self._condition(actions[:, t], state), lstm, guide)
         return lstm
 
     def _rollout(
@@ -245,15 +261,18 @@ class VideoPredictor(nn.Module):
         targets: Tensor | None = None,
         target_states: Tensor | None = None,
         ground_truth_prob: float = 0.0,
+        tool_points: Tensor | None = None,
     ) -> Rollout:
-        """Predict one frame per action, starting from the last context frame."""
+        """Predict one frame per action, starting from the last context frame; ``tool_points``
+        (B, T, 3) are the footprints each action leads to."""
         frame = context[:, -1].contiguous()
         maps = None if context_maps is None else context_maps[:, -1].contiguous()
         frames, all_maps, all_states, all_mass, all_gates = [], [], [], [], []
         for t in range(actions.shape[1]):
             cond = self._condition(actions[:, t], state)
             frame, maps, mass, gate, state_delta, lstm = self._step(
-                frame, cond, lstm, context, maps, context_maps
+                frame, cond, lstm, context, maps, context_maps,
+                None if tool_points is None else tool_points[:, t],
             )
             frames.append(frame)
             if state_delta is not None:
@@ -285,10 +304,11 @@ class VideoPredictor(nn.Module):
         context: Tensor,
         maps: Tensor | None,
         context_maps: Tensor | None,
+        guide: Tensor | None = None,
     ) -> tuple[Tensor, Tensor | None, Tensor | None, Tensor | None, Tensor | None, list[LSTMState | None]]:
         """One predicted frame, the maps moved alike, their mass before renormalising and
         their gates (with ``map_gate``), the state change and the LSTM states."""
-        levels, lstm = self._trunk(frame, cond, lstm)
+        levels, lstm = self._trunk(frame, cond, lstm, guide)
         tf = self._transforms(levels, frame, cond, with_maps=maps is not None)
         predicted = self._render(tf, frame, context, tf.generated, "border")
         mass = gate = None
@@ -313,11 +333,12 @@ class VideoPredictor(nn.Module):
         return action if state is None else torch.cat([action, state], dim=-1)
 
     def _trunk(
-        self, frame: Tensor, cond: Tensor, lstm: list[LSTMState | None]
+        self, frame: Tensor, cond: Tensor, lstm: list[LSTMState | None], guide: Tensor | None = None
     ) -> tuple[list[Tensor], list[LSTMState | None]]:
         """Encoder-decoder pass: the features of every level, coarsest (the bottleneck) to
-        finest (half resolution), and the new LSTM states."""
-        x = frame
+        finest (half resolution), and the new LSTM states. ``guide`` (B, 3): the footprint
+        the step's action leads to, drawn beside the frame."""
+        x = frame if guide is None else torch.cat([frame, tool_images(guide, frame.shape[-2:], frame.dtype)], dim=1)
         if self.enc_convs[0].weight.is_contiguous(memory_format=torch.channels_last):
             x = x.contiguous(memory_format=torch.channels_last)
         new_lstm: list[LSTMState | None] = []

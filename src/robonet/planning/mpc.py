@@ -6,6 +6,7 @@ the executed action ("predictor propagation"), so no tracker is needed.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,16 +50,20 @@ class PixelMPC:
 
     @torch.no_grad()
     def act(self, context_frames: Tensor, context_actions: Tensor, maps: Tensor,
-            context_states: Tensor | None = None) -> Decision:
+            context_states: Tensor | None = None,
+            tool_points: Callable[[np.ndarray], Tensor] | None = None) -> Decision:
         """``context_frames`` (n, C, H, W) in [0, 1], ``context_actions`` (n-1, A), ``maps`` (M, H, W),
-        ``context_states`` (n, S): the robot's state at each context frame, for a model that reads it."""
+        ``context_states`` (n, S): the robot's state at each context frame, for a model that reads it;
+        ``tool_points`` maps sampled sequences (N, T, A) to the commanded tool's footprints
+        (N, n + T, 3), for a model that reads those."""
         frames, actions, pixel_maps = context_frames[None], context_actions[None].float(), maps[None]
-        # Only given states are passed, so a predictor written without them still plans.
-        states = {} if context_states is None else {"context_states": context_states[None].float()}
+        # Only what is given is passed, so a predictor written without it still plans.
+        given = {} if context_states is None else {"context_states": context_states[None].float()}
 
         def rollout(sequences: np.ndarray):
             future = torch.from_numpy(sequences).float()
-            return self.model.predict(frames, actions, future, pixel_maps=pixel_maps, **states)
+            extra = given if tool_points is None else {**given, "tool_points": tool_points(sequences)}
+            return self.model.predict(frames, actions, future, pixel_maps=pixel_maps, **extra)
 
         def cost(sequences: np.ndarray) -> np.ndarray:
             out = rollout(sequences)

@@ -45,6 +45,9 @@ class TrainConfig:
     use_state: bool = field(default=False, metadata=option("condition on the robot's state too"))
     state_weight: float = field(default=1.0, metadata=option(
         "weight of the L1 error of the predicted states, with --use-state (the planner feeds them back)"))
+    tool_points: bool = field(default=False, metadata=option(
+        "draw the commanded tool's footprint beside each frame (files with camera matrices; the planner "
+        "computes it for the actions it tries)"))
     batch_size: int = 16
     steps: int = field(default=2000, metadata=option("optimiser updates (an upper bound with --minutes)"))
     lr: float | None = field(default=None, metadata=option(

@@ -13,7 +13,8 @@ from robonet.train.config import TrainConfig
 
 def loader_config(cfg: TrainConfig, seed_offset: int = 0) -> LoaderConfig:
     return LoaderConfig(load_T=cfg.load_T, img_size=cfg.img_size, target_adim=cfg.target_adim,
-                        target_sdim=cfg.target_sdim, tracks=cfg.track_weight > 0, seed=cfg.seed + seed_offset)
+                        target_sdim=cfg.target_sdim, tracks=cfg.track_weight > 0, tool_points=cfg.tool_points,
+                        seed=cfg.seed + seed_offset)
 
 
 def selection(cfg: TrainConfig, progress: bool = True) -> Catalog:

@@ -17,7 +17,7 @@ from robonet.train import checkpoint
 from robonet.train.config import TrainConfig
 from robonet.train.datasets import datasets
 from robonet.train.metrics import psnr, ssim
-from robonet.train.video_task import clip_tensors, prediction_grid
+from robonet.train.video_task import clip_tensors, conditioning, prediction_grid
 
 
 @torch.no_grad()
@@ -50,7 +50,7 @@ def evaluate(ckpt: str | os.PathLike, data: str | None = None, split: str = "tes
             break
         frames, actions, states = clip_tensors(batch, torch.device("cpu"))
         with autocast(cfg.precision):
-            rollout = model(frames, actions, states if cfg.use_state else None, ground_truth_prob=0.0)
+            rollout = model(frames, actions, **conditioning(batch, cfg, states), ground_truth_prob=0.0)
         target = frames[:, n:]
         predicted = rollout.frames.float().clamp(0, 1)
         copy = frames[:, n - 1 : n].expand_as(target)

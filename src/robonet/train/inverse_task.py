@@ -73,8 +73,8 @@ def statistics(dataset: RoboNetDataset, length: int, context: int) -> tuple[Tens
 
 # Settings of the video task that this one has no use for: a run that changes one is refused
 # rather than silently trained without it.
-_VIDEO_ONLY = ("loss", "use_state", "state_weight", "schedule_k", "track_weight", "object_track_weight",
-               "moved_track_weight", "gate_weight", "gate_lr")
+_VIDEO_ONLY = ("loss", "use_state", "state_weight", "tool_points", "schedule_k", "track_weight",
+               "object_track_weight", "moved_track_weight", "gate_weight", "gate_lr")
 
 
 class InverseTask(Task):

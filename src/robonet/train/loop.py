@@ -49,8 +49,8 @@ def gradient_norms(model: torch.nn.Module) -> dict[str, float]:
 
 
 # What a resumed run may not change: the model, what it sees, and what it is trained to do.
-RESUME_FIXED = ("model", "img_size", "load_T", "target_adim", "target_sdim", "use_state", "state_weight", "loss",
-                "track_weight", "object_track_weight", "moved_track_weight", "batch_size", "data", "where")
+RESUME_FIXED = ("model", "img_size", "load_T", "target_adim", "target_sdim", "use_state", "state_weight", "tool_points",
+                "loss", "track_weight", "object_track_weight", "moved_track_weight", "batch_size", "data", "where")
 
 
 # Model kind (``robonet.models.configs.kind_of_config``, a checkpoint's ``model_kind``) -> its task.

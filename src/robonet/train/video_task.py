@@ -16,7 +16,7 @@ from robonet.data.dataset import RoboNetDataset
 from robonet.errors import RoboNetError
 from robonet.media import grid_video
 from robonet.models.configs import get_config
-from robonet.models.loading import with_map_heads, with_state
+from robonet.models.loading import with_map_heads, with_state, with_tool_points
 from robonet.models.losses import LOSSES, gate_loss, l1_loss, track_loss
 from robonet.models.pixel_maps import expected_pixels, point_maps
 from robonet.models.precision import autocast
@@ -34,16 +34,26 @@ def clip_tensors(batch: dict, device: torch.device) -> tuple[torch.Tensor, torch
     return frames, batch["actions"].to(device), batch["states"].to(device)
 
 
+def conditioning(batch: dict, cfg: TrainConfig, states: Tensor) -> dict[str, Tensor | None]:
+    """The model's inputs beside frames and actions: the states, and the first camera's
+    commanded tool footprints, where the run uses them."""
+    given: dict[str, Tensor | None] = {"states": states if cfg.use_state else None}
+    if cfg.tool_points:
+        given["tool_points"] = batch["tool_points"][:, :, 0].to(states.device)
+    return given
+
+
 @torch.no_grad()
 def prediction_grid(model: VideoPredictor, dataset: RoboNetDataset, cfg: TrainConfig, device: torch.device,
                     samples: int = 4) -> np.ndarray:
     """(T, H', W', 3) uint8: one row per clip, ground truth beside the closed-loop prediction."""
     model.eval()
     items = [dataset[i] for i in range(min(samples, len(dataset)))]
-    batch = {k: torch.stack([it[k] for it in items]) for k in ("images", "actions", "states")}
+    batch = {k: torch.stack([it[k] for it in items]) for k in ("images", "actions", "states", "tool_points")
+             if k in items[0]}
     frames, actions, states = clip_tensors(batch, device)
     with autocast(cfg.precision):
-        out = model(frames, actions, states if cfg.use_state else None, ground_truth_prob=0.0)
+        out = model(frames, actions, **conditioning(batch, cfg, states), ground_truth_prob=0.0)
     n = model.config.context_frames
     predicted = torch.cat([frames[:, :n], out.frames.float().clamp(0, 1)], dim=1)
     model.train()
@@ -144,7 +154,11 @@ class VideoTask(Task):
             model = start.model
             if cfg.use_state:  # a model trained without the state learns to read it
                 model = with_state(model, cfg.target_sdim)
+            if cfg.tool_points:
+                model = with_tool_points(model)
             mc = model.config
+            if mc.tool_points and not cfg.tool_points:
+                raise RoboNetError(f"{start.path}: the model reads tool points; the run needs --tool-points")
             states = f"{mc.state_dim}-D states" if mc.use_state else "no states"
             wanted = f"{cfg.target_sdim}-D states" if cfg.use_state else "no states"
             if (mc.action_dim, states) != (cfg.target_adim, wanted):
@@ -156,7 +170,8 @@ class VideoTask(Task):
                 model = with_map_heads(model, gate=cfg.gate_weight > 0)
             return _trainable(model.train(), cfg)
         mc = get_config(cfg.model).replace(action_dim=cfg.target_adim, state_dim=cfg.target_sdim,
-                                           use_state=cfg.use_state, image_size=cfg.img_size)
+                                           use_state=cfg.use_state, image_size=cfg.img_size,
+                                           tool_points=cfg.tool_points)
         if cfg.gate_weight > 0:
             mc = mc.replace(map_gate=True)
         return _trainable(VideoPredictor(mc), cfg)
@@ -179,7 +194,7 @@ class VideoTask(Task):
         n = distributed.unwrap(net).config.context_frames
         tracked = tracked_points(batch, n, device) if cfg.track_weight > 0 else None
         with autocast(cfg.precision):
-            rollout = net(frames, actions, states if cfg.use_state else None, ground_truth_prob=prob,
+            rollout = net(frames, actions, **conditioning(batch, cfg, states), ground_truth_prob=prob,
                           pixel_maps=None if tracked is None else tracked.start_maps(frames.shape[-2:]))
         loss = LOSSES[cfg.loss](rollout.frames.float(), frames[:, n:])
         scalars = {"ground_truth_prob": prob}
@@ -216,7 +231,7 @@ class VideoTask(Task):
             frames, actions, states = clip_tensors(batch, device)
             tracked = tracked_points(batch, n, device)
             with autocast(cfg.precision):
-                out = model(frames, actions, states if cfg.use_state else None, ground_truth_prob=0.0,
+                out = model(frames, actions, **conditioning(batch, cfg, states), ground_truth_prob=0.0,
                             pixel_maps=None if tracked is None else tracked.start_maps(frames.shape[-2:]))
             if tracked is not None:
                 track_totals += tracked.final_errors(out.maps)

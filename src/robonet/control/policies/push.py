@@ -8,13 +8,14 @@ oracle's predictor and the tracked planner's tracker look inside the simulator.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import lru_cache, partial
 
 import numpy as np
 import torch
 
 from robonet.collect import GaussianPolicy
 from robonet.collect import Observation as StateObservation
+from robonet.control.footprints import CommandedFootprints
 from robonet.control.learned import EnsemblePredictor, LearnedPredictor, checkpoint_list, load_predictor
 from robonet.control.oracle import SimOracle
 from robonet.control.policies.base import Choice, Observation, Policy
@@ -52,11 +53,12 @@ class PixelPlanner(Policy):
     object in the camera's frames."""
 
     def __init__(self, scene: PushScene, predictor, config: PlannerConfig, context: int, tracked: bool = False,
-                 name: str = "planner", disagreement: float = 0.0):
+                 name: str = "planner", disagreement: float = 0.0, footprints: CommandedFootprints | None = None):
         goals = torch.from_numpy(scene.goal_pixel()).float()
         self.mpc = PixelMPC(predictor, goals, config, disagreement=disagreement)
         self.maps = _observed(scene)
         self.context, self.tracked, self.name = context, tracked, name
+        self.footprints = footprints
 
     def act(self, obs: Observation) -> Choice:
         if self.tracked:
@@ -68,7 +70,8 @@ class PixelPlanner(Policy):
         # A model that reads states raises without them; one that does not drops them.
         context_states = torch.from_numpy(np.stack(obs.states[-n:])).float() if obs.states else None
         belief = expected_pixels(self.maps).numpy()
-        decision = self.mpc.act(context_frames, context_actions, self.maps, context_states)
+        footprints = None if self.footprints is None else partial(self.footprints, obs.actions)
+        decision = self.mpc.act(context_frames, context_actions, self.maps, context_states, footprints)
         self.maps = decision.maps
         return Choice(decision.action, belief, decision.predicted_track)
 
@@ -124,4 +127,5 @@ class PushPolicySpec:
                              f"the task plans at {scene.plan_size}")
         return PixelPlanner(scene, predictor, self.planner, context=predictor.context_frames,
                             tracked=self.policy == "learned-tracked", name=self.policy,
-                            disagreement=self.disagreement)
+                            disagreement=self.disagreement,
+                            footprints=CommandedFootprints(scene, predictor.context_frames))
