@@ -30,7 +30,7 @@ from common import DOCS, markdown_table, suffixed, trajectory_files, write_resul
 
 import robonet.format.hdf5 as hdf5
 from robonet.control.learned import EnsemblePredictor, checkpoint_list, load_predictor
-from robonet.data.tracks import pixel_tracks
+from robonet.data.tracks import pixel_tracks, tool_footprints
 from robonet.flags import comma_list
 from robonet.media import draw_points, save_png
 from robonet.planning import expected_pixels, point_maps
@@ -51,7 +51,7 @@ def replay(path: Path, ensemble: EnsemblePredictor, names: list[str], steps: int
     object's pixel is not tracked at the start or the end (hidden behind the arm, or out of view)."""
     size = ensemble.image_size
     with hdf5.open(path) as f:
-        tracks, length = pixel_tracks(f, size), f.T
+        tracks, length, footprints = pixel_tracks(f, size), f.T, tool_footprints(f, size)
         if tracks is None or length < steps + 2:
             return None
         (points, valid), t0 = tracks, 1  # step 0 is the task's still step; the planner acts from 1
@@ -70,7 +70,9 @@ def replay(path: Path, ensemble: EnsemblePredictor, names: list[str], steps: int
     maps = point_maps(torch.from_numpy(start[None]), size)[None]
     with torch.no_grad():
         out = ensemble.predict(frames[None, :t0 + 1], actions[None, :t0], actions[None, t0:t0 + steps],
-                               pixel_maps=maps, context_states=states[None])
+                               pixel_maps=maps, context_states=states[None],
+                               tool_points=None if footprints is None
+                               else torch.from_numpy(footprints[None, :t0 + steps + 1, 0]))
     each = expected_pixels(out.member_maps[:, 0, -1, 0]).numpy()  # (K, 2): each model's object pixel at the end
     mean = each.mean(0)
     after, shown = points[t0 + 1:t0 + steps + 1, 0], valid[t0 + 1:t0 + steps + 1, 0]

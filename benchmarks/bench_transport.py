@@ -21,6 +21,7 @@ import torch
 from bench_planning import DEFAULT_CKPT, camera_of
 from common import markdown_table, write_results
 
+from robonet.control.footprints import CommandedFootprints
 from robonet.control.learned import load_predictor
 from robonet.control.oracle import pixel_rc
 from robonet.control.policies.base import Observation
@@ -48,7 +49,7 @@ def _open_loop(task, predictor, act) -> tuple[np.ndarray, np.ndarray, np.ndarray
             return pixel_rc(scene.matrix, scene.robot.data.xpos[tracked])
 
         (first, second), (still,), states = scene.start()
-        start = pixels()
+        start, command = pixels(), scene.robot.commanded_pose[:3].copy()
         actions, true, hidden = [], [], []
         for action in act(scene, [first, second], [still], list(states)):
             actions.append(action)
@@ -57,7 +58,9 @@ def _open_loop(task, predictor, act) -> tuple[np.ndarray, np.ndarray, np.ndarray
         out = predictor.predict(torch.stack([first, second])[None], torch.tensor(still[:4])[None, None].float(),
                                 torch.tensor(np.stack(actions))[None].float(),
                                 pixel_maps=point_maps(torch.from_numpy(start), scene.plan_size)[None],
-                                context_states=torch.from_numpy(np.stack(states))[None].float())
+                                context_states=torch.from_numpy(np.stack(states))[None].float(),
+                                tool_points=CommandedFootprints(scene, 2).from_command(command, [still],
+                                                                                       np.stack(actions)[None]))
         return (start, np.stack(true), expected_pixels(out.maps[0]).numpy(), np.array(hidden),
                 out.map_mass[0].numpy())
     finally:

@@ -185,6 +185,45 @@ def test_a_planner_with_a_state_reading_model_plans_from_the_states_the_episode_
         scene.close()
 
 
+def test_a_planner_gives_a_footprint_reading_model_the_command_it_will_execute():
+    """The footprint the planner computes for a plan's first step is the one the next context
+    holds once that step is executed; a model that reads footprints plans from them, and one
+    given none says so."""
+    from robonet.control.footprints import CommandedFootprints
+    from robonet.models.configs import get_config
+    from robonet.models.exceptions import ModelError
+
+    torch.manual_seed(0)
+    model = build(get_config("tiny").replace(tool_points=True))
+    with torch.no_grad():  # untrained, the blobs barely reach the maps; made loud so the plumbing shows
+        model.enc_convs[0].weight[:, 3:5] *= 100
+    predictor = LearnedPredictor(model, "fp32")
+    scene = PushScene(EASY)
+    try:
+        frames, actions, states = scene.start()
+        obs = Observation(frames, actions, 1, scene, scene.rng, states)
+        footprints = CommandedFootprints(scene, context=2)
+        config = push_planner(samples=8, horizon=3, iterations=1)
+        choice = PixelPlanner(scene, predictor, config, context=2, footprints=footprints).act(obs)
+        planned = footprints(obs.actions, choice.action[None, None, :4])  # (1, 2 context + 1, 3)
+        assert planned.shape == (1, 3, 3)
+        obs.record(scene.step(choice.action, 1), scene.observe(), scene.robot.state())
+        now = footprints(obs.actions, np.zeros((1, 1, 4)))[0]
+        torch.testing.assert_close(now[1], planned[0, 2], rtol=0, atol=1e-4)
+        torch.testing.assert_close(now[0], planned[0, 1], rtol=0, atol=1e-4)
+
+        def plan(points) -> np.ndarray:
+            return PixelPlanner(scene, predictor, config, context=2, footprints=points).act(obs).action
+
+        np.testing.assert_array_equal(plan(footprints), plan(footprints))  # the planner's seed, not chance
+        elsewhere = lambda executed, sequences: footprints(executed, sequences) + torch.tensor([6.0, -6.0, 0.0])  # noqa: E731
+        assert not np.allclose(plan(footprints), plan(elsewhere))
+        with pytest.raises(ModelError, match="needs tool_points"):
+            plan(None)
+    finally:
+        scene.close()
+
+
 def test_tracked_planner_rereads_the_pixel_the_propagating_one_keeps_its_belief():
     scene = PushScene(EASY)
     frame = scene.policy_frame(scene.frame())

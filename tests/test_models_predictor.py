@@ -403,3 +403,42 @@ def test_missing_or_corrupt_checkpoint_is_a_model_error(tmp_path):
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(ModelError, match="junk.pt: not a readable checkpoint"):
         load_model(tmp_path / "junk.pt")
+
+
+def test_tool_points_are_drawn_beside_the_frame_and_join_a_trained_model_at_zero_weight():
+    """A footprint becomes a blob at its pixel and the blob times its lowness; a model given
+    them by :func:`with_tool_points` predicts what it did, and then needs them; each sequence
+    is conditioned on its own footprints only."""
+    from robonet.models.exceptions import ModelError
+    from robonet.models.inputs import tool_images
+    from robonet.models.loading import with_tool_points
+
+    images = tool_images(torch.tensor([[10.0, 20.0, 0.25]]), (24, 32), torch.float32)
+    assert images.shape == (1, 2, 24, 32)
+    assert divmod(int(images[0, 0].argmax()), 32) == (10, 20) and float(images[0, 0, 10, 20]) == 1.0
+    torch.testing.assert_close(images[0, 1], 0.25 * images[0, 0])
+
+    torch.manual_seed(0)
+    old = build(get_config("tiny").replace(image_size=(24, 32))).eval()
+    new = with_tool_points(old).eval()
+    context, past, future = torch.rand(1, 2, 3, 24, 32), torch.randn(1, 1, 4) * 0.03, torch.randn(3, 4, 4) * 0.03
+    points = torch.rand(3, 6, 3) * torch.tensor([24.0, 32.0, 1.0])
+    torch.testing.assert_close(new.predict(context, past, future, tool_points=points).frames,
+                               old.predict(context, past, future).frames, rtol=0, atol=1e-5)
+    clip, actions = torch.rand(2, 6, 3, 24, 32), torch.randn(2, 5, 4) * 0.03
+    torch.testing.assert_close(new(clip, actions, tool_points=points[:2]).frames, old(clip, actions).frames,
+                               rtol=0, atol=1e-5)
+    with pytest.raises(ModelError, match="needs tool_points"):
+        new.predict(context, past, future)
+    with pytest.raises(ModelError, match="does not read tool points"):
+        old.predict(context, past, future, tool_points=points)
+
+    with torch.no_grad():  # the untrained model nearly copies its last frame: masks opened, blobs made loud
+        new.enc_convs[0].weight[:, 3:5].normal_(0, 5)
+        new.pixel_head.bias.zero_()
+    moved = points.clone()
+    moved[1, 2:, :2] += 6.0  # the second sequence's command goes elsewhere
+    a = new.predict(context, past, future, tool_points=points).frames
+    b = new.predict(context, past, future, tool_points=moved).frames
+    torch.testing.assert_close(a[[0, 2]], b[[0, 2]], rtol=0, atol=0)
+    assert float((a[1] - b[1]).abs().max()) > 1e-5  # well above rounding (1e-7 here)

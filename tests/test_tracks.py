@@ -206,3 +206,24 @@ def test_tool_footprints_follow_the_command_and_say_how_low_the_tool_is(pushes, 
     item = data[0]
     with TrajectoryFile(out / item["file"]) as f:
         np.testing.assert_array_equal(item["tool_points"].numpy(), tool_footprints(f, (48, 64))[item["start"]:][:5])
+
+
+def test_a_run_with_tool_points_learns_from_them_and_keeps_them(pushes, tmp_path):
+    """Fine-tuned with ``tool_points``, a model gains the footprint inputs at zero weight and
+    training moves them (the footprints reached it); the setting is fixed for the run and
+    for the checkpoints that follow."""
+    from robonet.errors import RoboNetError
+    from robonet.train import TrainConfig, checkpoint, train
+
+    out, _ = pushes
+    settings = dict(data=str(out), model="tiny", steps=3, batch_size=2, load_T=5, val_every=100, val_batches=1,
+                    checkpoint_every=100, gif_every=100)
+    base = train(TrainConfig(out=str(tmp_path / "base"), **settings))
+    tuned = train(TrainConfig(out=str(tmp_path / "tuned"), tool_points=True, **settings), init_from=str(base))
+    model, state = checkpoint.load_model(tuned)
+    assert model.config.tool_points and state["train_config"]["tool_points"]
+    assert float(model.enc_convs[0].weight.detach()[:, 3:5].abs().max()) > 0
+    with pytest.raises(RoboNetError, match="tool_points"):
+        train(TrainConfig(out=str(tmp_path / "tuned"), **{**settings, "steps": 6}))
+    with pytest.raises(RoboNetError, match="reads tool points; the run needs --tool-points"):
+        train(TrainConfig(out=str(tmp_path / "back"), **settings), init_from=str(tuned))

@@ -23,9 +23,13 @@ class CommandedFootprints:
         self.scene, self.context = scene, context
 
     def __call__(self, executed: Sequence[np.ndarray], sequences: np.ndarray) -> torch.Tensor:
+        return self.from_command(self.scene.robot.commanded_pose[:3], executed, sequences)
+
+    def from_command(self, now: np.ndarray, executed: Sequence[np.ndarray], sequences: np.ndarray) -> torch.Tensor:
+        """The same from the command ``now`` (3,) the ``executed`` actions led to: the robot's
+        own, or an earlier one for a replay of actions already taken."""
         robot = self.scene.robot
         low, high = robot.bounds.low[:3], robot.bounds.high[:3]
-        now = robot.commanded_pose[:3]
         # The recorded actions are as executed, so undoing them walks the command back exactly.
         past = [now]
         for action in reversed(list(executed)[-(self.context - 1):] if self.context > 1 else []):
