@@ -31,7 +31,8 @@ def _info(args: argparse.Namespace) -> int:
         print(f"MACs/action:      {macs_per_action(model):,} (multiply-adds per predicted action)")
         return 0
     print(f"action/state dim: {config.action_dim}/{config.state_dim}"
-          f" (states {'used' if config.use_state else 'unused'})")
+          f" (states {'used' if config.use_state else 'unused'}, tool footprints "
+          f"{'read' if config.tool_points else 'unread'})")
     print(f"sources:          {config.num_sources} (CDNA kernels: {config.num_cdna})")
     print(f"flow from:        {', '.join(f'1/{s}' for s in sorted(config.flow_scales, reverse=True))} resolution")
     print(f"parameters:       {count_params(model):,}")

@@ -36,8 +36,10 @@ def macs_per_frame(model: VideoPredictor, image_size: tuple[int, int] | None = N
 
     def flops(horizon: int) -> int:
         future = torch.zeros(1, horizon, cfg.action_dim, device=param.device)
+        points = (torch.zeros(1, cfg.context_frames + horizon, 3, device=param.device)
+                  if cfg.tool_points else None)
         with FlopCounterMode(display=False) as counter:
-            model.predict(frames, actions, future, context_states=states)
+            model.predict(frames, actions, future, context_states=states, tool_points=points)
         return counter.get_total_flops()
 
     return (flops(2) - flops(1)) // 2
