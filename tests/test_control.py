@@ -163,7 +163,11 @@ def test_a_planner_with_a_state_reading_model_plans_from_the_states_the_episode_
     from robonet.models.exceptions import ModelError
 
     torch.manual_seed(0)
-    predictor = LearnedPredictor(build(get_config("tiny").replace(use_state=True)), "fp32")
+    model = build(get_config("tiny").replace(use_state=True))
+    with torch.no_grad():  # untrained, the states barely reach the maps (on some CPUs not at all): made loud
+        for conv in model.enc_convs:
+            conv.weight[:, -5:] *= 100  # the tiled state comes last in each encoder input
+    predictor = LearnedPredictor(model, "fp32")
     scene = PushScene(EASY)
     try:
         frames, actions, states = scene.start()
