@@ -122,12 +122,13 @@ def planned(task, predictor, steps: int, ckpt: str) -> dict[str, float]:
         goals.append(scene.goal_pixel()[0])
         policy = PushPolicySpec("learned-tracked", push_planner(), ckpt).build(scene)
         obs = Observation(frames, actions, 0, scene, scene.rng, states)
-        start = (float(scene.robot.state()[2]), float(scene.object_position()[2]))
+        start = (float(scene.robot.tool_pose()[2]), float(scene.object_position()[2]))
         for t in range(1, steps + 1):
             obs.t = t
             action = scene.step(policy.act(obs).action, t)
             obs.record(action, scene.observe(), scene.robot.state())
-            heights.append((100 * (float(obs.states[-1][2]) - start[0]),
+            # The tool's pose, not the RoboNet state: the state's z is normalised to the bounds.
+            heights.append((100 * (float(scene.robot.tool_pose()[2]) - start[0]),
                             100 * (start[1] - float(scene.object_position()[2]))))
             yield action[:4]
 
