@@ -71,7 +71,8 @@ def test_files_without_annotations_are_untracked(samples):
         assert pixel_tracks(f, (48, 64)) is None and tool_footprints(f, (48, 64)) is None
     data = RoboNetDataset(Catalog.build(samples[0].parent, progress=False),
                           LoaderConfig(load_T=5, tracks=True, tool_points=True))
-    item = data[0]
+    with pytest.warns(UserWarning, match="no usable camera matrices or tool pose.*zero tool points"):
+        item = data[0]
     assert item["tracks"].shape == (5, 1, POINTS, 2) and not item["track_valid"].any()
     assert item["tool_points"].shape == (5, 1, 3) and not item["tool_points"].any()
 

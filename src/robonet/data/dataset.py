@@ -67,6 +67,7 @@ class RoboNetDataset(Dataset):
         self._open: OrderedDict[str, TrajectoryFile] = OrderedDict()
         self._fitted: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._annotations: dict[tuple[str, int], Any] = {}
+        self._said_uncalibrated = False
         self._pid = os.getpid()
         self.stats = load_or_compute_stats(self) if self.config.normalize else None
 
@@ -125,8 +126,15 @@ class RoboNetDataset(Dataset):
 
     def tool_points(self, index: int) -> np.ndarray | None:
         """Full-length commanded tool footprints of one file
-        (:func:`~robonet.data.tracks.tool_footprints`); None without calibration."""
-        return self._annotation(index, "tool points", tool_footprints)
+        (:func:`~robonet.data.tracks.tool_footprints`); None without calibration, said once
+        per dataset: a model that reads footprints learns nothing from such clips."""
+        known = ("tool points", index) in self._annotations
+        points = self._annotation(index, "tool points", tool_footprints)
+        if points is None and not known and not self._said_uncalibrated:
+            self._said_uncalibrated = True
+            warnings.warn(f"{self.rows[index]['path']}: no usable camera matrices or tool pose, so its clips (and those "
+                          "of any other such file) carry zero tool points", stacklevel=2)
+        return points
 
     def _annotation(self, index: int, what: str, read: Any) -> Any:
         """``read(file, img_size)``, once per process and file. Malformed annotations are
