@@ -41,6 +41,10 @@ class LearnedPredictor:
     def context_frames(self) -> int:
         return int(self.model.config.context_frames)
 
+    @property
+    def reads_tool_points(self) -> bool:
+        return bool(self.model.config.tool_points)
+
     def predict(self, context_frames: Tensor, context_actions: Tensor, future_actions: Tensor,
                 pixel_maps: Tensor | None = None, context_states: Tensor | None = None,
                 tool_points: Tensor | None = None) -> LearnedRollout:
@@ -83,6 +87,10 @@ class EnsemblePredictor:
     @property
     def context_frames(self) -> int:
         return self.members[0].context_frames
+
+    @property
+    def reads_tool_points(self) -> bool:
+        return any(m.reads_tool_points for m in self.members)
 
     def predict(self, context_frames: Tensor, context_actions: Tensor, future_actions: Tensor,
                 pixel_maps: Tensor | None = None, context_states: Tensor | None = None,

@@ -18,6 +18,7 @@ import json
 import os
 import warnings
 from collections import OrderedDict
+from collections.abc import Callable
 from typing import Any
 
 import fsspec
@@ -136,7 +137,7 @@ class RoboNetDataset(Dataset):
                           "of any other such file) carry zero tool points", stacklevel=2)
         return points
 
-    def _annotation(self, index: int, what: str, read: Any) -> Any:
+    def _annotation(self, index: int, what: str, read: Callable[[TrajectoryFile, tuple[int, int]], Any]) -> Any:
         """``read(file, img_size)``, once per process and file. Malformed annotations are
         reported by name and the file is trained on without them."""
         key = (what, index)

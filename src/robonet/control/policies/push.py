@@ -128,4 +128,6 @@ class PushPolicySpec:
         return PixelPlanner(scene, predictor, self.planner, context=predictor.context_frames,
                             tracked=self.policy == "learned-tracked", name=self.policy,
                             disagreement=self.disagreement,
-                            footprints=CommandedFootprints(scene, predictor.context_frames))
+                            # Computed for every sampled sequence: only for a model that reads them.
+                            footprints=CommandedFootprints(scene, predictor.context_frames)
+                            if predictor.reads_tool_points else None)
