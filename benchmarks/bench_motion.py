@@ -38,7 +38,7 @@ from common import RESULTS, markdown_table, write_results
 from robonet.format.hdf5 import TrajectoryFile
 from robonet.models import get_config, register_config
 from robonet.models.configs import LEGACY_DEFAULTS
-from robonet.sim.annotate import project
+from robonet.projection import project
 from robonet.sim.cameras import NAMED_CAMERAS
 from robonet.synthetic import write_dataset
 from robonet.train import TrainConfig, checkpoint, train
@@ -74,7 +74,7 @@ def data_stats(root: str, limit: int) -> dict[str, float]:
         scale = SIZE[0] / frames.shape[-2]
         small = F.interpolate(frames, size=SIZE, mode="area")
         changed.append(float(((small[1:] - small[:-1]).abs().amax(1) > CHANGED).float().mean()))
-        px = np.stack([project(m, p[None])[0] for m, p in zip(matrices, tool, strict=True)]) * scale
+        px = project(matrices, tool) * scale
         tool_px.append(float(np.linalg.norm(np.diff(px, axis=0), axis=1).mean()))
         size_px.append(float((boxes[0, :, 1] - boxes[0, :, 0]).max(-1).mean() * scale))
         moved.append(float(np.linalg.norm(objects[-1, :, :2] - objects[0, :, :2], axis=-1).max()))

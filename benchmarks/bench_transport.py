@@ -23,13 +23,13 @@ from common import markdown_table, write_results
 
 from robonet.control.footprints import CommandedFootprints
 from robonet.control.learned import load_predictor
-from robonet.control.oracle import pixel_rc
 from robonet.control.policies.base import Observation
 from robonet.control.policies.push import PushPolicySpec
 from robonet.control.push_config import push_planner
 from robonet.control.tasks.push import PushScene, push_tasks
 from robonet.planning import expected_pixels, point_maps
 from robonet.progress import progress_bar
+from robonet.projection import pixel_rc
 from robonet.sim.names import robot_list
 
 

@@ -43,19 +43,19 @@ def test_task_geometry_is_seeded_and_in_the_workspace():
 
 
 def test_a_task_starts_with_the_object_in_view_of_its_camera():
-    """panda-00 from workspace-close first drew a start with the hand in front of the object:
-    the designated pixel lay on the arm. The task now draws again; the data may keep it."""
-    hidden = PushScene(PushTask("panda", 0, camera="workspace-close", visible_start=False))
-    shown = PushScene(PushTask("panda", 0, camera="workspace-close"))
+    """panda-01 from workspace-close first draws a start with the hand in front of the object:
+    the designated pixel would lie on the arm. The task draws again; the data may keep it."""
+    hidden = PushScene(PushTask("panda", 1, camera="workspace-close", visible_start=False))
+    shown = PushScene(PushTask("panda", 1, camera="workspace-close"))
     try:
         assert not hidden.object_visible()
         assert shown.object_visible()
         # what the files record: the object's centre hidden from the task's camera
         assert not hidden.robot.annotations()["env/object_visible"][0, 0]
         assert shown.robot.annotations()["env/object_visible"][0, 0]
-        # the same object and goal: only the tool's start was drawn again
-        np.testing.assert_allclose(shown.goal, hidden.goal)
-        assert shown.distance() == pytest.approx(hidden.distance(), abs=0.01)
+        # the same scene, only the tool's start drawn again; each goal the task's distance away
+        assert shown.robot.sample.objects == hidden.robot.sample.objects
+        assert shown.distance() == pytest.approx(0.12) and hidden.distance() == pytest.approx(0.12)
     finally:
         hidden.close()
         shown.close()
@@ -156,6 +156,23 @@ def test_an_ensemble_scores_a_plan_by_its_models_mean_cost_or_charges_for_their_
         EnsemblePredictor([members[0], LearnedPredictor(build(longer))])
 
 
+def _made_loud(model, inputs) -> None:
+    """An untrained model made to depend on some inputs, so that the plumbing shows: each
+    (conv, channels) of ``inputs`` weighted 100x, and the flow heads, zero at init (the maps
+    would never move), given small random weights."""
+    with torch.no_grad():
+        for conv, channels in inputs:
+            conv.weight[:, channels] *= 100
+        for weight in model.flow_heads.parameters():
+            weight.normal_(0.0, 0.05)
+
+
+def _decision(choice) -> np.ndarray:
+    """A plan's first action and the designated pixel's predicted track: another input may
+    leave the best of a few samples the best, but not what the model predicts for it."""
+    return np.concatenate([choice.action.ravel(), choice.track.ravel()])
+
+
 def test_a_planner_with_a_state_reading_model_plans_from_the_states_the_episode_reports():
     """The robot's proprioception reaches a model conditioned on states: the episode reports
     one state per frame, the plan depends on them, and a model that needs them says so."""
@@ -164,9 +181,9 @@ def test_a_planner_with_a_state_reading_model_plans_from_the_states_the_episode_
 
     torch.manual_seed(0)
     model = build(get_config("tiny").replace(use_state=True))
-    with torch.no_grad():  # untrained, the states barely reach the maps (on some CPUs not at all): made loud
-        for conv in model.enc_convs:
-            conv.weight[:, -5:] *= 100  # the tiled state comes last in each encoder input
+    # Untrained, the states barely reach the maps (in some scenes not at all). The tiled state
+    # comes last in each encoder input.
+    _made_loud(model, [(conv, slice(-5, None)) for conv in model.enc_convs])
     predictor = LearnedPredictor(model, "fp32")
     scene = PushScene(EASY)
     try:
@@ -177,7 +194,7 @@ def test_a_planner_with_a_state_reading_model_plans_from_the_states_the_episode_
 
         def plan(reported: list[np.ndarray]) -> np.ndarray:
             agent = PixelPlanner(scene, predictor, config, context=2)
-            return agent.act(Observation(frames, actions, 1, scene, scene.rng, reported)).action
+            return _decision(agent.act(Observation(frames, actions, 1, scene, scene.rng, reported)))
 
         np.testing.assert_array_equal(plan(states), plan(states))  # the planner's seed, not chance
         assert not np.allclose(plan(states), plan([s + [0.3, -0.3, 0.3, 0, 0] for s in states]))
@@ -199,8 +216,8 @@ def test_a_planner_gives_a_footprint_reading_model_the_command_it_will_execute()
 
     torch.manual_seed(0)
     model = build(get_config("tiny").replace(tool_points=True))
-    with torch.no_grad():  # untrained, the blobs barely reach the maps; made loud so the plumbing shows
-        model.enc_convs[0].weight[:, 3:5] *= 100
+    # Untrained, the blobs (beside the frame's 3 channels) barely reach the maps.
+    _made_loud(model, [(model.enc_convs[0], slice(3, 5))])
     predictor = LearnedPredictor(model, "fp32")
     scene = PushScene(EASY)
     try:
@@ -217,7 +234,7 @@ def test_a_planner_gives_a_footprint_reading_model_the_command_it_will_execute()
         torch.testing.assert_close(now[0], planned[0, 1], rtol=0, atol=1e-4)
 
         def plan(points) -> np.ndarray:
-            return PixelPlanner(scene, predictor, config, context=2, footprints=points).act(obs).action
+            return _decision(PixelPlanner(scene, predictor, config, context=2, footprints=points).act(obs))
 
         np.testing.assert_array_equal(plan(footprints), plan(footprints))  # the planner's seed, not chance
         elsewhere = lambda executed, sequences: footprints(executed, sequences) + torch.tensor([6.0, -6.0, 0.0])  # noqa: E731
@@ -331,18 +348,21 @@ def test_exploration_segments_push_the_object_leave_it_or_pass_beside_it():
     from robonet.control.push_data import PushExploration
 
     def gap(scene: PushScene) -> float:
+        """From the tool to the object's footprint (a circle round its centre: a lying capsule
+        is long, and a push stops short of its centre)."""
         tool = scene.robot.data.xpos[int(scene.robot.scene.tool_body)]
-        return float(np.linalg.norm(tool[:2] - scene.object_position()[:2]))
+        centre = float(np.linalg.norm(tool[:2] - scene.object_position()[:2]))
+        return centre - scene.object_half_width()
 
     class Watched(PushExploration):  # the gap before each action
         def act(self, obs):
             gaps.append(gap(self.scene))
             return super().act(obs)
 
-    change, closest = {}, {}  # the tool-object gap's mean change and closest approach over 4 steps, 3 starts
+    change, closest = {}, {}  # the tool-object gap's mean change and closest approach over 4 steps, 8 starts
     for kind, (push_p, leave_p, graze_p) in {"push": (1, 0, 0), "leave": (0, 1, 0), "graze": (0, 0, 1)}.items():
         changes, nearest = [], []
-        for i in range(3):
+        for i in range(8):
             scene = PushScene(PushTask("panda", i, seed=1000))
             try:
                 gaps = []
@@ -354,8 +374,10 @@ def test_exploration_segments_push_the_object_leave_it_or_pass_beside_it():
             finally:
                 scene.close()
         change[kind], closest[kind] = float(np.mean(changes)), float(np.mean(nearest))
-    assert change["push"] < -0.02 and change["leave"] > 0.02, change
-    assert closest["push"] + 0.015 < closest["graze"] < closest["leave"] - 0.015, closest
+    # A push closes on the object until it touches (then drives it on, so its gap need not shrink
+    # further); a leaving segment opens the gap.
+    assert closest["push"] < 0.01 and change["leave"] > 0.02, (closest, change)
+    assert closest["push"] + 0.01 < closest["graze"] < closest["leave"] - 0.01, closest
 
 
 def test_exploration_shares_out_of_range_are_refused_before_anything_is_recorded(tmp_path):
@@ -371,7 +393,7 @@ def test_exploration_shares_out_of_range_are_refused_before_anything_is_recorded
 
 def _assert_frames_workspace(scene: PushScene) -> None:
     """Every corner of the robot's pushing workspace, at table height, is inside the 48x64 frame."""
-    from robonet.control.oracle import pixel_rc
+    from robonet.projection import pixel_rc
 
     low, high = scene.robot.bounds.low, scene.robot.bounds.high
     corners = np.array([[x, y, low[2]] for x in (low[0], high[0]) for y in (low[1], high[1])])
@@ -384,7 +406,7 @@ def test_the_overhead_camera_keeps_heights_from_looking_like_nearness():
     table is ~8 cm further on, so an arm passing an object that far away overlaps it; seen
     from workspace-top, under 3 cm. workspace-top still frames each robot's whole pushing
     workspace, and a 12 cm push spans more pixels than from workspace-close."""
-    from robonet.control.oracle import pixel_rc
+    from robonet.projection import pixel_rc
 
     for robot in ("sawyer", "panda", "widowx"):
         scenes = {cam: PushScene(PushTask(robot, 0, camera=cam)) for cam in ("workspace-close", "workspace-top")}

@@ -10,11 +10,11 @@ import torch
 pytest.importorskip("robonet.sim.env")  # sets MUJOCO_GL before MuJoCo loads
 
 from robonet.control.execute import step_autograsp  # noqa: E402
-from robonet.control.oracle import pixel_rc  # noqa: E402
 from robonet.control.tasks.push import PushScene, PushTask  # noqa: E402
 from robonet.models import ModelError, VideoPredictor  # noqa: E402
 from robonet.models.pixel_maps import expected_pixels, point_maps  # noqa: E402
 from robonet.models.shipped import card, pretrained, pretrained_names, pretrained_path  # noqa: E402
+from robonet.projection import pixel_rc  # noqa: E402
 
 NAME = "push-base"
 

@@ -246,3 +246,27 @@ def test_multiple_and_random_cameras():
     assert len(frames) == 5 and frames[0].shape == (48, 64, 3)
     assert robot.metadata()["camera_configuration"] == "+".join(["random"] * 5)
     assert len({f.tobytes() for f in frames}) == 5
+
+
+def test_a_knocked_ball_comes_to_rest_within_a_few_centimetres():
+    """Rolling resistance: without it a ball sent off by the tool rolled on across the table
+    for seconds (docs/models.md, round 17), motion that nothing in the frames foretells."""
+    robot = SimRobot(SimConfig(robot="panda", randomization=SceneRandomization(n_objects=(1, 1))))
+    try:
+        for seed in range(100):
+            robot.reset(np.random.default_rng(seed))
+            if robot.sample.objects[0].shape == "sphere":
+                break
+        model, data = robot.model, robot.data
+        body = int(robot.scene.object_bodies[0])
+        dof = model.jnt_dofadr[model.body_jntadr[body]]
+        start = data.xpos[body].copy()
+        heading = -start[:2] / np.linalg.norm(start[:2])  # towards the table's centre, away from its edge
+        data.qvel[dof:dof + 2] = 0.3 * heading  # 30 cm/s; the table's friction soon turns the slide into a roll
+        mujoco.mj_step(model, data, nstep=round(1.0 / model.opt.timestep))
+        travelled = np.linalg.norm(data.xpos[body][:2] - start[:2])
+        speed = np.linalg.norm(data.qvel[dof:dof + 2])
+        assert travelled < 0.05, (seed, travelled)
+        assert speed < 0.01, (seed, speed)
+    finally:
+        robot.close()

@@ -16,7 +16,7 @@ from torch import Tensor
 
 from robonet.control.execute import step_autograsp
 from robonet.planning.costs import point_maps
-from robonet.sim.annotate import project
+from robonet.projection import pixel_rc
 from robonet.sim.env import SimRobot
 
 
@@ -25,14 +25,6 @@ class OracleRollout:
     frames: None
     maps: Tensor  # (N, T, M, H, W)
     pixels: np.ndarray  # (N, T, M, 2) true (row, col) of each tracked body
-
-
-def pixel_rc(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(M, 2) array (row, col) of world ``points`` (M, 3) through a 3x4 camera matrix.
-
-    The matrix puts pixel centres at +0.5; array index i covers [i, i+1), hence the shift.
-    """
-    return project(matrix, points)[:, ::-1] - 0.5
 
 
 class SimOracle:

@@ -38,7 +38,9 @@ DATA_SEED = 1000  # task seeds of training data; the benchmarks use 0
 PLANNER_DATA_SEED = 2000  # task seeds of the planner's own episodes (collect_planner_data)
 # Bumped whenever the exploration changes, so that a cached collection of another kind is
 # not taken for this one (benchmarks/bench_train.py names its data folder with it).
-DATA_VERSION = 4  # 4: the files say when the arm hides an object (env/object_visible)
+# 4: the files say when the arm hides an object (env/object_visible). 5: objects resist rolling
+# and rest where placed, goals are drawn after the approach, grazes aim beside the object's edge.
+DATA_VERSION = 5
 
 
 @dataclass
@@ -46,7 +48,7 @@ class PushExploration(Policy):
     """Segments of motion at a pushing height, the gripper left to autograsp. Each segment
     heads at the object and on through it (``push_p``), leaves it (``leave_p``: from straight
     away to past it, within 90 degrees of the heading away from the object), heads past its
-    side (``graze_p``: at a point ``graze_offset`` metres beside its centre, so that some
+    side (``graze_p``: at a point ``graze_offset`` metres beside its edge, so that some
     graze it and some miss it by a little) or goes a random way at a random speed; a new
     segment starts with probability ``switch_p`` per step.
 
@@ -70,9 +72,11 @@ class PushExploration(Policy):
     push_p: float = 0.7
     leave_p: float = 0.0
     graze_p: float = 0.0
-    # From the object's centre. The hands are wide (an open panda hand spans about 20 cm), so
-    # with single 12-step segments 4-10 cm moved the object in 40-70% of them, per robot.
-    graze_offset: tuple[float, float] = (0.04, 0.10)
+    # From the object's edge (its footprint's radius, up to 6.5 cm for a lying capsule; until
+    # data version 5 from the centre, 4-10 cm). The hands are wide (an open panda hand spans
+    # about 20 cm), so with single 12-step segments 4-10 cm from the centre moved the object in
+    # 40-70% of them, per robot.
+    graze_offset: tuple[float, float] = (0.015, 0.075)
     switch_p: float = 0.1
     speed: tuple[float, float] = (0.015, 0.045)  # metres per step of a heading push
     heading_jitter: float = 0.2  # radians
@@ -101,7 +105,7 @@ class PushExploration(Policy):
             elif leaving:
                 angle = towards + np.pi + rng.uniform(-np.pi / 2, np.pi / 2)
             else:  # grazing
-                side = rng.choice((-1.0, 1.0)) * rng.uniform(*self.graze_offset)
+                side = rng.choice((-1.0, 1.0)) * (self.scene.object_half_width() + rng.uniform(*self.graze_offset))
                 beside = gap + side * np.array([-np.sin(towards), np.cos(towards)])
                 angle = np.arctan2(beside[1], beside[0])
             speed = rng.uniform(*self.speed)

@@ -17,6 +17,7 @@ import numpy as np
 
 from robonet.format.exceptions import FormatError
 from robonet.format.hdf5 import TrajectoryFile
+from robonet.projection import pixel_rc, resized
 
 POINTS = 4  # the tool, then up to three objects
 
@@ -56,20 +57,15 @@ def pixel_tracks(f: TrajectoryFile, size: tuple[int, int]) -> tuple[np.ndarray, 
         world[:, 1 : 1 + k], present[1 : 1 + k] = objects[:, :k, :3], True
         if seen is not None:
             shown[:, :, 1 : 1 + k] = seen[:, :, :k].astype(bool)
-    hom = np.einsum("tcij,tpj->tcpi", matrices, np.concatenate([world, np.ones((t, POINTS, 1))], axis=-1))
-    depth = hom[..., 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xy = hom[..., :2] / depth[..., None]
     tracks = np.zeros((t, ncam, POINTS, 2), np.float32)
     valid = np.zeros((t, ncam, POINTS), bool)
     height, width = size
     for cam in range(ncam):
-        native_h, native_w = f.frame_shape(cam)[:2]
-        # Pixel centres sit at +0.5 in the matrix's units; array index i covers [i, i + 1).
-        rows = xy[:, cam, :, 1] * (height / native_h) - 0.5
-        cols = xy[:, cam, :, 0] * (width / native_w) - 0.5
-        tracks[:, cam] = np.stack([rows, cols], axis=-1)
-        valid[:, cam] = (present & shown[:, cam] & np.isfinite(rows) & np.isfinite(cols) & (depth[:, cam] > 0)
+        matrix = resized(matrices[:, cam], f.frame_shape(cam)[:2], size)
+        rc = pixel_rc(matrix[:, None], world)  # (T, POINTS, 2), NaN behind the camera
+        rows, cols = rc[..., 0], rc[..., 1]
+        tracks[:, cam] = rc
+        valid[:, cam] = (present & shown[:, cam] & np.isfinite(rows) & np.isfinite(cols)
                          & (rows >= 0) & (rows <= height - 1) & (cols >= 0) & (cols <= width - 1))
     tracks[~valid] = 0.0
     return tracks, valid
@@ -89,15 +85,11 @@ def footprints(matrix: np.ndarray, positions: np.ndarray, low_z: float) -> np.nd
     elsewhere. ``lowness`` is exp(-height above ``low_z`` / :data:`LOW_HEIGHT_M`), 1 at the
     lowest reach. A point behind the camera gets lowness 0 (and row, col 0)."""
     positions = np.asarray(positions, np.float64)
-    ground = np.concatenate([positions[..., :2], np.full_like(positions[..., :1], low_z),
-                             np.ones_like(positions[..., :1])], axis=-1)
-    hom = ground @ np.asarray(matrix, np.float64).T
-    depth = hom[..., 2]
-    ahead = depth > 1e-9
-    safe = np.where(ahead, depth, 1.0)
-    rows, cols = hom[..., 1] / safe - 0.5, hom[..., 0] / safe - 0.5
+    ground = np.concatenate([positions[..., :2], np.full_like(positions[..., :1], low_z)], axis=-1)
+    rc = pixel_rc(matrix, ground)
+    ahead = np.isfinite(rc).all(axis=-1)
     lowness = np.exp(-np.clip(positions[..., 2] - low_z, 0.0, None) / LOW_HEIGHT_M)
-    out = np.stack([rows, cols, lowness], axis=-1)
+    out = np.concatenate([rc, lowness[..., None]], axis=-1)
     out[~ahead] = 0.0
     return out.astype(np.float32)
 
@@ -132,11 +124,8 @@ def tool_footprints(f: TrajectoryFile, size: tuple[int, int]) -> np.ndarray | No
     if actions.ndim != 2 or actions.shape[0] != t - 1 or actions.shape[1] < 3:
         raise FormatError(f.path, f"policy/actions has shape {actions.shape}, expected ({t - 1}, >= 3)")
     commanded = commanded_positions(tool[0, :3], actions, low[0, :3], high[0, :3])
-    height, width = size
     out = np.zeros((t, ncam, 3), np.float32)
     for cam in range(ncam):
-        native_h, native_w = f.frame_shape(cam)[:2]
-        scale = np.diag([width / native_w, height / native_h, 1.0])
-        for k in range(t):
-            out[k, cam] = footprints(scale @ matrices[k, cam], commanded[k], float(low[0, 2]))
+        out[:, cam] = footprints(resized(matrices[:, cam], f.frame_shape(cam)[:2], size), commanded,
+                                 float(low[0, 2]))
     return out

@@ -5,6 +5,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from robonet.projection import project
+
 _CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
 
 
@@ -49,12 +51,6 @@ def camera_matrix(model: mujoco.MjModel, data: mujoco.MjData, cam: int, height: 
     # MuJoCo cameras look down their -z axis with y up.
     intrinsic = np.array([[f, 0, -width / 2], [0, -f, -height / 2], [0, 0, -1]])
     return intrinsic @ extrinsic
-
-
-def project(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Pixel (x, y) of world points (N, 3)."""
-    hom = matrix @ np.concatenate([points, np.ones((len(points), 1))], axis=1).T
-    return (hom[:2] / hom[2]).T
 
 
 # The geom groups the renderer draws (MuJoCo's default: 0-2). Robots' collision meshes are in

@@ -48,9 +48,19 @@ class ObjectSample:
             return self.size[2]
         if self.shape == "cylinder":
             return self.size[1]
+        return self.size[0]  # a sphere, or a capsule lying on its side
+
+    def half_width(self) -> float:
+        """Radius of the object's footprint on the table, about its centre."""
+        return _footprint_radius(self.shape, self.size)
+
+    def quaternion(self) -> np.ndarray:
+        """Resting orientation (w, x, y, z): turned by ``yaw`` about the vertical, and a capsule
+        laid on its side (standing on a round end, it toppled at the first touch and rolled)."""
+        quat = np.array([np.cos(self.yaw / 2), 0, 0, np.sin(self.yaw / 2)])
         if self.shape == "capsule":
-            return self.size[0] + self.size[1]
-        return self.size[0]
+            mujoco.mju_mulQuat(quat, quat.copy(), np.array([np.sqrt(0.5), np.sqrt(0.5), 0, 0]))
+        return quat
 
 
 @dataclass(frozen=True)
@@ -139,11 +149,14 @@ def place_objects(rng: np.random.Generator, n: int, low: np.ndarray,
                 "cylinder": (r, float(rng.uniform(0.015, 0.04)), 0.0),
                 "sphere": (r, 0.0, 0.0),
                 "capsule": (r, float(rng.uniform(0.01, 0.03)), 0.0),
-                "ellipsoid": (r, float(rng.uniform(0.015, 0.035)), float(rng.uniform(0.015, 0.03)))
+                # The shortest half-axis upright: on a longer one an ellipsoid falls over by itself.
+                "ellipsoid": tuple(sorted((r, float(rng.uniform(0.015, 0.035)), float(rng.uniform(0.015, 0.03))),
+                                          reverse=True))
                 }[shape]
         xy = (float(rng.uniform(low[0] + margin, high[0] - margin)),
               float(rng.uniform(low[1] + margin, high[1] - margin)))
-        if any(np.hypot(xy[0] - o.xy[0], xy[1] - o.xy[1]) < 0.09 for o in placed):
+        width = _footprint_radius(shape, size)
+        if any(np.hypot(xy[0] - o.xy[0], xy[1] - o.xy[1]) < max(0.09, width + o.half_width() + 0.01) for o in placed):
             continue
         mass = max(_volume(shape, size) * float(rng.uniform(*_DENSITY)), _MIN_MASS)
         placed.append(ObjectSample(shape=shape, colour=str(rng.choice(list(_COLOURS))),
@@ -157,6 +170,12 @@ def _volume(shape: str, size: tuple[float, float, float]) -> float:
     return {"box": 8 * r * a * b, "cylinder": 2 * np.pi * r * r * a,
             "sphere": 4 / 3 * np.pi * r**3,
             "capsule": 2 * np.pi * r * r * a + 4 / 3 * np.pi * r**3, "ellipsoid": 4 / 3 * np.pi * r * a * b}[shape]
+
+
+def _footprint_radius(shape: str, size: tuple[float, float, float]) -> float:
+    """Horizontal reach from the centre of an object at rest (a capsule lying on its side)."""
+    r, a, _ = size
+    return {"box": float(np.hypot(r, a)), "capsule": r + a, "ellipsoid": max(r, a)}.get(shape, r)
 
 
 def _bounding_radius(shape: str, size: tuple[float, float, float]) -> float:
@@ -196,8 +215,7 @@ def apply(scene: Scene, data: mujoco.MjData, sample: SceneSample) -> None:
             data.qpos[adr:adr + 7] = (5 + slot, 0, -0.5, 1, 0, 0, 0)
             continue
         obj = sample.objects[slot]
-        quat = (np.cos(obj.yaw / 2), 0, 0, np.sin(obj.yaw / 2))
-        data.qpos[adr:adr + 7] = (*obj.xy, obj.half_height() + 0.002, *quat)
+        data.qpos[adr:adr + 7] = (*obj.xy, obj.half_height() + 0.002, *obj.quaternion())
 
 
 def _dress(scene: Scene, sample: SceneSample) -> None:

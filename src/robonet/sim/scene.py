@@ -24,6 +24,11 @@ N_LIGHTS = 1
 N_SURFACES = 8  # table/wall materials the randomiser chooses from
 TABLE_HALF = (0.45, 0.6, 0.03)
 TIMESTEP = 0.002
+# Sliding, torsional and rolling friction of the objects (condim 6). Rolling resistance, a
+# torque of 1 cm x the normal force, stops a knocked ball or toppled capsule within a few cm,
+# as on a real table. Without it three of the five shapes rolled on for 10-16 control steps
+# after the tool had left them: motion no pixel of the frame foretells (docs/models.md, round 17).
+OBJECT_FRICTION = (1.0, 0.005, 0.01)
 # Tool frame relative to the hand: the hand's z axis (its tool axis) points down when
 # the tool frame is level, so a tool pose is just (x, y, z, yaw).
 _TOOL_IN_HAND_QUAT = (0.0, 1.0, 0.0, 0.0)
@@ -125,8 +130,8 @@ def _add_world(spec: mujoco.MjSpec) -> None:
         geom = body.add_geom(name=f"obj{i}_geom", type=mujoco.mjtGeom.mjGEOM_BOX,
                              size=(0.025, 0.025, 0.025), rgba=(0.8, 0.2, 0.2, 1))
         geom.contype = geom.conaffinity = WORLD_CONTYPE
-        geom.friction = (1.0, 0.005, 0.0001)
-        geom.condim = 4
+        geom.friction = OBJECT_FRICTION
+        geom.condim = 6
     for i in range(MAX_CAMERAS):
         world.add_camera(name=f"cam{i}", pos=(1, 0, 0.5), fovy=45)
 

@@ -23,10 +23,10 @@ import torch.nn.functional as F
 
 from robonet.collect import GRIPPER_OPEN
 from robonet.control.execute import step_autograsp
-from robonet.control.oracle import pixel_rc
 from robonet.control.policies.base import Choice
 from robonet.control.tasks.base import TaskScene
 from robonet.media import draw_points
+from robonet.projection import pixel_rc
 from robonet.sim.annotate import camera_matrix, visible
 from robonet.sim.cameras import DRAWN_CAMERAS
 from robonet.sim.env import SimConfig, SimRobot
@@ -40,6 +40,7 @@ _START_OFFSET = 0.08  # metres from the object to the tool's start
 _START_HEIGHT = 0.3  # of the workspace's z range: below the object tops, above autograsp's closing
 _APPROACH_STEPS, _APPROACH_SPEED = 6, 0.05
 _START_TRIES = 50
+_STILL_M = 0.005  # an approach that moved the object further than this is drawn again, if another may not
 GOAL, OBJECT, BELIEF, PLAN = (40, 220, 40), (40, 120, 255), (255, 40, 40), (255, 220, 0)  # GIF colours
 _GIF_SCALE = 2
 
@@ -103,8 +104,8 @@ class PushScene(TaskScene):
         self.robot.reset(rng)
         self.camera_name = camera
         self.body = int(self.robot.scene.object_bodies[0])
-        self.goal = self._goal(rng)
         self._approach(rng)
+        self.goal = self._goal(rng)  # from where the object is when the episode starts
         cam = int(self.robot.scene.cameras[0])
         self.matrix = camera_matrix(self.robot.model, self.robot.data, cam, *self.plan_size)
 
@@ -121,10 +122,13 @@ class PushScene(TaskScene):
     def _approach(self, rng: np.random.Generator) -> None:
         """Bring the tool to a seeded start beside the object, low over the table: the task
         measures pushing, not searching the table for the object. With the task's
-        ``visible_start``, starts that hide the object from the camera are drawn again."""
+        ``visible_start``, a start that hides the object is drawn again. So is one whose
+        approach moved the object, as long as another may not: where every approach touches
+        it (a tall object beside the WidowX's low arm), the first that left it in view and on
+        the workspace is kept."""
         robot, low, high = self.robot, self.robot.bounds.low, self.robot.bounds.high
         height = low[2] + _START_HEIGHT * (high[2] - low[2])
-        before = robot.get_state()
+        before, placed, touched = robot.get_state(), self.object_position(), None
         for _ in range(_START_TRIES):
             angle = rng.uniform(-np.pi, np.pi)
             xy = np.clip(self.object_position()[:2] + _START_OFFSET * np.array([np.cos(angle), np.sin(angle)]),
@@ -134,10 +138,16 @@ class PushScene(TaskScene):
                     delta = np.clip(np.asarray(target) - robot.commanded_pose[:3], -_APPROACH_SPEED,
                                     _APPROACH_SPEED)
                     robot.step(np.array([*delta, 0.0, GRIPPER_OPEN]))
+            now = self.object_position()
             if not self.task.visible_start or self.object_visible():
-                return
+                if np.linalg.norm(now[:2] - placed[:2]) < _STILL_M:
+                    return
+                if touched is None and np.all(now[:2] >= low[:2]) and np.all(now[:2] <= high[:2]):
+                    touched = robot.get_state()
             robot.set_state(before)
-        raise ValueError(f"{self.task.name}: no start in {_START_TRIES} tries leaves the object in view")
+        if touched is None:
+            raise ValueError(f"{self.task.name}: no start in {_START_TRIES} tries leaves the object in view")
+        robot.set_state(touched)
 
     def object_visible(self) -> bool:
         """Whether the first surface on the camera's ray to the object's centre is the object's."""
@@ -146,6 +156,10 @@ class PushScene(TaskScene):
 
     def object_position(self) -> np.ndarray:
         return self.robot.data.xpos[self.body].copy()
+
+    def object_half_width(self) -> float:
+        """Radius of the task object's footprint on the table (a lying capsule is long)."""
+        return self.robot.sample.objects[0].half_width()  # the object ``body`` is, slot 0
 
     def distance(self) -> float:
         """Object-to-goal distance on the table, metres."""
