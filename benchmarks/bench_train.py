@@ -108,6 +108,9 @@ def main() -> None:
                         help="also record N episodes per robot of the learned planner (learned-tracked, the "
                              "benchmark's planner) and train on them and the exploration, balanced half and half; "
                              "one N per --planner-ckpt")
+    parser.add_argument("--planner-open-loop", type=int, default=1, metavar="K",
+                        help="the recorded planner plans every K steps and runs its plan's first K actions "
+                             "unchanged (1: MPC, as the benchmark runs it)")
     parser.add_argument("--planner-ckpt", type=comma_list, default="", metavar="CKPT[,CKPT...]",
                         help="the video model that planner uses (default: --init-from); several: one per DAgger "
                              "round, each recording its own tasks")
@@ -142,6 +145,9 @@ def main() -> None:
     for ckpt in ckpts:
         if not Path(ckpt).is_file():
             raise SystemExit(f"{ckpt}: no such checkpoint (--planner-ckpt)")
+    if not 1 <= args.planner_open_loop <= push_planner().horizon:
+        raise SystemExit(f"--planner-open-loop: {args.planner_open_loop} is not in [1, the planner's horizon "
+                         f"{push_planner().horizon}]")
     robots, cameras = args.robots, tuple(args.cameras)
     tag = f"{'-'.join(robots) if robots != ROBOT_NAMES else 'all'}{'-' + '-'.join(cameras) if cameras else ''}"
     # The exploration's shares name the folder when they are not the defaults (push-base's data).
@@ -159,14 +165,15 @@ def main() -> None:
         rounds = []
         for i, (ckpt, n) in enumerate(zip(ckpts, map(int, args.planner_data), strict=True)):
             name = Path(ckpt).stem if Path(ckpt).stem != "last" else Path(ckpt).resolve().parent.name
-            own = out / f"planner-data-v{DATA_VERSION}-{n}-{tag}-{name}"
+            loop = f"-open{args.planner_open_loop}" if args.planner_open_loop > 1 else ""
+            own = out / f"planner-data-v{DATA_VERSION}-{n}-{tag}-{name}{loop}"
             spec = PushPolicySpec("learned-tracked", push_planner(), ckpt)
             collect_planner_data(own, robots, n, spec, seed=PLANNER_DATA_SEED + i,
-                                 camera=cameras[0] if cameras else None)
+                                 camera=cameras[0] if cameras else None, open_loop=args.planner_open_loop)
             rounds.append(own)
         names = "+".join([data.name, *(r.name for r in rounds)])  # too long for one file name
         data = link_together(out / f"mixed-{hashlib.sha256(names.encode()).hexdigest()[:12]}", [data, *rounds])
-        mix += "-dagger" + "+".join(args.planner_data)
+        mix += "-dagger" + "+".join(args.planner_data) + loop
         # Half the clips from each kind: a few hundred episodes would be lost among the exploration.
         balance = [*balance, "policy_desc"]
     cat = Catalog.build(data)

@@ -24,6 +24,7 @@ from robonet.control.policies.push import PixelPlanner, PushPolicySpec  # noqa: 
 from robonet.control.push_benchmark import push_episode  # noqa: E402
 from robonet.control.push_config import push_planner  # noqa: E402
 from robonet.control.tasks.push import PushScene, PushTask  # noqa: E402
+from robonet.errors import ConfigError  # noqa: E402
 from robonet.models import build  # noqa: E402
 from robonet.planning import expected_pixels, point_maps  # noqa: E402
 
@@ -338,6 +339,38 @@ def test_planner_data_records_the_benchmarks_own_episodes(tmp_path):
     assert collect_planner_data(tmp_path, ["panda"], 2, spec, steps=4, camera="workspace-close", workers=1,
                                 progress=False) == paths
     assert [os.stat(p).st_mtime_ns for p in paths] == stamps
+
+
+def test_open_loop_planner_data_runs_each_plan_it_ranked_first(tmp_path):
+    """With open_loop=k the recording plans every k steps and runs that plan's first k actions
+    unchanged: the file's first pushes are the very sequence the planner chose from the task's
+    first frames, and a second plan follows."""
+    from robonet.control.push_data import PLANNER_DATA_SEED, collect_planner_data
+    from robonet.format import read
+    from robonet.models.shipped import weights_dir
+
+    spec = PushPolicySpec("learned-tracked", push_planner(samples=6, horizon=3, iterations=1),
+                          str(weights_dir() / "push-base.pt"))
+    with pytest.raises(ConfigError, match="horizon 3"):
+        collect_planner_data(tmp_path, ["panda"], 1, spec, steps=6, workers=1, progress=False, open_loop=4)
+    (path,) = collect_planner_data(tmp_path, ["panda"], 1, spec, steps=6, camera="workspace-close", workers=1,
+                                   progress=False, open_loop=3)
+    traj = read(path)
+    assert traj.metadata["policy_desc"].endswith(",open_loop=3)+autograsp")
+    scene = PushScene(PushTask("panda", 0, PLANNER_DATA_SEED, camera="workspace-close"))
+    try:
+        frames, actions, states = scene.start()
+        planner = spec.build(scene)
+        choice = planner.act(Observation(frames, actions, 1, scene, scene.rng, states), executed=3)
+    finally:
+        scene.close()
+    assert choice.plan.shape == (3, 4)
+    executed = traj.actions[1:4, :4]
+    np.testing.assert_allclose(executed[:, [0, 1, 3]], choice.plan[:, [0, 1, 3]], atol=1e-6)
+    # The height as far as the robot's bounds let it go (push-base's plans climb).
+    np.testing.assert_array_less(np.abs(executed[:, 2]) - 1e-6, np.abs(choice.plan[:, 2]))
+    assert np.all(np.sign(executed[:, 2]) == np.sign(choice.plan[:, 2]))
+    assert not np.allclose(traj.actions[4:, :4], choice.plan[:2])  # the second plan, from where the first left off
 
 
 def test_exploration_segments_push_the_object_leave_it_or_pass_beside_it():

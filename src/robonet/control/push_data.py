@@ -148,11 +148,18 @@ class PlannerRecording(Policy):
 
     The first step is the still step every task starts with (:meth:`PushScene.start`), so the
     planner sees what it sees in the benchmark; the gripper follows autograsp, as it executes.
+
+    With ``open_loop`` > 1 the planner (a :class:`~robonet.control.policies.push.PixelPlanner`)
+    plans every ``open_loop`` steps and its whole plan's first ``open_loop`` actions run
+    unchanged: the sequences it ranked first, as the model promised them, at a fraction of
+    the planning an MPC episode costs. A planner fails on the sequences its model is most
+    wrongly optimistic about, and those are what this records.
     """
 
     scene: PushScene | None = None
     planner: ControlPolicy | None = None
     desc: str = ""
+    open_loop: int = 1
     adim = 4
     primitives = "autograsp"
 
@@ -163,6 +170,7 @@ class PlannerRecording(Policy):
         self._states: list[np.ndarray] = []
         self._pose: np.ndarray | None = None
         self._grasp = Autograsp()
+        self._queue: list[np.ndarray] = []
 
     def act(self, obs: Observation) -> np.ndarray:
         robot = self.scene.robot
@@ -173,8 +181,14 @@ class PlannerRecording(Policy):
         self._states.append(obs.state)
         cartesian = np.zeros(4)
         if obs.t > 0:
-            seen = ControlObservation(self._frames, self._actions, obs.t, self.scene, self.scene.rng, self._states)
-            cartesian = np.asarray(self.planner.act(seen).action, dtype=np.float64)[:4]
+            if not self._queue:
+                seen = ControlObservation(self._frames, self._actions, obs.t, self.scene, self.scene.rng,
+                                          self._states)
+                if self.open_loop == 1:
+                    self._queue = [self.planner.act(seen).action]
+                else:
+                    self._queue = list(self.planner.act(seen, executed=self.open_loop).plan[: self.open_loop])
+            cartesian = np.asarray(self._queue.pop(0), dtype=np.float64)[:4]
         return np.array([*cartesian, self._grasp.gripper(obs)])
 
     @property
@@ -203,20 +217,29 @@ class Exploring:
 @dataclass(frozen=True)
 class Planning:
     """The recipe of a :class:`PlannerRecording` of the policy ``spec`` builds, with ``threads``
-    torch threads in each worker."""
+    torch threads in each worker, executing ``open_loop`` planned actions per plan."""
 
     spec: PushPolicySpec
     threads: int = 1
+    open_loop: int = 1
+
+    def __post_init__(self) -> None:
+        if self.spec.policy == "random" and self.open_loop > 1:
+            raise ConfigError("open-loop recording needs a planner: the random policy makes no plans")
+        if not 1 <= self.open_loop <= self.spec.planner.horizon:
+            raise ConfigError(f"open_loop must lie in [1, the planner's horizon {self.spec.planner.horizon}], "
+                              f"got {self.open_loop}")
 
     def build(self, scene: PushScene) -> Policy:
         import torch
 
         torch.set_num_threads(self.threads)
         planner, spec = self.spec.planner, self.spec
+        loop = f",open_loop={self.open_loop}" if self.open_loop > 1 else ""
         desc = (f"{spec.policy}_planner(ckpt={Path(spec.ckpt).name if spec.ckpt else None},method={planner.method},"
                 f"samples={planner.samples},horizon={planner.horizon},iterations={planner.iterations},"
-                f"std={list(planner.std)},seed={planner.seed})+autograsp")
-        return PlannerRecording(scene, spec.build(scene), desc)
+                f"std={list(planner.std)},seed={planner.seed}{loop})+autograsp")
+        return PlannerRecording(scene, spec.build(scene), desc, self.open_loop)
 
 
 @dataclass(frozen=True)
@@ -287,14 +310,16 @@ def collect_push_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_r
 
 def collect_planner_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_robot: int, spec: PushPolicySpec,
                          seed: int = PLANNER_DATA_SEED, steps: int = 16, camera: str | None = None,
-                         workers: int | None = None, progress: bool = True, executor: str = "local") -> list[str]:
+                         workers: int | None = None, progress: bool = True, executor: str = "local",
+                         open_loop: int = 1) -> list[str]:
     """Write ``n_per_robot`` episodes per robot of the pushing policy ``spec`` (e.g. the learned
     planner, ``learned-tracked``) as ``<out_dir>/plan_<robot>_traj<i>.hdf5``: pushing tasks of
     ``seed`` (visible starts, as the benchmark's; goals ``PushTask``'s), recorded as ordinary
-    RoboNet trajectories. Resumes as :func:`collect_push_data` does."""
+    RoboNet trajectories, the planner replanning every ``open_loop`` steps
+    (:class:`PlannerRecording`). Resumes as :func:`collect_push_data` does."""
     out = Path(out_dir)
-    threads = threads_per_worker(workers)
+    recipe = Planning(spec, threads_per_worker(workers), open_loop)
     jobs = [_Job(PushTask(robot, i, seed, camera=camera), str(out / f"plan_{robot}_traj{i:05d}.hdf5"), steps,
-                 Planning(spec, threads))
+                 recipe)
             for robot in robots for i in range(n_per_robot)]
     return _collect(jobs, workers, progress, executor, f"{spec.policy} episodes")

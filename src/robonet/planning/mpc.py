@@ -23,7 +23,7 @@ from robonet.planning.optimizer import PlannerConfig, PlanResult, SamplingPlanne
 class Decision:
     action: np.ndarray  # (A,): the action to execute now
     plan: PlanResult  # the whole optimised sequence
-    maps: Tensor  # (M, H, W): the designated pixels after the action, as the model predicts
+    maps: Tensor  # (M, H, W): the designated pixels after the executed actions, as the model predicts
     predicted_track: np.ndarray  # (T, M, 2): expected (row, col) of each pixel along the plan
 
 
@@ -48,35 +48,44 @@ class PixelMPC:
     def reset(self) -> None:
         self._warm = None
 
+    def rollout(self, sequences: np.ndarray, context_frames: Tensor, context_actions: Tensor, maps: Tensor,
+                context_states: Tensor | None = None,
+                tool_points: Callable[[np.ndarray], Tensor] | None = None):
+        """The predictor's prediction of action ``sequences`` (N, T, A) from a context (the
+        arguments of :meth:`act`)."""
+        # Only what is given is passed, so a predictor written without it still plans.
+        extra = {} if context_states is None else {"context_states": context_states[None].float()}
+        if tool_points is not None:
+            extra["tool_points"] = tool_points(sequences)
+        with torch.no_grad():
+            return self.model.predict(context_frames[None], context_actions[None].float(),
+                                      torch.from_numpy(sequences).float(), pixel_maps=maps[None], **extra)
+
+    def cost_of(self, prediction) -> np.ndarray:
+        """The planner's cost (N,) of a prediction: what the optimiser minimises."""
+        if not self.disagreement:
+            return pixel_distance_cost(prediction.maps, self.goals, self.last_weight).numpy()
+        members = getattr(prediction, "member_maps", None)
+        if members is None:
+            raise ConfigError("a disagreement cost needs an ensemble: several models, each with its own maps")
+        return disagreement_cost(members, self.goals, self.disagreement, self.last_weight).numpy()
+
     @torch.no_grad()
     def act(self, context_frames: Tensor, context_actions: Tensor, maps: Tensor,
             context_states: Tensor | None = None,
-            tool_points: Callable[[np.ndarray], Tensor] | None = None) -> Decision:
+            tool_points: Callable[[np.ndarray], Tensor] | None = None, executed: int = 1) -> Decision:
         """``context_frames`` (n, C, H, W) in [0, 1], ``context_actions`` (n-1, A), ``maps`` (M, H, W),
         ``context_states`` (n, S): the robot's state at each context frame, for a model that reads it;
         ``tool_points`` maps sampled sequences (N, T, A) to the commanded tool's footprints
-        (N, n + T, 3), for a model that reads those."""
-        frames, actions, pixel_maps = context_frames[None], context_actions[None].float(), maps[None]
-        # Only what is given is passed, so a predictor written without it still plans.
-        given = {} if context_states is None else {"context_states": context_states[None].float()}
-
-        def rollout(sequences: np.ndarray):
-            future = torch.from_numpy(sequences).float()
-            extra = given if tool_points is None else {**given, "tool_points": tool_points(sequences)}
-            return self.model.predict(frames, actions, future, pixel_maps=pixel_maps, **extra)
-
-        def cost(sequences: np.ndarray) -> np.ndarray:
-            out = rollout(sequences)
-            if not self.disagreement:
-                return pixel_distance_cost(out.maps, self.goals, self.last_weight).numpy()
-            members = getattr(out, "member_maps", None)
-            if members is None:
-                raise ConfigError("a disagreement cost needs an ensemble: several models, each with its own maps")
-            return disagreement_cost(members, self.goals, self.disagreement, self.last_weight).numpy()
-
-        plan = self.planner.plan(cost, mean=self._warm)
-        # Warm start: the rest of this plan, shifted by the executed step, seeds the next one.
-        self._warm = np.concatenate([plan.mean[1:], np.zeros_like(plan.mean[:1])])
-        best = rollout(plan.actions[None])
+        (N, n + T, 3), for a model that reads those; ``executed``: how many of the plan's
+        actions run before the next call (MPC executes one)."""
+        if executed < 1:
+            raise ConfigError(f"executed must be >= 1, got {executed}")
+        context = (context_frames, context_actions, maps, context_states, tool_points)
+        plan = self.planner.plan(lambda sequences: self.cost_of(self.rollout(sequences, *context)),
+                                 mean=self._warm)
+        # Warm start: the rest of this plan, shifted by the executed steps, seeds the next one.
+        self._warm = np.concatenate([plan.mean[executed:], np.zeros_like(plan.mean[:executed])])
+        best = self.rollout(plan.actions[None], *context)
         track = np.stack([expected_pixels(best.maps[0, t]).numpy() for t in range(best.maps.shape[1])])
-        return Decision(plan.actions[0].copy(), plan, best.maps[0, 0].clone(), track)
+        return Decision(plan.actions[0].copy(), plan, best.maps[0, min(executed, len(track)) - 1].clone(), track)

@@ -45,11 +45,13 @@ class Observation:
 class Choice:
     """A policy's decision: the command (4-D Cartesian delta, or 5-D with the gripper), and
     for planners where they believe the designated pixels are (M, 2) and their planned
-    future positions (T, M, 2), for the episode's GIF."""
+    future positions (T, M, 2), for the episode's GIF, and the whole planned sequence
+    (T, A) whose first action the command is."""
 
     action: np.ndarray
     belief: np.ndarray | None = None
     track: np.ndarray | None = None
+    plan: np.ndarray | None = None
 
 
 class Policy(ABC):

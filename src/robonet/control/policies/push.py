@@ -57,23 +57,32 @@ class PixelPlanner(Policy):
         goals = torch.from_numpy(scene.goal_pixel()).float()
         self.mpc = PixelMPC(predictor, goals, config, disagreement=disagreement)
         self.maps = _observed(scene)
-        self.context, self.tracked, self.name = context, tracked, name
+        self.context_frames, self.tracked, self.name = context, tracked, name
         self.footprints = footprints
 
-    def act(self, obs: Observation) -> Choice:
+    def context(self, obs: Observation) -> tuple:
+        """What the planner plans from at this step (:meth:`PixelMPC.act`'s arguments): the
+        last context frames, the actions between them, the designated pixels' maps, the
+        states and the footprints of sampled sequences."""
         if self.tracked:
             self.maps = _observed(obs.scene)
-        n = self.context
+        n = self.context_frames
         context_frames = torch.stack(obs.frames[-n:])
         context_actions = torch.from_numpy(np.stack(obs.actions[-(n - 1):])[:, :4]).float() if n > 1 \
             else torch.zeros(0, 4)
         # A model that reads states raises without them; one that does not drops them.
         context_states = torch.from_numpy(np.stack(obs.states[-n:])).float() if obs.states else None
-        belief = expected_pixels(self.maps).numpy()
         footprints = None if self.footprints is None else partial(self.footprints, obs.actions)
-        decision = self.mpc.act(context_frames, context_actions, self.maps, context_states, footprints)
+        return context_frames, context_actions, self.maps, context_states, footprints
+
+    def act(self, obs: Observation, executed: int = 1) -> Choice:
+        """``executed``: how many of the plan's actions run before the next call (MPC executes
+        one; a recording of the planner's open-loop plans, more)."""
+        context = self.context(obs)
+        belief = expected_pixels(self.maps).numpy()
+        decision = self.mpc.act(*context, executed=executed)
         self.maps = decision.maps
-        return Choice(decision.action, belief, decision.predicted_track)
+        return Choice(decision.action, belief, decision.predicted_track, decision.plan.actions)
 
 
 @lru_cache(maxsize=4)

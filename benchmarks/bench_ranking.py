@@ -1,0 +1,138 @@
+"""Does the learned model rank the planner's candidate pushes as the world would?
+
+Run: python benchmarks/bench_ranking.py --ckpt CKPT [--tasks 5] [--camera workspace-top]
+
+A planner succeeds with any model that orders its sampled action sequences as the physics
+would, however wrong the model's pixels are in absolute terms. On each pushing task this
+runs the oracle planner's first decision (CEM in the simulator, the benchmark's budget) and
+keeps every sequence it sampled, with where each really leaves the object. The learned
+planner's own cost then scores the same sequences from the same first frames. Per task:
+the rank correlation of the two costs (Spearman), how much closer to the goal the sequence
+the model ranks first really brings the object, against the oracle's pick and a random
+sample's, and the model's error on the object's motion over all samples, and on the samples
+that leave it still (phantom pushes). One decision per task, a fraction of a planning row's
+time: a screen for models before the pushing benchmark, not a substitute for it. Writes
+benchmarks/results/ranking.json and docs/benchmarks/ranking.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+import numpy as np
+import torch
+from bench_planning import camera_of
+from common import markdown_table, write_results
+
+from robonet.control.policies.base import Observation
+from robonet.control.policies.push import PushPolicySpec
+from robonet.control.push_config import push_planner
+from robonet.control.tasks.push import PushScene, push_tasks
+from robonet.planning import expected_pixels
+from robonet.progress import progress_bar
+from robonet.sim.names import robot_list
+
+STILL_PX = 0.5  # the object moved less than this: a push that did not happen
+
+
+class _Recording:
+    """The oracle's predictor, keeping every batch of sequences it is asked about and what it foresaw."""
+
+    def __init__(self, predictor):
+        self.predictor, self.sequences, self.outputs = predictor, [], []
+
+    def predict(self, context_frames, context_actions, future_actions, **kwargs):
+        out = self.predictor.predict(context_frames, context_actions, future_actions, **kwargs)
+        self.sequences.append(future_actions.numpy())
+        self.outputs.append(out)
+        return out
+
+
+def _ranks(x: np.ndarray) -> np.ndarray:
+    return np.argsort(np.argsort(x, kind="stable"), kind="stable").astype(float)
+
+
+def spearman(a: np.ndarray, b: np.ndarray) -> float:
+    """Rank correlation; 0 where either side is constant (a model that moves nothing ranks nothing)."""
+    ra, rb = _ranks(a) - (len(a) - 1) / 2, _ranks(b) - (len(b) - 1) / 2
+    norm = float(np.sqrt((ra @ ra) * (rb @ rb)))
+    return float(ra @ rb / norm) if norm > 0 and np.ptp(a) > 0 and np.ptp(b) > 0 else 0.0
+
+
+def rank_task(task, ckpt: str, samples: int) -> dict[str, float]:
+    scene = PushScene(task)
+    try:
+        frames, actions, states = scene.start()
+        obs = Observation(frames, actions, 1, scene, scene.rng, states)
+        oracle = PushPolicySpec("oracle", push_planner(samples=samples)).build(scene)
+        recording = _Recording(oracle.mpc.model)
+        oracle.mpc.model = recording
+        oracle.act(obs)  # the simulator's state is restored after each rollout
+        batches = recording.sequences[:-1]  # one per CEM iteration; the last call rolls out the chosen plan
+        true_cost = np.concatenate([oracle.mpc.cost_of(out) for out in recording.outputs[:-1]])
+        true = np.concatenate([out.pixels for out in recording.outputs[:-1]])[:, :, 0]  # (N, T, 2): the object
+        learned = PushPolicySpec("learned", push_planner(samples=samples), ckpt).build(scene)
+        context = learned.context(obs)
+        predictions = [learned.mpc.rollout(batch, *context) for batch in batches]
+        model_cost = np.concatenate([learned.mpc.cost_of(p) for p in predictions])
+        predicted = np.concatenate([expected_pixels(p.maps[:, :, 0]).numpy() for p in predictions])
+        goal, start = scene.goal_pixel()[0], scene.object_pixel()[0]
+    finally:
+        scene.close()
+    gain = np.linalg.norm(start - goal) - np.linalg.norm(true[:, -1] - goal, axis=-1)  # px closer, each sample
+    moved = np.linalg.norm(true[:, -1] - start, axis=-1)
+    error = np.linalg.norm(predicted[:, -1] - true[:, -1], axis=-1)
+    still = moved < STILL_PX
+    model_moved = np.linalg.norm(predicted[:, -1] - start, axis=-1)
+    pick, best = int(np.argmin(model_cost)), int(np.argmin(true_cost))
+    return {"task": task.name, "samples": len(true_cost), "spearman": spearman(model_cost, true_cost),
+            "model_pick_gain_px": float(gain[pick]), "oracle_pick_gain_px": float(gain[best]),
+            "random_gain_px": float(gain.mean()), "model_pick_promised_px": float(
+                np.linalg.norm(start - goal) - np.linalg.norm(predicted[pick, -1] - goal)),
+            "pushing_samples": int((~still).sum()), "object_true_px": float(moved.mean()),
+            "object_error_px": float(error.mean()),
+            "phantom_px": float(model_moved[still].mean()) if still.any() else float("nan"),
+            "pushed_model_px": float(model_moved[~still].mean()) if (~still).any() else float("nan"),
+            "pushed_true_px": float(moved[~still].mean()) if (~still).any() else float("nan")}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ckpt", required=True)
+    parser.add_argument("--robots", type=robot_list, default="sawyer,panda,widowx")
+    parser.add_argument("--tasks", type=int, default=5, help="per robot")
+    parser.add_argument("--samples", type=int, default=60, help="per CEM iteration (the benchmark's 60)")
+    parser.add_argument("--camera", default=None, help="one named camera for every task; default: the camera on "
+                        "the model's card, else each task's own")
+    args = parser.parse_args()
+    torch.set_num_threads(os.cpu_count() or 1)
+    tasks = push_tasks(args.robots, args.tasks, camera=camera_of(args.ckpt, args.camera))
+    rows = [rank_task(task, args.ckpt, args.samples) for task in progress_bar(tasks, desc="first decisions",
+                                                                              unit="task")]
+    keys = [k for k in rows[0] if k != "task"]
+    mean = {k: float(np.nanmean([r[k] for r in rows])) for k in keys}
+    oracle_gain = mean["oracle_pick_gain_px"]
+    summary = {"median_spearman": float(np.median([r["spearman"] for r in rows])),
+               "model_pick_gain_px": mean["model_pick_gain_px"], "oracle_pick_gain_px": oracle_gain,
+               "random_gain_px": mean["random_gain_px"],
+               "pick_gain_over_oracle": mean["model_pick_gain_px"] / oracle_gain if oracle_gain > 0 else float("nan"),
+               "tasks_model_pick_closer_1px": sum(r["model_pick_gain_px"] > 1 for r in rows),
+               "tasks_oracle_pick_closer_1px": sum(r["oracle_pick_gain_px"] > 1 for r in rows),
+               "sample_object_error_ratio": mean["object_error_px"] / mean["object_true_px"],
+               "phantom_px": mean["phantom_px"], "pushed_model_px": mean["pushed_model_px"],
+               "pushed_true_px": mean["pushed_true_px"], "tasks": len(rows)}
+    table = markdown_table(["task", *keys], [[r["task"], *(r[k] for k in keys)] for r in rows]
+                           + [["mean", *(mean[k] for k in keys)]])
+    print(table)
+    notes = (f"Model: {args.ckpt}. Each task's first decision: the oracle planner's CEM ({args.samples} samples x "
+             "3 iterations, 8 steps) in the simulator; its sampled sequences scored again by the learned planner's "
+             "cost from the same first frames. Pixels at the 48x64 planning frames. *_gain_px: how much closer to "
+             "the goal the sequence really leaves the object (model_pick: the model's cheapest; oracle_pick: the "
+             "simulator's; random: the mean sample). phantom_px: how far the model moves the object on samples "
+             f"that leave it within {STILL_PX} px; pushed_*: on the others.")
+    write_results("ranking", summary, {"tasks": rows}, table, notes)
+
+
+if __name__ == "__main__":
+    main()
