@@ -25,7 +25,7 @@ import torch
 from bench_planning import camera_of
 from common import markdown_table, write_results
 
-from robonet.control.policies.base import Observation
+from robonet.control.candidates import first_decision
 from robonet.control.policies.push import PushPolicySpec
 from robonet.control.push_config import push_planner
 from robonet.control.tasks.push import PushScene, push_tasks
@@ -34,19 +34,6 @@ from robonet.progress import progress_bar
 from robonet.sim.names import robot_list
 
 STILL_PX = 0.5  # the object moved less than this: a push that did not happen
-
-
-class _Recording:
-    """The oracle's predictor, keeping every batch of sequences it is asked about and what it foresaw."""
-
-    def __init__(self, predictor):
-        self.predictor, self.sequences, self.outputs = predictor, [], []
-
-    def predict(self, context_frames, context_actions, future_actions, **kwargs):
-        out = self.predictor.predict(context_frames, context_actions, future_actions, **kwargs)
-        self.sequences.append(future_actions.numpy())
-        self.outputs.append(out)
-        return out
 
 
 def _ranks(x: np.ndarray) -> np.ndarray:
@@ -63,17 +50,11 @@ def spearman(a: np.ndarray, b: np.ndarray) -> float:
 def rank_task(task, ckpt: str, samples: int) -> dict[str, float]:
     scene = PushScene(task)
     try:
-        frames, actions, states = scene.start()
-        obs = Observation(frames, actions, 1, scene, scene.rng, states)
-        oracle = PushPolicySpec("oracle", push_planner(samples=samples)).build(scene)
-        recording = _Recording(oracle.mpc.model)
-        oracle.mpc.model = recording
-        oracle.act(obs)  # the simulator's state is restored after each rollout
-        batches = recording.sequences[:-1]  # one per CEM iteration; the last call rolls out the chosen plan
-        true_cost = np.concatenate([oracle.mpc.cost_of(out) for out in recording.outputs[:-1]])
-        true = np.concatenate([out.pixels for out in recording.outputs[:-1]])[:, :, 0]  # (N, T, 2): the object
+        obs, candidates = first_decision(scene, push_planner(samples=samples))
+        true_cost, true = candidates.costs, candidates.pixels[:, :, 0]  # (N, T, 2): the object
         learned = PushPolicySpec("learned", push_planner(samples=samples), ckpt).build(scene)
         context = learned.context(obs)
+        batches = np.split(candidates.sequences, np.cumsum(candidates.batches)[:-1])  # as the planner scores them
         predictions = [learned.mpc.rollout(batch, *context) for batch in batches]
         model_cost = np.concatenate([learned.mpc.cost_of(p) for p in predictions])
         predicted = np.concatenate([expected_pixels(p.maps[:, :, 0]).numpy() for p in predictions])

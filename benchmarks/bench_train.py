@@ -7,6 +7,8 @@ Run: python benchmarks/bench_train.py [--minutes 60] [--per-robot 400] [--out DI
          (a round of on-policy data: CKPT's planner's own episodes, then fine-tuning on them)
     python benchmarks/bench_train.py ... --init-from CKPT2 --planner-ckpt CKPT,CKPT2 --planner-data 30,15
          (the next round: each round's episodes kept, on tasks of their own)
+    python benchmarks/bench_train.py ... --init-from CKPT --candidate-data 100 --candidate-keep 12
+         (the planner's candidates: sequences its CEM samples, each run from the task's start)
 
 1. Collects pushing-rich exploration in the pushing tasks' own scenes (six robots, the task
    cameras, data seeds never used by a benchmark task; ``robonet.control.push_data``).
@@ -42,6 +44,7 @@ from robonet.control.push_data import (
     PLANNER_DATA_SEED,
     Exploring,
     PushExploration,
+    collect_candidate_data,
     collect_planner_data,
     collect_push_data,
 )
@@ -111,6 +114,11 @@ def main() -> None:
     parser.add_argument("--planner-open-loop", type=int, default=1, metavar="K",
                         help="the recorded planner plans every K steps and runs its plan's first K actions "
                              "unchanged (1: MPC, as the benchmark runs it)")
+    parser.add_argument("--candidate-data", type=int, default=0, metavar="N",
+                        help="also record, for N pushing starts per robot, --candidate-keep of the sequences the "
+                             "oracle planner's CEM samples at the first decision (robonet.control.candidates), "
+                             "and train on them and the exploration, balanced")
+    parser.add_argument("--candidate-keep", type=int, default=12, metavar="K", help="candidates kept per start")
     parser.add_argument("--planner-ckpt", type=comma_list, default="", metavar="CKPT[,CKPT...]",
                         help="the video model that planner uses (default: --init-from); several: one per DAgger "
                              "round, each recording its own tasks")
@@ -145,6 +153,10 @@ def main() -> None:
     for ckpt in ckpts:
         if not Path(ckpt).is_file():
             raise SystemExit(f"{ckpt}: no such checkpoint (--planner-ckpt)")
+    decision = push_planner().samples * push_planner().iterations
+    if args.candidate_data < 0 or not 1 <= args.candidate_keep <= decision:
+        raise SystemExit(f"--candidate-data must be >= 0 and --candidate-keep in [1, {decision}] (the samples of "
+                         "one decision)")
     if not 1 <= args.planner_open_loop <= push_planner().horizon:
         raise SystemExit(f"--planner-open-loop: {args.planner_open_loop} is not in [1, the planner's horizon "
                          f"{push_planner().horizon}]")
@@ -161,8 +173,8 @@ def main() -> None:
                       leave_p=args.leave_p, graze_p=args.graze_p)
     collect_s = time.time() - t0
     balance = PUSH_RECIPE.balance_by
+    extra = []  # other kinds of data, each balanced against the exploration
     if args.planner_data:
-        rounds = []
         for i, (ckpt, n) in enumerate(zip(ckpts, map(int, args.planner_data), strict=True)):
             name = Path(ckpt).stem if Path(ckpt).stem != "last" else Path(ckpt).resolve().parent.name
             loop = f"-open{args.planner_open_loop}" if args.planner_open_loop > 1 else ""
@@ -170,11 +182,19 @@ def main() -> None:
             spec = PushPolicySpec("learned-tracked", push_planner(), ckpt)
             collect_planner_data(own, robots, n, spec, seed=PLANNER_DATA_SEED + i,
                                  camera=cameras[0] if cameras else None, open_loop=args.planner_open_loop)
-            rounds.append(own)
-        names = "+".join([data.name, *(r.name for r in rounds)])  # too long for one file name
-        data = link_together(out / f"mixed-{hashlib.sha256(names.encode()).hexdigest()[:12]}", [data, *rounds])
+            extra.append(own)
         mix += "-dagger" + "+".join(args.planner_data) + loop
-        # Half the clips from each kind: a few hundred episodes would be lost among the exploration.
+    if args.candidate_data:
+        own = out / f"candidate-data-v{DATA_VERSION}-{args.candidate_data}x{args.candidate_keep}-{tag}"
+        collect_candidate_data(own, robots, args.candidate_data, args.candidate_keep,
+                               camera=cameras[0] if cameras else None)
+        extra.append(own)
+        mix += f"-cand{args.candidate_data}x{args.candidate_keep}"
+    if extra:
+        names = "+".join([data.name, *(r.name for r in extra)])  # too long for one file name
+        data = link_together(out / f"mixed-{hashlib.sha256(names.encode()).hexdigest()[:12]}", [data, *extra])
+        # An equal share of the clips from each kind: a few hundred episodes would be lost among
+        # the exploration.
         balance = [*balance, "policy_desc"]
     cat = Catalog.build(data)
     FrameCache.build(cat, PUSH_RECIPE.img_size)

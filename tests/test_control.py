@@ -373,6 +373,53 @@ def test_open_loop_planner_data_runs_each_plan_it_ranked_first(tmp_path):
     assert not np.allclose(traj.actions[4:, :4], choice.plan[:2])  # the second plan, from where the first left off
 
 
+def test_candidate_data_records_the_oracles_samples_from_one_start(tmp_path):
+    """The planner's candidates as training data: each file is one sequence the oracle's CEM
+    sampled at the task's first decision, run from the task's start, and the object ends
+    where the oracle's own rollout of that sequence put it."""
+    import h5py
+
+    from robonet.control.candidates import first_decision
+    from robonet.control.push_data import CANDIDATE_DATA_SEED, collect_candidate_data
+    from robonet.format import read
+    from robonet.projection import pixel_rc
+
+    planner = push_planner(samples=4, horizon=3, iterations=2)
+    with pytest.raises(ConfigError, match="keep must lie in"):
+        collect_candidate_data(tmp_path, ["panda"], 1, keep=9, planner=planner, workers=1, progress=False)
+    paths = collect_candidate_data(tmp_path, ["panda"], 1, keep=3, planner=planner, camera="workspace-close",
+                                   workers=1, progress=False)
+    assert [os.path.basename(p) for p in paths] == [f"cand_panda_traj00000_{k:03d}.hdf5" for k in range(3)]
+    scene = PushScene(PushTask("panda", 0, CANDIDATE_DATA_SEED, camera="workspace-close"))
+    try:
+        _, candidates = first_decision(scene, planner)
+        matrix = scene.matrix
+    finally:
+        scene.close()
+    assert candidates.sequences.shape == (8, 3, 4) and candidates.batches == [4, 4]
+    assert candidates.pixels.shape == (8, 3, 1, 2) and candidates.costs.shape == (8,)
+    samples, first_states = set(), []
+    for path in paths:
+        traj = read(path)
+        assert traj.actions.shape == (4, 4) and traj.metadata["policy_desc"].startswith("oracle_candidate(method=cem,")
+        # Which sample it is: the one whose first step it took (x and y; the height may meet the bounds).
+        k = int(np.argmin(np.abs(candidates.sequences[:, 0, :2] - traj.actions[1, :2]).sum(-1)))
+        samples.add(k)
+        np.testing.assert_array_equal(traj.actions[0], 0.0)  # the still step every task starts with
+        np.testing.assert_allclose(traj.actions[1:, :2], candidates.sequences[k][:, :2], atol=1e-6)
+        with h5py.File(path) as f:
+            final = f["env/object_poses"][-1, 0, :3]
+        np.testing.assert_allclose(pixel_rc(matrix, final[None])[0], candidates.pixels[k, -1, 0], atol=0.05)
+        first_states.append(traj.states[0])
+    assert len(samples) == 3  # three different samples
+    for state in first_states[1:]:
+        np.testing.assert_allclose(state, first_states[0], atol=1e-9)  # all from the same start
+    stamps = [os.stat(p).st_mtime_ns for p in paths]
+    assert collect_candidate_data(tmp_path, ["panda"], 1, keep=3, planner=planner, camera="workspace-close",
+                                  workers=1, progress=False) == paths
+    assert [os.stat(p).st_mtime_ns for p in paths] == stamps
+
+
 def test_exploration_segments_push_the_object_leave_it_or_pass_beside_it():
     """A push segment closes on the object; a leaving one opens the gap (v3's counter-examples
     to 'an object near a moving tool moves with it'); a grazing one passes close beside it,

@@ -13,7 +13,9 @@ stored is the ordinary RoboNet trajectory.
 
 The planner's own episodes (:func:`collect_planner_data`) are the other kind: a control
 policy run on pushing tasks of their own seed and recorded the same way, so that a model
-can be trained on the actions its planner chooses (on-policy data, as in DAgger).
+can be trained on the actions its planner chooses (on-policy data, as in DAgger). The
+planner's candidates (:func:`collect_candidate_data`) are a third: sequences its CEM samples
+at a task's first decision, each run from the same start.
 """
 
 from __future__ import annotations
@@ -29,13 +31,16 @@ from robonet.collect import Autograsp, Observation, Policy, RecordConfig, record
 from robonet.control.policies.base import Observation as ControlObservation
 from robonet.control.policies.base import Policy as ControlPolicy
 from robonet.control.policies.push import PushPolicySpec
+from robonet.control.push_config import push_planner
 from robonet.control.tasks.push import PushScene, PushTask
 from robonet.errors import ConfigError
 from robonet.format import write
 from robonet.parallel import map_progress, threads_per_worker
+from robonet.planning import PlannerConfig
 
 DATA_SEED = 1000  # task seeds of training data; the benchmarks use 0
 PLANNER_DATA_SEED = 2000  # task seeds of the planner's own episodes (collect_planner_data)
+CANDIDATE_DATA_SEED = 3000  # task seeds of the planner's candidates (collect_candidate_data)
 # Bumped whenever the exploration changes, so that a cached collection of another kind is
 # not taken for this one (benchmarks/bench_train.py names its data folder with it).
 # 4: the files say when the arm hides an object (env/object_visible). 5: objects resist rolling
@@ -196,6 +201,29 @@ class PlannerRecording(Policy):
         return self.desc
 
 
+@dataclass
+class SequencePlayback(Policy):
+    """One fixed action sequence after the task's still step, the gripper on autograsp: a
+    planner's candidate recorded as an ordinary trajectory."""
+
+    sequence: np.ndarray | None = None  # (T, 4)
+    desc: str = ""
+    adim = 4
+    primitives = "autograsp"
+
+    def reset(self, rng: np.random.Generator) -> None:
+        super().reset(rng)
+        self._grasp = Autograsp()
+
+    def act(self, obs: Observation) -> np.ndarray:
+        cartesian = np.zeros(4) if obs.t == 0 else np.asarray(self.sequence[obs.t - 1], np.float64)[:4]
+        return np.array([*cartesian, self._grasp.gripper(obs)])
+
+    @property
+    def policy_desc(self) -> str:
+        return self.desc
+
+
 @dataclass(frozen=True)
 class Exploring:
     """The recipe of :class:`PushExploration` for a scene (plain data, for worker processes)."""
@@ -253,23 +281,38 @@ class _Job:
 _scenes: dict = {}  # robot -> compiled scene, per worker process
 
 
-def _record(job: _Job) -> float:
-    """Write the job's file; returns how far the object moved (metres), to report touch rates."""
+def _scene(task: PushTask) -> PushScene:
     from robonet.sim.robots import robot_spec
     from robonet.sim.scene import build_scene
 
-    if job.task.robot not in _scenes:
-        _scenes[job.task.robot] = build_scene(robot_spec(job.task.robot))
-    scene = PushScene(job.task, scene=_scenes[job.task.robot])
+    if task.robot not in _scenes:
+        _scenes[task.robot] = build_scene(robot_spec(task.robot))
+    return PushScene(task, scene=_scenes[task.robot])
+
+
+def _write(task: PushTask, policy: Policy | Exploring | Planning, steps: int, path: str) -> float:
+    """Record ``steps`` steps of the policy from the task's start into ``path``; returns how far
+    the object moved (metres), to report touch rates."""
+    scene = _scene(task)
     start = scene.object_position()
     try:
+        built = policy if isinstance(policy, Policy) else policy.build(scene)
         # A stream of its own: the task's chose the camera and the start.
-        traj = record(scene.robot, job.policy.build(scene), job.task.rng(1), RecordConfig(job.steps),
-                      reset_robot=False)
-        write(traj, job.path)
+        traj = record(scene.robot, built, task.rng(1), RecordConfig(steps), reset_robot=False)
+        write(traj, path)
         return float(np.linalg.norm(scene.object_position()[:2] - start[:2]))
     finally:
         scene.close()
+
+
+def _record(job: _Job) -> float:
+    return _write(job.task, job.policy, job.steps, job.path)
+
+
+def _report(moved: np.ndarray, kind: str) -> None:
+    if len(moved):
+        print(f"objects moved in {np.mean(moved > 0.01):.0%} of {len(moved)} new {kind} "
+              f"(> 1 cm; median {np.median(moved) * 100:.1f} cm)")
 
 
 def _collect(jobs: list[_Job], workers: int | None, progress: bool, executor: str, desc: str) -> list[str]:
@@ -280,9 +323,8 @@ def _collect(jobs: list[_Job], workers: int | None, progress: bool, executor: st
         Path(todo[0].path).parent.mkdir(parents=True, exist_ok=True)
     moved = np.array(list(map_progress(_record, todo, workers=workers, desc=desc, unit="traj",
                                        progress=progress, min_items=2, executor=executor)))
-    if len(moved) and progress:
-        print(f"objects moved in {np.mean(moved > 0.01):.0%} of {len(moved)} new trajectories "
-              f"(> 1 cm; median {np.median(moved) * 100:.1f} cm)")
+    if progress:
+        _report(moved, "trajectories")
     return [job.path for job in jobs]
 
 
@@ -323,3 +365,64 @@ def collect_planner_data(out_dir: str | os.PathLike, robots: Sequence[str], n_pe
                  recipe)
             for robot in robots for i in range(n_per_robot)]
     return _collect(jobs, workers, progress, executor, f"{spec.policy} episodes")
+
+
+@dataclass(frozen=True)
+class _CandidateJob:
+    task: PushTask
+    paths: tuple[str, ...]
+    planner: PlannerConfig
+
+
+def _record_candidates(job: _CandidateJob) -> list[float]:
+    """The task's first decision, then each kept candidate from the same start into its file
+    (those already there are kept); how far each new one moved the object (metres)."""
+    from robonet.control.candidates import first_decision
+
+    todo = [i for i, path in enumerate(job.paths) if not os.path.exists(path)]
+    if not todo:
+        return []
+    scene = _scene(job.task)
+    try:
+        _, candidates = first_decision(scene, job.planner)
+    finally:
+        scene.close()
+    # Drawn from all the decision's samples, every CEM iteration's: the planner scores them all.
+    kept = job.task.rng(2).choice(len(candidates.sequences), size=len(job.paths), replace=False)
+    p = job.planner
+    # One description for all: training balances kinds of data by it.
+    desc = (f"oracle_candidate(method={p.method},samples={p.samples},horizon={p.horizon},"
+            f"iterations={p.iterations},std={list(p.std)},seed={p.seed})+autograsp")
+    moved = []
+    for i in todo:
+        k = int(kept[i])
+        sequence = candidates.sequences[k]
+        moved.append(_write(job.task, SequencePlayback(sequence, desc), len(sequence) + 1, job.paths[i]))
+    return moved
+
+
+def collect_candidate_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_robot: int, keep: int = 12,
+                           planner: PlannerConfig | None = None, seed: int = CANDIDATE_DATA_SEED,
+                           camera: str | None = None, workers: int | None = None, progress: bool = True,
+                           executor: str = "local") -> list[str]:
+    """For ``n_per_robot`` pushing tasks per robot (of ``seed``, visible starts), run the oracle
+    planner's first decision (:func:`robonet.control.candidates.first_decision`) and record
+    ``keep`` of the sequences its CEM sampled, drawn at random, each from the task's start,
+    as ``<out_dir>/cand_<robot>_traj<i>_<k>.hdf5``: the still step, then the sequence. The
+    default planner is the benchmark's with an 11-step horizon, so that a file holds the
+    12 frames of a training clip. Resumes as :func:`collect_push_data` does."""
+    planner = planner or push_planner(horizon=11)
+    if not 1 <= keep <= planner.samples * planner.iterations:
+        raise ConfigError(f"keep must lie in [1, {planner.samples * planner.iterations}] (the decision's samples), "
+                          f"got {keep}")
+    out = Path(out_dir)
+    jobs = [_CandidateJob(PushTask(robot, i, seed, camera=camera),
+                          tuple(str(out / f"cand_{robot}_traj{i:05d}_{k:03d}.hdf5") for k in range(keep)), planner)
+            for robot in robots for i in range(n_per_robot)]
+    out.mkdir(parents=True, exist_ok=True)
+    moved = np.array([m for ms in map_progress(_record_candidates, jobs, workers=workers, desc="candidates",
+                                               unit="start", progress=progress, min_items=2, executor=executor)
+                      for m in ms])
+    if progress:
+        _report(moved, "candidates")
+    return [path for job in jobs for path in job.paths]
