@@ -68,7 +68,7 @@ def collect(rolling: float, robots: list[str], per_robot: int, root: Path) -> Pa
     push_data._scenes.clear()
     folder = root / f"rolling{rolling:g}"
     push_data.collect_push_data(folder, robots, per_robot, workers=1, progress=True, cameras=("workspace-top",),
-                      push_p=0.35, leave_p=0.2, graze_p=0.3)
+                                push_p=0.35, leave_p=0.2, graze_p=0.3)
     return folder
 
 

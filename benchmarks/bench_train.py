@@ -44,6 +44,8 @@ from robonet.control.push_data import (
     PLANNER_DATA_SEED,
     Exploring,
     PushExploration,
+    candidate_planner,
+    check_candidate_keep,
     collect_candidate_data,
     collect_planner_data,
     collect_push_data,
@@ -153,10 +155,12 @@ def main() -> None:
     for ckpt in ckpts:
         if not Path(ckpt).is_file():
             raise SystemExit(f"{ckpt}: no such checkpoint (--planner-ckpt)")
-    decision = push_planner().samples * push_planner().iterations
-    if args.candidate_data < 0 or not 1 <= args.candidate_keep <= decision:
-        raise SystemExit(f"--candidate-data must be >= 0 and --candidate-keep in [1, {decision}] (the samples of "
-                         "one decision)")
+    if args.candidate_data < 0:
+        raise SystemExit(f"--candidate-data: {args.candidate_data} starts; it must be >= 0")
+    try:
+        check_candidate_keep(args.candidate_keep, candidate_planner())
+    except ConfigError as e:
+        raise SystemExit(f"--candidate-keep: {e}") from None
     if not 1 <= args.planner_open_loop <= push_planner().horizon:
         raise SystemExit(f"--planner-open-loop: {args.planner_open_loop} is not in [1, the planner's horizon "
                          f"{push_planner().horizon}]")

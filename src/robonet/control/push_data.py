@@ -21,7 +21,7 @@ at a task's first decision, each run from the same start.
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -290,15 +290,14 @@ def _scene(task: PushTask) -> PushScene:
     return PushScene(task, scene=_scenes[task.robot])
 
 
-def _write(task: PushTask, policy: Policy | Exploring | Planning, steps: int, path: str) -> float:
-    """Record ``steps`` steps of the policy from the task's start into ``path``; returns how far
-    the object moved (metres), to report touch rates."""
+def _write(task: PushTask, build: Callable[[PushScene], Policy], steps: int, path: str) -> float:
+    """Record ``steps`` steps of the policy ``build`` makes for the task's scene, from its start,
+    into ``path``; returns how far the object moved (metres), to report touch rates."""
     scene = _scene(task)
     start = scene.object_position()
     try:
-        built = policy if isinstance(policy, Policy) else policy.build(scene)
         # A stream of its own: the task's chose the camera and the start.
-        traj = record(scene.robot, built, task.rng(1), RecordConfig(steps), reset_robot=False)
+        traj = record(scene.robot, build(scene), task.rng(1), RecordConfig(steps), reset_robot=False)
         write(traj, path)
         return float(np.linalg.norm(scene.object_position()[:2] - start[:2]))
     finally:
@@ -306,7 +305,7 @@ def _write(task: PushTask, policy: Policy | Exploring | Planning, steps: int, pa
 
 
 def _record(job: _Job) -> float:
-    return _write(job.task, job.policy, job.steps, job.path)
+    return _write(job.task, job.policy.build, job.steps, job.path)
 
 
 def _report(moved: np.ndarray, kind: str) -> None:
@@ -397,8 +396,22 @@ def _record_candidates(job: _CandidateJob) -> list[float]:
     for i in todo:
         k = int(kept[i])
         sequence = candidates.sequences[k]
-        moved.append(_write(job.task, SequencePlayback(sequence, desc), len(sequence) + 1, job.paths[i]))
+        moved.append(_write(job.task, lambda _, seq=sequence: SequencePlayback(seq, desc), len(sequence) + 1,
+                            job.paths[i]))
     return moved
+
+
+def candidate_planner() -> PlannerConfig:
+    """The benchmark's planner with an 11-step horizon: a candidate's file (the still step,
+    then the sequence) holds the 12 frames of a training clip."""
+    return push_planner(horizon=11)
+
+
+def check_candidate_keep(keep: int, planner: PlannerConfig) -> None:
+    """A decision samples ``samples`` x ``iterations`` sequences; ``keep`` of them are recorded."""
+    if not 1 <= keep <= planner.samples * planner.iterations:
+        raise ConfigError(f"keep must lie in [1, {planner.samples * planner.iterations}] (the decision's samples), "
+                          f"got {keep}")
 
 
 def collect_candidate_data(out_dir: str | os.PathLike, robots: Sequence[str], n_per_robot: int, keep: int = 12,
@@ -409,12 +422,9 @@ def collect_candidate_data(out_dir: str | os.PathLike, robots: Sequence[str], n_
     planner's first decision (:func:`robonet.control.candidates.first_decision`) and record
     ``keep`` of the sequences its CEM sampled, drawn at random, each from the task's start,
     as ``<out_dir>/cand_<robot>_traj<i>_<k>.hdf5``: the still step, then the sequence. The
-    default planner is the benchmark's with an 11-step horizon, so that a file holds the
-    12 frames of a training clip. Resumes as :func:`collect_push_data` does."""
-    planner = planner or push_planner(horizon=11)
-    if not 1 <= keep <= planner.samples * planner.iterations:
-        raise ConfigError(f"keep must lie in [1, {planner.samples * planner.iterations}] (the decision's samples), "
-                          f"got {keep}")
+    default planner is :func:`candidate_planner`. Resumes as :func:`collect_push_data` does."""
+    planner = planner or candidate_planner()
+    check_candidate_keep(keep, planner)
     out = Path(out_dir)
     jobs = [_CandidateJob(PushTask(robot, i, seed, camera=camera),
                           tuple(str(out / f"cand_{robot}_traj{i:05d}_{k:03d}.hdf5") for k in range(keep)), planner)

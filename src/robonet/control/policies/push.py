@@ -64,8 +64,6 @@ class PixelPlanner(Policy):
         """What the planner plans from at this step (:meth:`PixelMPC.act`'s arguments): the
         last context frames, the actions between them, the designated pixels' maps, the
         states and the footprints of sampled sequences."""
-        if self.tracked:
-            self.maps = _observed(obs.scene)
         n = self.context_frames
         context_frames = torch.stack(obs.frames[-n:])
         context_actions = torch.from_numpy(np.stack(obs.actions[-(n - 1):])[:, :4]).float() if n > 1 \
@@ -78,6 +76,8 @@ class PixelPlanner(Policy):
     def act(self, obs: Observation, executed: int = 1) -> Choice:
         """``executed``: how many of the plan's actions run before the next call (MPC executes
         one; a recording of the planner's open-loop plans, more)."""
+        if self.tracked:
+            self.maps = _observed(obs.scene)
         context = self.context(obs)
         belief = expected_pixels(self.maps).numpy()
         decision = self.mpc.act(*context, executed=executed)
