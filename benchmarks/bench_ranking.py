@@ -29,11 +29,15 @@ from robonet.control.candidates import first_decision
 from robonet.control.policies.push import PushPolicySpec
 from robonet.control.push_config import push_planner
 from robonet.control.tasks.push import PushScene, push_tasks
-from robonet.planning import expected_pixels
+from robonet.planning import expected_pixels, pixel_distance_cost
 from robonet.progress import progress_bar
 from robonet.sim.names import robot_list
 
+NOISE_PX = (1.0, 2.0, 4.0)  # how precise must a model be: the oracle's pick under this much noise (std, per axis)
+NOISE_DRAWS = 5
+RANKING_STREAM = 90  # the noise draws' own random stream of each task (PushTask.rng)
 STILL_PX = 0.5  # the object moved less than this: a push that did not happen
+PUSHED_PX = 2.0  # moved more than this: a push whose direction is worth comparing
 
 
 def _ranks(x: np.ndarray) -> np.ndarray:
@@ -45,6 +49,13 @@ def spearman(a: np.ndarray, b: np.ndarray) -> float:
     ra, rb = _ranks(a) - (len(a) - 1) / 2, _ranks(b) - (len(b) - 1) / 2
     norm = float(np.sqrt((ra @ ra) * (rb @ rb)))
     return float(ra @ rb / norm) if norm > 0 and np.ptp(a) > 0 and np.ptp(b) > 0 else 0.0
+
+
+def noisy_pick_gain(gain: np.ndarray, end: np.ndarray, goal: np.ndarray, noise, rng: np.random.Generator) -> float:
+    """The mean real gain of the sample ranked first by its final distance to the goal when each
+    end point (N, 2) is moved by ``noise(rng)`` (N, 2), over :data:`NOISE_DRAWS` draws."""
+    return float(np.mean([gain[int(np.argmin(np.linalg.norm(end + noise(rng) - goal, axis=-1)))]
+                          for _ in range(NOISE_DRAWS)]))
 
 
 def rank_task(task, ckpt: str, samples: int) -> dict[str, float]:
@@ -59,6 +70,9 @@ def rank_task(task, ckpt: str, samples: int) -> dict[str, float]:
         model_cost = np.concatenate([learned.mpc.cost_of(p) for p in predictions])
         predicted = np.concatenate([expected_pixels(p.maps[:, :, 0]).numpy() for p in predictions])
         goal, start = scene.goal_pixel()[0], scene.object_pixel()[0]
+        maps = context[2]  # what the cost of a sequence that leaves the object still is, to the model
+        still_cost = float(pixel_distance_cost(maps[None, None].expand(1, true.shape[1], *maps.shape),
+                                               learned.mpc.goals, learned.mpc.last_weight)[0])
     finally:
         scene.close()
     gain = np.linalg.norm(start - goal) - np.linalg.norm(true[:, -1] - goal, axis=-1)  # px closer, each sample
@@ -67,6 +81,32 @@ def rank_task(task, ckpt: str, samples: int) -> dict[str, float]:
     still = moved < STILL_PX
     model_moved = np.linalg.norm(predicted[:, -1] - start, axis=-1)
     pick, best = int(np.argmin(model_cost)), int(np.argmin(true_cost))
+    pushes = moved > PUSHED_PX
+    cosine = np.einsum("nd,nd->n", predicted[:, -1] - start, true[:, -1] - start) / np.maximum(
+        model_moved * moved, 1e-9)
+
+    def picked(cost: np.ndarray) -> float:
+        return float(gain[int(np.argmin(cost))])
+
+    # The failure taken apart: the first choice with part of the model's prediction replaced by the truth.
+    predicted_dir = (predicted[:, -1] - start) / np.maximum(model_moved, 1e-9)[:, None]
+    true_dir = (true[:, -1] - start) / np.maximum(moved, 1e-9)[:, None]
+    decomposed = {
+        "contact_known_pick_gain_px": picked(np.where(still, still_cost, model_cost)),
+        "final_step_pick_gain_px": picked(np.linalg.norm(predicted[:, -1] - goal, axis=-1)),
+        "true_direction_pick_gain_px": picked(np.linalg.norm(start + true_dir * model_moved[:, None] - goal, axis=-1)),
+        "true_distance_pick_gain_px": picked(np.linalg.norm(start + predicted_dir * moved[:, None] - goal, axis=-1))}
+    # What precision the argmin needs: the truth with noise, of fixed size or of the model's own sizes.
+    rng, end, n = task.rng(RANKING_STREAM), true[:, -1], len(gain)
+    for sigma in NOISE_PX:
+        decomposed[f"oracle_noise{sigma:g}px_pick_gain_px"] = noisy_pick_gain(
+            gain, end, goal, lambda g, s=sigma: g.normal(0.0, s, (n, 2)), rng)
+
+    def error_sizes(g: np.random.Generator) -> np.ndarray:
+        angle = g.uniform(0.0, 2 * np.pi, n)
+        return np.stack([np.cos(angle), np.sin(angle)], -1) * error[:, None]
+
+    decomposed["model_error_sizes_pick_gain_px"] = noisy_pick_gain(gain, end, goal, error_sizes, rng)
     return {"task": task.name, "samples": len(true_cost), "spearman": spearman(model_cost, true_cost),
             "model_pick_gain_px": float(gain[pick]), "oracle_pick_gain_px": float(gain[best]),
             "random_gain_px": float(gain.mean()), "model_pick_promised_px": float(
@@ -75,7 +115,9 @@ def rank_task(task, ckpt: str, samples: int) -> dict[str, float]:
             "object_error_px": float(error.mean()),
             "phantom_px": float(model_moved[still].mean()) if still.any() else float("nan"),
             "pushed_model_px": float(model_moved[~still].mean()) if (~still).any() else float("nan"),
-            "pushed_true_px": float(moved[~still].mean()) if (~still).any() else float("nan")}
+            "pushed_true_px": float(moved[~still].mean()) if (~still).any() else float("nan"),
+            "push_direction_cos": float(np.median(cosine[pushes])) if pushes.any() else float("nan"),
+            "model_pick_still": float(still[pick]), **decomposed}
 
 
 def main() -> None:
@@ -102,7 +144,14 @@ def main() -> None:
                "tasks_oracle_pick_closer_1px": sum(r["oracle_pick_gain_px"] > 1 for r in rows),
                "sample_object_error_ratio": mean["object_error_px"] / mean["object_true_px"],
                "phantom_px": mean["phantom_px"], "pushed_model_px": mean["pushed_model_px"],
-               "pushed_true_px": mean["pushed_true_px"], "tasks": len(rows)}
+               "pushed_true_px": mean["pushed_true_px"],
+               "push_direction_cos": float(np.nanmedian([r["push_direction_cos"] for r in rows])),
+               "tasks_model_pick_still": int(sum(r["model_pick_still"] for r in rows)),
+               **{k: mean[k] for k in ("contact_known_pick_gain_px", "final_step_pick_gain_px",
+                                       "true_direction_pick_gain_px", "true_distance_pick_gain_px",
+                                       *(f"oracle_noise{s:g}px_pick_gain_px" for s in NOISE_PX),
+                                       "model_error_sizes_pick_gain_px")},
+               "tasks": len(rows)}
     table = markdown_table(["task", *keys], [[r["task"], *(r[k] for k in keys)] for r in rows]
                            + [["mean", *(mean[k] for k in keys)]])
     print(table)
@@ -111,7 +160,18 @@ def main() -> None:
              "cost from the same first frames. Pixels at the 48x64 planning frames. *_gain_px: how much closer to "
              "the goal the sequence really leaves the object (model_pick: the model's cheapest; oracle_pick: the "
              "simulator's; random: the mean sample). phantom_px: how far the model moves the object on samples "
-             f"that leave it within {STILL_PX} px; pushed_*: on the others.")
+             f"that leave it within {STILL_PX} px; pushed_*: on the others. push_direction_cos: the median cosine of "
+             f"the predicted and the true displacement on samples that move the object more than {PUSHED_PX} px; "
+             "model_pick_still: whether the model's first choice left the object still. The failure taken apart, "
+             "the first choice's real gain when part of the prediction is replaced by the truth: "
+             "contact_known (the samples that leave the object still cost what the model charges an unmoved "
+             "object: a perfect contact detector), final_step (the model's own prediction, ranked by the final "
+             "step's distance to the goal alone, the reference for the next two), true_direction (the model's "
+             "distance of travel along the true direction) and true_distance (the model's direction, the true "
+             "distance). oracle_noise*: the true end points moved by Gaussian noise of that standard deviation "
+             "per axis "
+             "before ranking (how precise a model must be); model_error_sizes: moved by the model's own error on "
+             f"each sample, in a random direction (mean of {NOISE_DRAWS} draws each).")
     write_results("ranking", summary, {"tasks": rows}, table, notes)
 
 
