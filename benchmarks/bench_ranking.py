@@ -26,9 +26,11 @@ from bench_planning import camera_of
 from common import markdown_table, write_results
 
 from robonet.control.candidates import first_decision
+from robonet.control.learned import load_predictor
 from robonet.control.policies.push import PushPolicySpec
 from robonet.control.push_config import push_planner
 from robonet.control.tasks.push import PushScene, push_tasks
+from robonet.errors import RoboNetError
 from robonet.planning import expected_pixels, pixel_distance_cost
 from robonet.progress import progress_bar
 from robonet.sim.names import robot_list
@@ -129,6 +131,12 @@ def main() -> None:
     parser.add_argument("--camera", default=None, help="one named camera for every task; default: the camera on "
                         "the model's card, else each task's own")
     args = parser.parse_args()
+    if args.tasks < 1 or args.samples < 2:
+        parser.error("--tasks must be >= 1 and --samples >= 2")
+    try:  # a wrong checkpoint fails here, not after the first task's simulated decision
+        load_predictor(args.ckpt)
+    except RoboNetError as e:
+        raise SystemExit(str(e)) from None
     torch.set_num_threads(os.cpu_count() or 1)
     tasks = push_tasks(args.robots, args.tasks, camera=camera_of(args.ckpt, args.camera))
     rows = [rank_task(task, args.ckpt, args.samples) for task in progress_bar(tasks, desc="first decisions",
