@@ -53,13 +53,6 @@ def spearman(a: np.ndarray, b: np.ndarray) -> float:
     return float(ra @ rb / norm) if norm > 0 and np.ptp(a) > 0 and np.ptp(b) > 0 else 0.0
 
 
-def noisy_pick_gain(gain: np.ndarray, end: np.ndarray, goal: np.ndarray, noise, rng: np.random.Generator) -> float:
-    """The mean real gain of the sample ranked first by its final distance to the goal when each
-    end point (N, 2) is moved by ``noise(rng)`` (N, 2), over :data:`NOISE_DRAWS` draws."""
-    return float(np.mean([gain[int(np.argmin(np.linalg.norm(end + noise(rng) - goal, axis=-1)))]
-                          for _ in range(NOISE_DRAWS)]))
-
-
 def rank_task(task, ckpt: str, samples: int) -> dict[str, float]:
     scene = PushScene(task)
     try:
@@ -77,48 +70,53 @@ def rank_task(task, ckpt: str, samples: int) -> dict[str, float]:
                                                learned.mpc.goals, learned.mpc.last_weight)[0])
     finally:
         scene.close()
-    gain = np.linalg.norm(start - goal) - np.linalg.norm(true[:, -1] - goal, axis=-1)  # px closer, each sample
-    moved = np.linalg.norm(true[:, -1] - start, axis=-1)
-    error = np.linalg.norm(predicted[:, -1] - true[:, -1], axis=-1)
-    still = moved < STILL_PX
-    model_moved = np.linalg.norm(predicted[:, -1] - start, axis=-1)
-    pick, best = int(np.argmin(model_cost)), int(np.argmin(true_cost))
-    pushes = moved > PUSHED_PX
-    cosine = np.einsum("nd,nd->n", predicted[:, -1] - start, true[:, -1] - start) / np.maximum(
-        model_moved * moved, 1e-9)
+    def closer(end: np.ndarray) -> np.ndarray:  # how much closer to the goal than the start, px
+        return np.linalg.norm(start - goal) - np.linalg.norm(end - goal, axis=-1)
 
-    def picked(cost: np.ndarray) -> float:
+    gain = closer(true[:, -1])  # what each sample really does
+
+    def first(cost: np.ndarray) -> float:  # the real gain of the sample a cost ranks first
         return float(gain[int(np.argmin(cost))])
 
-    # The failure taken apart: the first choice with part of the model's prediction replaced by the truth.
+    def first_by_end(end: np.ndarray) -> float:  # ranked by where it leaves the object alone
+        return first(-closer(end))
+
+    moved = np.linalg.norm(true[:, -1] - start, axis=-1)
+    error = np.linalg.norm(predicted[:, -1] - true[:, -1], axis=-1)
+    still, pushes = moved < STILL_PX, moved > PUSHED_PX
+    model_moved = np.linalg.norm(predicted[:, -1] - start, axis=-1)
+    pick = int(np.argmin(model_cost))
     predicted_dir = (predicted[:, -1] - start) / np.maximum(model_moved, 1e-9)[:, None]
     true_dir = (true[:, -1] - start) / np.maximum(moved, 1e-9)[:, None]
-    decomposed = {
-        "contact_known_pick_gain_px": picked(np.where(still, still_cost, model_cost)),
-        "final_step_pick_gain_px": picked(np.linalg.norm(predicted[:, -1] - goal, axis=-1)),
-        "true_direction_pick_gain_px": picked(np.linalg.norm(start + true_dir * model_moved[:, None] - goal, axis=-1)),
-        "true_distance_pick_gain_px": picked(np.linalg.norm(start + predicted_dir * moved[:, None] - goal, axis=-1))}
-    # What precision the argmin needs: the truth with noise, of fixed size or of the model's own sizes.
-    rng, end, n = task.rng(RANKING_STREAM), true[:, -1], len(gain)
-    for sigma in NOISE_PX:
-        decomposed[f"oracle_noise{sigma:g}px_pick_gain_px"] = noisy_pick_gain(
-            gain, end, goal, lambda g, s=sigma: g.normal(0.0, s, (n, 2)), rng)
+    # The failure taken apart: the first choice with part of the model's prediction replaced by the truth.
+    decomposed = {"contact_known_pick_gain_px": first(np.where(still, still_cost, model_cost)),
+                  "final_step_pick_gain_px": first_by_end(predicted[:, -1]),
+                  "true_direction_pick_gain_px": first_by_end(start + true_dir * model_moved[:, None]),
+                  "true_distance_pick_gain_px": first_by_end(start + predicted_dir * moved[:, None])}
+    # What precision the argmin needs: the true end points moved by noise of a fixed size, or of
+    # the model's own error on each sample in a random direction.
+    n = len(gain)
 
     def error_sizes(g: np.random.Generator) -> np.ndarray:
         angle = g.uniform(0.0, 2 * np.pi, n)
         return np.stack([np.cos(angle), np.sin(angle)], -1) * error[:, None]
 
-    decomposed["model_error_sizes_pick_gain_px"] = noisy_pick_gain(gain, end, goal, error_sizes, rng)
+    offsets = {**{f"oracle_noise{s:g}px": lambda g, s=s: g.normal(0.0, s, (n, 2)) for s in NOISE_PX},
+               "model_error_sizes": error_sizes}
+    rng = task.rng(RANKING_STREAM)
+    for name, offset in offsets.items():
+        decomposed[f"{name}_pick_gain_px"] = float(np.mean([first_by_end(true[:, -1] + offset(rng))
+                                                            for _ in range(NOISE_DRAWS)]))
     return {"task": task.name, "samples": len(true_cost), "spearman": spearman(model_cost, true_cost),
-            "model_pick_gain_px": float(gain[pick]), "oracle_pick_gain_px": float(gain[best]),
-            "random_gain_px": float(gain.mean()), "model_pick_promised_px": float(
-                np.linalg.norm(start - goal) - np.linalg.norm(predicted[pick, -1] - goal)),
+            "model_pick_gain_px": first(model_cost), "oracle_pick_gain_px": first(true_cost),
+            "random_gain_px": float(gain.mean()), "model_pick_promised_px": float(closer(predicted[pick, -1])),
             "pushing_samples": int((~still).sum()), "object_true_px": float(moved.mean()),
             "object_error_px": float(error.mean()),
             "phantom_px": float(model_moved[still].mean()) if still.any() else float("nan"),
             "pushed_model_px": float(model_moved[~still].mean()) if (~still).any() else float("nan"),
             "pushed_true_px": float(moved[~still].mean()) if (~still).any() else float("nan"),
-            "push_direction_cos": float(np.median(cosine[pushes])) if pushes.any() else float("nan"),
+            "push_direction_cos": float(np.median((predicted_dir * true_dir)[pushes].sum(-1)))
+            if pushes.any() else float("nan"),
             "model_pick_still": float(still[pick]), **decomposed}
 
 
@@ -177,9 +175,8 @@ def main() -> None:
              "step's distance to the goal alone, the reference for the next two), true_direction (the model's "
              "distance of travel along the true direction) and true_distance (the model's direction, the true "
              "distance). oracle_noise*: the true end points moved by Gaussian noise of that standard deviation "
-             "per axis "
-             "before ranking (how precise a model must be); model_error_sizes: moved by the model's own error on "
-             f"each sample, in a random direction (mean of {NOISE_DRAWS} draws each).")
+             "per axis before ranking (how precise a model must be); model_error_sizes: moved by the model's own "
+             f"error on each sample, in a random direction (mean of {NOISE_DRAWS} draws each).")
     write_results("ranking", summary, {"tasks": rows}, table, notes)
 
 
