@@ -26,6 +26,7 @@ _COMMAND_MODULES = [
     "robonet.demo",
     "robonet.hub.commands",
     "robonet.control.commands",
+    "robonet.control.object_commands",
     "robonet.interop.commands",
     "robonet.experiments.commands",
 ]

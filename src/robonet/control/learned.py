@@ -10,13 +10,15 @@ import torch
 from torch import Tensor
 
 from robonet.models.exceptions import ModelError
+from robonet.models.object_motion import ObjectMotionModel, object_glimpse
+from robonet.models.pixel_maps import expected_pixels, point_maps
 from robonet.models.precision import autocast
 from robonet.models.predictor import VideoPredictor
 
 
 @dataclass
 class LearnedRollout:
-    frames: Tensor
+    frames: Tensor | None  # None from a model that predicts no frames (the object model)
     maps: Tensor | None
     map_mass: Tensor | None = None  # each map's mass before renormalising (Rollout.map_mass)
     member_maps: Tensor | None = None  # (K, N, T, M, H, W): an ensemble's models' own maps
@@ -58,6 +60,43 @@ class LearnedPredictor:
         if out.maps is None:
             return LearnedRollout(out.frames, None)
         return LearnedRollout(out.frames, out.maps.float(), out.map_mass.float())
+
+
+class ObjectMotionPredictor:
+    """An :class:`~robonet.models.object_motion.ObjectMotionModel` as the planner's predictor:
+    each designated pixel's track from the commanded footprints of every sampled sequence and
+    a glimpse of the current frame, returned as point maps so the planner's cost is the same.
+    It predicts no frames."""
+
+    def __init__(self, model: ObjectMotionModel):
+        self.model = model.eval()
+
+    @property
+    def image_size(self) -> tuple[int, int]:
+        return tuple(self.model.config.image_size)  # type: ignore[return-value]
+
+    @property
+    def context_frames(self) -> int:
+        return int(self.model.config.context_frames)
+
+    reads_tool_points = True
+
+    def predict(self, context_frames: Tensor, context_actions: Tensor, future_actions: Tensor,
+                pixel_maps: Tensor | None = None, context_states: Tensor | None = None,
+                tool_points: Tensor | None = None) -> LearnedRollout:
+        """``pixel_maps`` (1, M, H, W) and ``tool_points`` (N, context + T, 3) are required: the
+        model moves the designated pixels by the tool's path."""
+        if pixel_maps is None or tool_points is None:
+            raise ModelError("the object model needs the designated pixels' maps and the tool's footprints")
+        n, horizon = future_actions.shape[:2]
+        starts = expected_pixels(pixel_maps[0].float())  # (M, 2)
+        m = starts.shape[0]
+        glimpses = object_glimpse(context_frames[0, -1:].float().expand(m, -1, -1, -1), starts,
+                                  self.model.config.glimpse)
+        path = tool_points[:, -(horizon + 1):].float()  # now, then after each step
+        track = self.model(starts.repeat(n, 1), path.repeat_interleave(m, dim=0), glimpses.repeat(n, 1, 1, 1))
+        track = track.view(n, m, horizon, 2).transpose(1, 2)
+        return LearnedRollout(None, point_maps(track, self.image_size))
 
 
 class EnsemblePredictor:
@@ -109,13 +148,17 @@ def checkpoint_list(ckpts: str | os.PathLike) -> list[str]:
     return [c for c in str(ckpts).split(",") if c]
 
 
-def load_predictor(ckpt: str | os.PathLike, precision: str = "auto", gate_sharpness: float = 1.0) -> LearnedPredictor:
-    """The planner's predictor from a video-model checkpoint; ``gate_sharpness`` multiplies its
-    maps' contact-gate logits (:class:`~robonet.models.contact_gate.ContactGate`)."""
+def load_predictor(ckpt: str | os.PathLike, precision: str = "auto",
+                   gate_sharpness: float = 1.0) -> LearnedPredictor | ObjectMotionPredictor:
+    """The planner's predictor from a video-model or object-model checkpoint; ``gate_sharpness``
+    multiplies a video model's contact-gate logits (:class:`~robonet.models.contact_gate.ContactGate`)."""
     from robonet.models.loading import load_model
-    from robonet.models.predictor import VideoPredictor
 
     model, _ = load_model(ckpt)
+    if isinstance(model, ObjectMotionModel):
+        if gate_sharpness != 1.0:
+            raise ModelError(f"{ckpt}: an object model has no contact gate to sharpen")
+        return ObjectMotionPredictor(model)
     if not isinstance(model, VideoPredictor):
         raise ModelError(f"{ckpt}: an inverse model; the planner needs a video model")
     if gate_sharpness != 1.0:

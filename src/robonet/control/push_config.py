@@ -13,6 +13,8 @@ from robonet.models.choices import PRECISIONS
 from robonet.planning.optimizer import PlannerConfig
 from robonet.sim.names import robot_list
 
+MOTION_DATA_SEED = 4000  # task seeds of the object model's starts: apart from the benchmark's and the candidates'
+
 if TYPE_CHECKING:
     from robonet.control.policies.push import PushPolicySpec
     from robonet.control.tasks.push import PushTask

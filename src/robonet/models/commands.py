@@ -22,6 +22,12 @@ def _info(args: argparse.Namespace) -> int:
     h, w = config.image_size
     kind = kind_of_config(config)
     print(f"config:           {config.name} ({kind} model)")
+    if kind == "object":
+        print(f"image:            {h}x{w}x{config.image_channels}, a {config.glimpse}x{config.glimpse} glimpse "
+              "of the object")
+        print(f"step network:     {config.layers} x {config.hidden} (the tool's footprints in, the object's step out)")
+        print(f"parameters:       {count_params(model):,}")
+        return 0
     print(f"channels:         {', '.join(map(str, config.channels))}")
     print(f"image:            {h}x{w}x{config.image_channels} (H x W x C)")
     print(f"context frames:   {config.context_frames}")
@@ -49,7 +55,7 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    model = sub.add_parser("model", help="model configs (video predictors and inverse models)")
+    model = sub.add_parser("model", help="model configs (video predictors, inverse and object models)")
     model_sub = model.add_subparsers(dest="model_command", required=True, metavar="ACTION")
     p = model_sub.add_parser("info", help="print a config's parameters and MACs per frame")
     p.add_argument("config", help=f"config name ({', '.join(config_names())})")

@@ -151,9 +151,42 @@ class InverseConfig:
         return dataclasses.replace(self, **changes)
 
 
+@dataclass(frozen=True)
+class ObjectMotionConfig:
+    """Architecture of :class:`~robonet.models.object_motion.ObjectMotionModel`.
+
+    ``glimpse`` is the side of the crop around the object (pixels at ``image_size``, odd, at
+    least 5); ``offset_scale`` and ``step_scale`` (pixels) are the units its step network
+    sees the tool's offsets and the object's displacements in, so its inputs and outputs are
+    of unit size at 48x64. ``context_frames`` is 1: it reads the current frame only.
+    """
+
+    name: str = "object"
+    image_size: tuple[int, int] = (48, 64)
+    image_channels: int = 3
+    glimpse: int = 9
+    embed: int = 16
+    hidden: int = 256
+    layers: int = 3
+    offset_scale: float = 8.0
+    step_scale: float = 2.0
+    context_frames: int = 1
+
+    def __post_init__(self) -> None:
+        if self.glimpse < 5 or self.glimpse % 2 == 0:
+            raise ModelError(f"glimpse must be odd and at least 5, got {self.glimpse}")
+        if self.layers < 1 or self.hidden < 1 or self.embed < 1:
+            raise ModelError("layers, hidden and embed must be positive")
+        if self.context_frames != 1:
+            raise ModelError(f"the object model reads one frame, got context_frames={self.context_frames}")
+
+    def replace(self, **changes: object) -> ObjectMotionConfig:
+        return dataclasses.replace(self, **changes)
+
+
 # Every named model config, of every kind: `robonet model list`, `--model NAME`,
 # `get_config(NAME)` and the training tasks all read this one registry.
-ModelConfig = PredictorConfig | InverseConfig
+ModelConfig = PredictorConfig | InverseConfig | ObjectMotionConfig
 _REGISTRY: dict[str, ModelConfig] = {}
 
 
@@ -178,11 +211,12 @@ def config_names() -> list[str]:
 
 
 # Model kind (a checkpoint's ``model_kind``) -> its config class.
-CONFIG_CLASSES: dict[str, type[ModelConfig]] = {"video": PredictorConfig, "inverse": InverseConfig}
+CONFIG_CLASSES: dict[str, type[ModelConfig]] = {"video": PredictorConfig, "inverse": InverseConfig,
+                                                 "object": ObjectMotionConfig}
 
 
 def kind_of_config(config: ModelConfig) -> str:
-    """"video" or "inverse": the kind of model ``config`` builds."""
+    """"video", "inverse" or "object": the kind of model ``config`` builds."""
     return next(kind for kind, cls in CONFIG_CLASSES.items() if isinstance(config, cls))
 
 
@@ -202,3 +236,4 @@ LARGE = register_config(
 )
 # About 10M multiply-adds per 48x64 sample: a training step of 32 in about 55 ms on one core (float32).
 INVERSE = register_config(InverseConfig())
+OBJECT = register_config(ObjectMotionConfig())

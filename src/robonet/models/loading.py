@@ -1,7 +1,7 @@
 """Models of every kind, built from a config or from saved weights (a training checkpoint's
 model part).
 
-A checkpoint holds ``model_kind`` ("video" or "inverse"; absent in the first ones, which
+A checkpoint holds ``model_kind`` ("video", "inverse" or "object"; absent in the first ones, which
 are all video predictors), ``model_config`` (the config's fields) and ``model`` (the state
 dict); training adds its own state beside them, which loading ignores.
 """
@@ -24,13 +24,14 @@ from robonet.models.configs import (
 from robonet.models.exceptions import ModelError
 from robonet.models.inputs import TOOL_CHANNELS
 from robonet.models.inverse import InverseModel
+from robonet.models.object_motion import ObjectMotionModel
 from robonet.models.predictor import VideoPredictor
 
 # Kind -> model class (its config class: ``CONFIG_CLASSES``).
-MODELS: dict[str, type[nn.Module]] = {"video": VideoPredictor, "inverse": InverseModel}
+MODELS: dict[str, type[nn.Module]] = {"video": VideoPredictor, "inverse": InverseModel, "object": ObjectMotionModel}
 
 
-def build(config: str | ModelConfig) -> VideoPredictor | InverseModel:
+def build(config: str | ModelConfig) -> nn.Module:
     """A freshly initialised model, of whichever kind, for a config or a registered config's name."""
     config = get_config(config) if isinstance(config, str) else config
     return MODELS[kind_of_config(config)](config)
@@ -44,7 +45,7 @@ def kind_of(model: nn.Module) -> str:
 
 
 def kind(state: dict[str, Any]) -> str:
-    """"video" or "inverse": which model the checkpoint holds."""
+    """"video", "inverse" or "object": which model the checkpoint holds."""
     return state.get("model_kind", "video")
 
 
@@ -65,14 +66,14 @@ def read_state(path: str | os.PathLike) -> dict[str, Any]:
         raise ModelError(f"{path}: not a readable checkpoint ({exc})") from None
 
 
-def from_state(state: dict[str, Any]) -> VideoPredictor | InverseModel:
+def from_state(state: dict[str, Any]) -> nn.Module:
     """The checkpoint's model with its weights, in eval mode."""
     model = MODELS[kind(state)](model_config(state))
     model.load_state_dict(state["model"])
     return model.eval()
 
 
-def load_model(path: str | os.PathLike) -> tuple[VideoPredictor | InverseModel, dict[str, Any]]:
+def load_model(path: str | os.PathLike) -> tuple[nn.Module, dict[str, Any]]:
     """The model of a checkpoint with its weights, in eval mode, and the checkpoint itself."""
     state = read_state(path)
     return from_state(state), state

@@ -60,6 +60,8 @@ TASKS: dict[str, type[Task]] = {"video": VideoTask, "inverse": InverseTask}
 def task_for(cfg: TrainConfig, start: Start | None = None) -> Task:
     """The task of ``cfg.model``'s kind, or of the model being fine-tuned."""
     kind = checkpoint.kind_of(start.model) if start else kind_of_config(get_config(cfg.model))
+    if kind not in TASKS:
+        raise RoboNetError(f"a {kind} model does not train on a catalog selection: use `robonet {kind} train`")
     task = TASKS[kind]
     return task(cfg if cfg.lr is not None else dataclasses.replace(cfg, lr=task.default_lr))
 

@@ -1,0 +1,66 @@
+"""``robonet object collect`` and ``robonet object train``: the pushing planner's object model,
+from simulator samples (:mod:`robonet.control.motion_data`) to a checkpoint the planner
+loads like a video model's (``robonet bench push --learned-policies learned --ckpt OUT/last.pt``)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from robonet.control.push_config import MOTION_DATA_SEED
+from robonet.errors import ConfigError
+from robonet.sim.names import robot_list
+
+
+def _collect(args: argparse.Namespace) -> int:
+    from robonet.control.motion_data import collect_motion_samples
+
+    if args.per_robot < 1:
+        raise ConfigError(f"--per-robot must be at least 1, got {args.per_robot}")
+    samples = collect_motion_samples(args.out, args.robots, args.per_robot, seed=args.seed, camera=args.camera,
+                                     workers=args.workers)
+    moved = ((samples.track[:, -1] - samples.start) ** 2).sum(-1) ** 0.5 >= 0.5
+    print(f"{len(samples)} samples from {len(set(samples.group.tolist()))} starts in {args.out}; "
+          f"the object moved in {moved.mean():.0%}")
+    return 0
+
+
+def _train(args: argparse.Namespace) -> int:
+    from robonet.data.object_samples import MotionSamples
+    from robonet.models.configs import ObjectMotionConfig
+    from robonet.train.object_motion import ObjectTrainConfig, train_object_model
+
+    files = sorted(p for folder in args.samples for p in Path(folder).glob("motion_*.npz"))
+    if not files:
+        raise ConfigError(f"no motion_*.npz samples in {', '.join(args.samples)} (robonet object collect makes them)")
+    samples = MotionSamples.concat([MotionSamples.load(p) for p in files])
+    config = ObjectMotionConfig(hidden=args.hidden, layers=args.layers)
+    train = ObjectTrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed)
+    _, val = train_object_model(samples, args.out, config, train)
+    print(f"validation, last step: pushed objects off by {val['pushed_error_px']:.2f} px (median; they moved "
+          f"{val['pushed_copy_px']:.2f}), still ones moved {val['still_error_px']:.2f} px")
+    print(f"checkpoint: {Path(args.out) / 'last.pt'}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("object", help="the pushing planner's object model: collect simulator samples, train")
+    actions = p.add_subparsers(dest="object_command", required=True, metavar="ACTION")
+    c = actions.add_parser("collect", help="samples of the oracle planner's first decisions (no video)")
+    c.add_argument("--out", required=True, help="folder of motion_*.npz files (resumes)")
+    c.add_argument("--robots", type=robot_list, default="sawyer,panda,widowx")
+    c.add_argument("--per-robot", type=int, default=120, help="pushing starts per robot")
+    c.add_argument("--seed", type=int, default=MOTION_DATA_SEED, help="task seed of the starts (the benchmark's is 0)")
+    c.add_argument("--camera", default="workspace-top")
+    c.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
+    c.set_defaults(func=_collect)
+    t = actions.add_parser("train", help="train an object model on collected samples")
+    t.add_argument("--samples", required=True, nargs="+", help="folders robonet object collect wrote")
+    t.add_argument("--out", required=True, help="run folder: OUT/last.pt (resumes)")
+    t.add_argument("--steps", type=int, default=4000)
+    t.add_argument("--batch-size", type=int, default=256)
+    t.add_argument("--lr", type=float, default=2e-3)
+    t.add_argument("--hidden", type=int, default=256)
+    t.add_argument("--layers", type=int, default=3)
+    t.add_argument("--seed", type=int, default=0)
+    t.set_defaults(func=_train)

@@ -1,0 +1,130 @@
+"""Training the object model (:class:`~robonet.models.object_motion.ObjectMotionModel`) on
+object tracks under the commanded tool's path, and validating it against leaving the object
+where it is.
+
+The loss is the squared distance of each predicted position from the truth. Most steps leave
+the object still, and a loss whose minimiser is a median (L1, or the plain distance the video
+model's track loss uses) is minimised by predicting no motion whenever a push is uncertain:
+trained with L1 on the same samples the model moved pushed objects 0.01 px where they went
+7.2 px (docs/models.md, round 20). The squared distance's minimiser is the mean.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from robonet.atomic import atomic_path
+from robonet.data.object_samples import MotionSamples
+from robonet.errors import ConfigError
+from robonet.models.configs import ObjectMotionConfig
+from robonet.models.object_motion import ObjectMotionModel
+from robonet.progress import progress_bar
+
+LAST = "last.pt"
+STILL_PX = 0.5  # an object that moved less than this over a sample stayed where it was
+
+
+@dataclass
+class ObjectTrainConfig:
+    """``steps`` of Adam on batches of ``batch_size``, the learning rate in one cycle to ``lr``
+    and down; ``val_fraction`` of the starts held out; a checkpoint every ``save_every`` steps."""
+
+    steps: int = 4000
+    batch_size: int = 256
+    lr: float = 2e-3
+    seed: int = 0
+    val_fraction: float = 0.1
+    save_every: int = 500
+
+    def __post_init__(self) -> None:
+        if self.steps < 1 or self.batch_size < 1 or self.lr <= 0 or not 0 < self.val_fraction < 1:
+            raise ConfigError("steps and batch_size must be positive, lr > 0, and 0 < val_fraction < 1")
+
+
+def split(samples: MotionSamples, fraction: float, seed: int) -> tuple[MotionSamples, MotionSamples]:
+    """(train, validation), by start: no scene is in both."""
+    groups = np.unique(samples.group)
+    held = np.random.default_rng(seed).permutation(groups)[:max(1, round(len(groups) * fraction))]
+    val = np.isin(samples.group, held)
+    return samples.subset(np.flatnonzero(~val)), samples.subset(np.flatnonzero(val))
+
+
+@torch.no_grad()
+def evaluate(model: ObjectMotionModel, samples: MotionSamples) -> dict[str, float]:
+    """Final-step errors (pixels) on the samples that moved the object and on those that did
+    not, beside what leaving the object where it is would be off by."""
+    model.eval()
+    start, footprints, glimpse, track = samples.tensors()
+    predicted = torch.cat([model(*b) for b in zip(start.split(4096), footprints.split(4096), glimpse.split(4096),
+                                                   strict=True)])
+    model.train()
+    error = (predicted[:, -1] - track[:, -1]).norm(dim=-1)
+    moved = (track[:, -1] - start).norm(dim=-1)
+    pushed = moved >= STILL_PX
+    return {"samples": float(len(samples)), "pushed_share": float(pushed.float().mean()),
+            "pushed_error_px": float(error[pushed].median()) if pushed.any() else float("nan"),
+            "pushed_copy_px": float(moved[pushed].median()) if pushed.any() else float("nan"),
+            "still_error_px": float(error[~pushed].mean()) if (~pushed).any() else float("nan")}
+
+
+def train_object_model(samples: MotionSamples, out: str | Path, config: ObjectMotionConfig | None = None,
+                       train: ObjectTrainConfig | None = None,
+                       stop_at: int | None = None) -> tuple[ObjectMotionModel, dict[str, float]]:
+    """Train on ``samples`` (a held-out share of starts validates) and save ``out``/last.pt, a
+    checkpoint :func:`robonet.models.loading.load_model` reads; a run stopped midway (or at
+    ``stop_at``) resumes from it where the uninterrupted run would be. Returns the model and
+    its validation metrics."""
+    config, train = config or ObjectMotionConfig(), train or ObjectTrainConfig()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    train_set, val_set = split(samples, train.val_fraction, train.seed)
+    if not len(train_set):
+        raise ConfigError("every start was held out for validation: collect more starts")
+    torch.manual_seed(train.seed)
+    model = ObjectMotionModel(config)
+    optimizer = torch.optim.Adam(model.parameters(), lr=train.lr)
+    scheduler = torch.optim.lr_scheduler.OneCycleLR(optimizer, train.lr, total_steps=train.steps)
+    step, seconds = 0, 0.0
+    if (out / LAST).exists():
+        state = torch.load(out / LAST, map_location="cpu", weights_only=False)
+        if state["model_config"] != asdict(config) or state["object_train_config"] != asdict(train):
+            raise ConfigError(f"{out / LAST}: started with other settings; use a new output folder")
+        model.load_state_dict(state["model"])
+        optimizer.load_state_dict(state["optimizer"])
+        scheduler.load_state_dict(state["scheduler"])
+        step, seconds = int(state["step"]), float(state["seconds"])
+    start, footprints, glimpse, track = train_set.tensors()
+    generator = torch.Generator().manual_seed(train.seed)
+    for _ in range(step):  # the batches a resumed run has already drawn
+        torch.randint(0, len(start), (train.batch_size,), generator=generator)
+
+    def save() -> None:
+        with atomic_path(out / LAST) as tmp:
+            torch.save({"model_kind": "object", "model_config": asdict(config), "model": model.state_dict(),
+                        "object_train_config": asdict(train), "optimizer": optimizer.state_dict(),
+                        "scheduler": scheduler.state_dict(), "step": step, "seconds": seconds}, tmp)
+
+    bar = progress_bar(total=train.steps, initial=step, desc="object model", unit="step")
+    began = time.perf_counter() - seconds
+    end = train.steps if stop_at is None else min(stop_at, train.steps)
+    while step < end:
+        index = torch.randint(0, len(start), (train.batch_size,), generator=generator)
+        predicted = model(start[index], footprints[index], glimpse[index])
+        loss = (predicted - track[index]).square().sum(-1).mean()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        scheduler.step()
+        step += 1
+        bar.update(1)
+        bar.set_postfix(loss=f"{loss.item():.3f}")
+        if step % train.save_every == 0 or step == end:
+            seconds = time.perf_counter() - began
+            save()
+    bar.close()
+    return model.eval(), evaluate(model, val_set) if len(val_set) else {}

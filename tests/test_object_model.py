@@ -1,0 +1,175 @@
+"""The object model: its samples from the simulator, its training, and the planner using it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from robonet.data.object_samples import MotionSamples
+from robonet.errors import ConfigError, RoboNetError
+from robonet.models.configs import ObjectMotionConfig
+from robonet.models.exceptions import ModelError
+from robonet.models.object_motion import ObjectMotionModel, object_glimpse
+from robonet.train.object_motion import ObjectTrainConfig, evaluate, train_object_model
+
+
+def test_glimpse_is_the_frame_around_the_pixel_and_zero_outside():
+    frame = torch.arange(2 * 6 * 8, dtype=torch.float32).view(1, 2, 6, 8)
+    crop = object_glimpse(frame.expand(2, -1, -1, -1), torch.tensor([[2.2, 3.6], [0.0, 0.0]]), 5)
+    assert crop.shape == (2, 2, 5, 5)
+    np.testing.assert_array_equal(crop[0], frame[0, :, 0:5, 2:7])  # centred on (2, 4)
+    assert (crop[1, :, :2] == 0).all() and (crop[1, :, :, :2] == 0).all()  # beyond the corner
+    np.testing.assert_array_equal(crop[1, :, 2:, 2:], frame[0, :, :3, :3])
+
+
+def test_untrained_model_leaves_the_object_where_it_is():
+    model = ObjectMotionModel()
+    start = torch.tensor([[20.0, 30.0]])
+    path = torch.tensor([[[20.0, 25.0, 1.0], [20.0, 29.0, 1.0], [20.0, 33.0, 1.0]]])
+    with torch.no_grad():
+        track = model(start, path, torch.rand(1, 3, 9, 9))
+    assert track.shape == (1, 2, 2)
+    np.testing.assert_array_equal(track[0], start.expand(2, 2))
+
+
+def _pushes(n: int, seed: int) -> MotionSamples:
+    """A world whose physics is known: the tool sweeps a straight low line; an object it passes
+    within 2 px of is carried to 2.5 px beyond the tool's end, along the sweep, else it stays."""
+    rng = np.random.default_rng(seed)
+    start = rng.uniform([15, 20], [33, 44], (n, 2))
+    angle = rng.uniform(0, 2 * np.pi, n)
+    direction = np.stack([np.sin(angle), np.cos(angle)], -1)
+    offset = rng.uniform(-5, 5, n)  # across the sweep
+    normal = np.stack([-direction[:, 1], direction[:, 0]], -1)
+    begin = start - 6 * direction + offset[:, None] * normal
+    steps = np.linspace(0, 12, 5)[:, None, None]  # 4 steps of 3 px
+    tool = begin[None] + steps * direction[None]
+    footprints = np.concatenate([tool, np.ones((5, n, 1))], -1).transpose(1, 0, 2)
+    hit = np.abs(offset) < 2
+    track = np.repeat(start[:, None], 4, 1)
+    for t in range(4):
+        along = ((tool[t + 1] - start) * direction).sum(-1)  # the tool's front, along the sweep
+        pushed = hit & (along > -2.5)
+        track[pushed, t] = (start + np.maximum(along + 2.5, 0)[:, None] * direction)[pushed]
+    glimpse = np.full((n, 3, 9, 9), 128, np.uint8)
+    return MotionSamples(start.astype(np.float32), footprints.astype(np.float32), glimpse,
+                         track.astype(np.float32), np.arange(n) // 4)
+
+
+def test_object_model_learns_which_sweeps_push_and_resumes(tmp_path):
+    """In the known world a short run (seconds) learns the pushes: final error under 30% of
+    the true displacement where the object moved, and where it did not, a drift much smaller
+    than a push; a run stopped midway and resumed ends where the uninterrupted run does."""
+    samples = _pushes(6000, 0)
+    config = ObjectMotionConfig(hidden=64, layers=2)
+    train = ObjectTrainConfig(steps=600, batch_size=128, lr=3e-3, save_every=300)
+    model, val = train_object_model(samples, tmp_path / "run", config, train)
+    assert val["pushed_share"] > 0.2
+    assert val["pushed_error_px"] < 0.3 * val["pushed_copy_px"], val
+    assert val["still_error_px"] < 0.15 * val["pushed_copy_px"], val
+    untrained = evaluate(ObjectMotionModel(config), samples)
+    assert untrained["pushed_error_px"] == pytest.approx(untrained["pushed_copy_px"], rel=1e-5)
+
+    stopped = tmp_path / "stopped"
+    train_object_model(samples, stopped, config, train, stop_at=250)
+    assert torch.load(stopped / "last.pt", weights_only=False)["step"] == 250
+    with pytest.raises(ConfigError, match="other settings"):
+        train_object_model(samples, stopped, config.replace(hidden=32), train)
+    resumed, _ = train_object_model(samples, stopped, config, train)
+    state = torch.load(stopped / "last.pt", weights_only=False)
+    assert state["step"] == 600 and state["model_kind"] == "object"
+    for a, b in zip(resumed.state_dict().values(), model.state_dict().values(), strict=True):
+        torch.testing.assert_close(a, b)
+
+
+def test_samples_round_trip_and_refuse_a_bad_file(tmp_path):
+    samples = _pushes(8, 1)
+    samples.save(tmp_path / "s.npz")
+    back = MotionSamples.load(tmp_path / "s.npz")
+    for name in ("start", "footprints", "glimpse", "track", "group"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(samples, name))
+    np.savez(tmp_path / "bad.npz", start=np.zeros((3, 2)))
+    with pytest.raises(RoboNetError, match="bad.npz"):
+        MotionSamples.load(tmp_path / "bad.npz")
+    np.savez(tmp_path / "short.npz", **{**{k: getattr(samples, k) for k in ("start", "footprints", "glimpse", "group")},
+                                        "track": samples.track[:3]})
+    with pytest.raises(RoboNetError, match="short.npz"):
+        MotionSamples.load(tmp_path / "short.npz")
+
+
+def test_the_planner_plans_with_an_object_model_from_simulator_samples(tmp_path):
+    """Samples from a real scene's first oracle decision: each sample's track is where the
+    oracle's simulation put the object; a model trained on them loads as the planner's
+    predictor and scores sampled sequences through the same cost as a video model."""
+    from robonet.control.learned import ObjectMotionPredictor, load_predictor
+    from robonet.control.motion_data import collect_motion_samples
+    from robonet.control.policies.push import PushPolicySpec
+    from robonet.control.push_config import push_planner
+    from robonet.control.tasks.push import PushScene, PushTask
+
+    planner = push_planner(samples=6, horizon=3, iterations=2)
+    samples = collect_motion_samples(tmp_path / "motion", ["panda"], 2, planner=planner, camera="workspace-top",
+                                     workers=1, progress=False)
+    assert len(samples) == 24 and samples.footprints.shape == (24, 4, 3) and samples.track.shape == (24, 3, 2)
+    assert sorted(set(samples.group.tolist())) == [0, 1]
+    assert samples.glimpse.dtype == np.uint8 and samples.glimpse.std() > 0  # a real frame, not padding
+    # Where the footprints start: the commanded tool now, the same for every sample of a start.
+    first = samples.footprints[samples.group == 0, 0]
+    np.testing.assert_allclose(first, first[:1].repeat(len(first), 0))
+    again = collect_motion_samples(tmp_path / "motion", ["panda"], 2, planner=planner, camera="workspace-top",
+                                   workers=1, progress=False)  # from the files: nothing simulated again
+    np.testing.assert_array_equal(again.track, samples.track)
+
+    _, _ = train_object_model(samples, tmp_path / "model", ObjectMotionConfig(hidden=16, layers=1),
+                              ObjectTrainConfig(steps=5, batch_size=8, val_fraction=0.5))
+    ckpt = str(tmp_path / "model" / "last.pt")
+    assert isinstance(load_predictor(ckpt), ObjectMotionPredictor)
+    with pytest.raises(ModelError, match="contact gate"):
+        load_predictor(ckpt, gate_sharpness=2.0)
+    scene = PushScene(PushTask("panda", 0, camera="workspace-top"))
+    try:
+        frames, actions, states = scene.start()
+        from robonet.control.policies.base import Observation
+
+        policy = PushPolicySpec("learned", planner, ckpt).build(scene)
+        obs = Observation(frames, actions, 1, scene, scene.rng, states)
+        sequences = np.zeros((5, 3, 4))
+        sequences[:, :, 0] = np.linspace(-0.03, 0.03, 5)[:, None]
+        out = policy.mpc.rollout(sequences, *policy.context(obs))
+        assert out.frames is None and out.maps.shape == (5, 3, 1, *scene.plan_size)
+        assert policy.mpc.cost_of(out).shape == (5,)
+        choice = policy.act(obs)
+        assert choice.action.shape == (4,) and np.isfinite(choice.action).all()
+    finally:
+        scene.close()
+
+
+def test_object_model_refuses_what_it_cannot_do():
+    with pytest.raises(ModelError, match="glimpse"):
+        ObjectMotionConfig(glimpse=4)
+    from robonet.control.learned import ObjectMotionPredictor
+
+    with pytest.raises(ModelError, match="footprints"):
+        ObjectMotionPredictor(ObjectMotionModel()).predict(torch.rand(1, 1, 3, 48, 64), torch.zeros(1, 0, 4),
+                                                           torch.zeros(2, 3, 4))
+    from robonet.train.config import TrainConfig
+    from robonet.train.loop import task_for
+
+    with pytest.raises(RoboNetError, match="robonet object train"):
+        task_for(TrainConfig(data="x", model="object"))
+
+
+def test_object_commands_give_one_line_errors(tmp_path, capsys):
+    from robonet.cli import main
+
+    assert main(["object", "train", "--samples", str(tmp_path / "none"), "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "no motion_*.npz samples" in err
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "motion_panda_00000.npz").write_bytes(b"not a zip")
+    assert main(["object", "train", "--samples", str(tmp_path / "bad"), "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "motion_panda_00000.npz" in err
+    assert main(["object", "collect", "--out", str(tmp_path / "c"), "--per-robot", "0"]) == 2
+    assert "--per-robot" in capsys.readouterr().err
