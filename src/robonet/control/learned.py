@@ -139,7 +139,9 @@ class EnsemblePredictor:
         if outs[0].maps is None:
             return outs[0]
         maps = torch.stack([o.maps for o in outs])
-        return LearnedRollout(outs[0].frames, maps.mean(0), torch.stack([o.map_mass for o in outs]).mean(0), maps)
+        masses = [o.map_mass for o in outs]  # an object model's maps have no mass before renormalising
+        mass = None if any(m is None for m in masses) else torch.stack(masses).mean(0)
+        return LearnedRollout(outs[0].frames, maps.mean(0), mass, maps)
 
 
 def checkpoint_list(ckpts: str | os.PathLike) -> list[str]:
