@@ -24,7 +24,21 @@ class LearnedRollout:
     member_maps: Tensor | None = None  # (K, N, T, M, H, W): an ensemble's models' own maps
 
 
-class LearnedPredictor:
+class _OneModel:
+    """What the planner reads of any one model: the frame size it plans at and how many frames it reads."""
+
+    model: torch.nn.Module
+
+    @property
+    def image_size(self) -> tuple[int, int]:
+        return tuple(self.model.config.image_size)  # type: ignore[return-value]
+
+    @property
+    def context_frames(self) -> int:
+        return int(self.model.config.context_frames)
+
+
+class LearnedPredictor(_OneModel):
     """Runs the model's batched ``predict`` under ``precision`` ("auto": bf16 autocast where
     the CPU has native bf16, else float32).
 
@@ -34,14 +48,6 @@ class LearnedPredictor:
 
     def __init__(self, model: VideoPredictor, precision: str = "auto"):
         self.model, self.precision = model.eval(), precision
-
-    @property
-    def image_size(self) -> tuple[int, int]:
-        return tuple(self.model.config.image_size)  # type: ignore[return-value]
-
-    @property
-    def context_frames(self) -> int:
-        return int(self.model.config.context_frames)
 
     @property
     def reads_tool_points(self) -> bool:
@@ -62,7 +68,7 @@ class LearnedPredictor:
         return LearnedRollout(out.frames, out.maps.float(), out.map_mass.float())
 
 
-class ObjectMotionPredictor:
+class ObjectMotionPredictor(_OneModel):
     """An :class:`~robonet.models.object_motion.ObjectMotionModel` as the planner's predictor:
     each designated pixel's track from the commanded footprints of every sampled sequence and
     a glimpse of the current frame, returned as point maps so the planner's cost is the same.
@@ -70,14 +76,6 @@ class ObjectMotionPredictor:
 
     def __init__(self, model: ObjectMotionModel):
         self.model = model.eval()
-
-    @property
-    def image_size(self) -> tuple[int, int]:
-        return tuple(self.model.config.image_size)  # type: ignore[return-value]
-
-    @property
-    def context_frames(self) -> int:
-        return int(self.model.config.context_frames)
 
     reads_tool_points = True
 
