@@ -173,3 +173,7 @@ def test_object_commands_give_one_line_errors(tmp_path, capsys):
     assert err.count("\n") == 0 and "motion_panda_00000.npz" in err
     assert main(["object", "collect", "--out", str(tmp_path / "c"), "--per-robot", "0"]) == 2
     assert "--per-robot" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["object", "collect", "--out", str(tmp_path / "c"), "--camera", "nocam"])
+    assert "unknown camera nocam" in capsys.readouterr().err
+    assert not (tmp_path / "c").exists()

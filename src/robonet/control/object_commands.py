@@ -9,7 +9,18 @@ from pathlib import Path
 
 from robonet.control.push_config import MOTION_DATA_SEED
 from robonet.errors import ConfigError
+from robonet.flags import known_names
 from robonet.sim.names import robot_list
+
+
+def _camera(text: str) -> str:
+    """One named camera; argparse's one-line error for any other."""
+    from robonet.sim.cameras import NAMED_CAMERAS
+
+    names = known_names(text, NAMED_CAMERAS, "camera", "one of robonet.sim.cameras.NAMED_CAMERAS")
+    if len(names) != 1:
+        raise argparse.ArgumentTypeError(f"one camera, got {text!r}")
+    return names[0]
 
 
 def _collect(args: argparse.Namespace) -> int:
@@ -30,12 +41,12 @@ def _train(args: argparse.Namespace) -> int:
     from robonet.models.configs import ObjectMotionConfig
     from robonet.train.object_motion import ObjectTrainConfig, train_object_model
 
+    config = ObjectMotionConfig(hidden=args.hidden, layers=args.layers)
+    train = ObjectTrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed)
     files = sorted(p for folder in args.samples for p in Path(folder).glob("motion_*.npz"))
     if not files:
         raise ConfigError(f"no motion_*.npz samples in {', '.join(args.samples)} (robonet object collect makes them)")
     samples = MotionSamples.concat([MotionSamples.load(p) for p in files])
-    config = ObjectMotionConfig(hidden=args.hidden, layers=args.layers)
-    train = ObjectTrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed)
     _, val = train_object_model(samples, args.out, config, train)
     print(f"validation, last step: pushed objects off by {val['pushed_error_px']:.2f} px (median; they moved "
           f"{val['pushed_copy_px']:.2f}), still ones moved {val['still_error_px']:.2f} px")
@@ -51,7 +62,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--robots", type=robot_list, default="sawyer,panda,widowx")
     c.add_argument("--per-robot", type=int, default=120, help="pushing starts per robot")
     c.add_argument("--seed", type=int, default=MOTION_DATA_SEED, help="task seed of the starts (the benchmark's is 0)")
-    c.add_argument("--camera", default="workspace-top")
+    c.add_argument("--camera", type=_camera, default="workspace-top")
     c.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
     c.set_defaults(func=_collect)
     t = actions.add_parser("train", help="train an object model on collected samples")

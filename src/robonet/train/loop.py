@@ -57,12 +57,15 @@ RESUME_FIXED = ("model", "img_size", "load_T", "target_adim", "target_sdim", "us
 TASKS: dict[str, type[Task]] = {"video": VideoTask, "inverse": InverseTask}
 
 
+def _trainable(kind: str) -> str:
+    if kind not in TASKS:
+        raise RoboNetError(f"the {kind} model does not train on a catalog selection: use `robonet {kind} train`")
+    return kind
+
+
 def task_for(cfg: TrainConfig, start: Start | None = None) -> Task:
     """The task of ``cfg.model``'s kind, or of the model being fine-tuned."""
-    kind = checkpoint.kind_of(start.model) if start else kind_of_config(get_config(cfg.model))
-    if kind not in TASKS:
-        raise RoboNetError(f"a {kind} model does not train on a catalog selection: use `robonet {kind} train`")
-    task = TASKS[kind]
+    task = TASKS[_trainable(checkpoint.kind_of(start.model) if start else kind_of_config(get_config(cfg.model)))]
     return task(cfg if cfg.lr is not None else dataclasses.replace(cfg, lr=task.default_lr))
 
 
@@ -90,6 +93,8 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
     depends on the machine's speed). ``stop_at`` ends the run early at that step with a
     checkpoint, as an interruption would.
     """
+    if init_from is None:  # before the data is read: a model this loop cannot train fails at once
+        _trainable(kind_of_config(get_config(cfg.model)))
     world = distributed.init()
     torch.manual_seed(cfg.seed + world.rank)
     out = Path(cfg.out)
