@@ -43,6 +43,7 @@ from robonet.models import build
 from robonet.models.precision import autocast, to_channels_last
 from robonet.models.shipped import card_camera, checkpoint_card, pretrained_path
 from robonet.planning import PixelMPC, PlannerConfig, point_maps
+from robonet.planning.optimizer import LAST_WEIGHT
 from robonet.sim.names import robot_list
 
 DEFAULT_CKPT = pretrained_path("push-base")  # shipped; benchmarks/bench_train.py --ship push-base made it
@@ -101,6 +102,8 @@ def main() -> None:
     parser.add_argument("--disagreement", type=float, default=0.0,
                         help="with an ensemble --ckpt, a plan costs the models' mean plus this many standard "
                              "deviations of their costs")
+    parser.add_argument("--last-weight", type=float, default=LAST_WEIGHT,
+                        help="the learned planner's cost: the weight of a plan's last step (each earlier one weighs 1)")
     parser.add_argument("--learned-policies", type=comma_list, default=",".join(LEARNED),
                         help=f"which learned planners to run, of {', '.join(LEARNED)}")
     parser.add_argument("--configs", default="tiny,base,large")
@@ -126,9 +129,10 @@ def main() -> None:
         if not Path(ckpt).exists():
             raise SystemExit(f"{ckpt}: no video model; run benchmarks/bench_train.py first or pass --ckpt")
     try:  # the learned planner's own checks, before any episode runs
-        PushPolicySpec("learned", ckpt=args.ckpt, disagreement=args.disagreement, gate_sharpness=args.gate_sharpness)
+        PushPolicySpec("learned", ckpt=args.ckpt, disagreement=args.disagreement, gate_sharpness=args.gate_sharpness,
+                       last_weight=args.last_weight)
     except ConfigError as e:
-        raise SystemExit(f"--disagreement/--gate-sharpness: {e}") from None
+        raise SystemExit(f"--disagreement/--gate-sharpness/--last-weight: {e}") from None
     unknown = [p for p in args.learned_policies if p not in LEARNED]
     if unknown:
         raise SystemExit(f"--learned-policies: unknown {', '.join(unknown)}; known: {', '.join(LEARNED)}")
@@ -163,6 +167,7 @@ def main() -> None:
     out = Path(tempfile.gettempdir()) / "robonet-bench-control"
     cfg = ControlBenchConfig(robots=args.robots, per_robot=args.tasks, steps=args.steps,
                              ckpt=args.ckpt, disagreement=args.disagreement, gate_sharpness=args.gate_sharpness,
+                             last_weight=args.last_weight,
                              oracle=push_planner(args.oracle_samples, args.horizon),
                              learned=push_planner(args.learned_samples, args.horizon),
                              camera=camera_of(args.ckpt, args.camera), policies=policies_run,

@@ -132,7 +132,8 @@ def test_the_planner_plans_with_an_object_model_from_simulator_samples(tmp_path)
         frames, actions, states = scene.start()
         from robonet.control.policies.base import Observation
 
-        policy = PushPolicySpec("learned", planner, ckpt).build(scene)
+        policy = PushPolicySpec("learned", planner, ckpt, last_weight=1000.0).build(scene)
+        assert policy.mpc.last_weight == 1000.0  # the cost's weighting reaches the planner
         obs = Observation(frames, actions, 1, scene, scene.rng, states)
         sequences = np.zeros((5, 3, 4))
         sequences[:, :, 0] = np.linspace(-0.03, 0.03, 5)[:, None]
@@ -148,6 +149,10 @@ def test_the_planner_plans_with_an_object_model_from_simulator_samples(tmp_path)
 def test_object_model_refuses_what_it_cannot_do():
     with pytest.raises(ModelError, match="glimpse"):
         ObjectMotionConfig(glimpse=4)
+    from robonet.control.policies.push import PushPolicySpec
+
+    with pytest.raises(ConfigError, match="last_weight"):
+        PushPolicySpec("learned", ckpt="x.pt", last_weight=0.0)
     from robonet.control.learned import ObjectMotionPredictor
 
     with pytest.raises(ModelError, match="footprints"):

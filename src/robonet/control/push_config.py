@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 from robonet.errors import ConfigError
 from robonet.flags import option
 from robonet.models.choices import PRECISIONS
-from robonet.planning.optimizer import PlannerConfig
+from robonet.planning.optimizer import LAST_WEIGHT, PlannerConfig
 from robonet.sim.names import robot_list
 
 MOTION_DATA_SEED = 4000  # task seeds of the object model's starts: apart from the benchmark's and the candidates'
@@ -56,6 +56,8 @@ class ControlBenchConfig:
         "with an ensemble, a plan costs the models' mean plus this many standard deviations of their costs"))
     gate_sharpness: float = field(default=1.0, metadata=option(
         "a factor on the learned models' contact-gate logits: above 1 pushes each gate towards 0 or 1"))
+    last_weight: float = field(default=LAST_WEIGHT, metadata=option(
+        "the learned planners' cost: the weight of the plan's last step against 1 for each earlier one"))
     oracle: PlannerConfig = field(default_factory=push_planner)
     learned: PlannerConfig = field(default_factory=push_planner)
     precision: str = field(default="auto", metadata=option("the learned model's precision", choices=PRECISIONS))
@@ -73,7 +75,8 @@ class ControlBenchConfig:
             raise ConfigError("no policies to run")
         if not set(self.policies) & set(LEARNED):
             given = [f"--{flag}" for flag, value, default in (("disagreement", self.disagreement, 0.0),
-                                                             ("gate-sharpness", self.gate_sharpness, 1.0))
+                                                             ("gate-sharpness", self.gate_sharpness, 1.0),
+                                                             ("last-weight", self.last_weight, LAST_WEIGHT))
                      if value != default]
             if given:
                 raise ConfigError(f"{' and '.join(given)}: only a learned planner uses "
@@ -84,7 +87,8 @@ class ControlBenchConfig:
 
         return [PushPolicySpec(p, planner(p), self.ckpt if p in LEARNED else None, self.precision,
                                self.disagreement if p in LEARNED else 0.0,
-                               self.gate_sharpness if p in LEARNED else 1.0)
+                               self.gate_sharpness if p in LEARNED else 1.0,
+                               self.last_weight if p in LEARNED else LAST_WEIGHT)
                 for p in self.policies]
 
     def tasks(self) -> list[PushTask]:

@@ -7,11 +7,12 @@ import torch
 from torch import Tensor
 
 from robonet.models.pixel_maps import expected_pixels, point_maps
+from robonet.planning.optimizer import LAST_WEIGHT
 
 __all__ = ["disagreement_cost", "expected_pixels", "goal_image_cost", "pixel_distance_cost", "point_maps"]
 
 
-def pixel_distance_cost(maps: Tensor, goals: Tensor, last_weight: float = 10.0) -> Tensor:
+def pixel_distance_cost(maps: Tensor, goals: Tensor, last_weight: float = LAST_WEIGHT) -> Tensor:
     """Expected Euclidean distance (pixels) of each designated-pixel map to its goal, summed over time.
 
     ``maps`` (N, T, M, H, W), each map a distribution over pixels; ``goals`` (M, 2) as
@@ -34,7 +35,7 @@ def pixel_distance_cost(maps: Tensor, goals: Tensor, last_weight: float = 10.0) 
     return (expected * weights.view(1, t, 1)).sum(dim=(1, 2))
 
 
-def disagreement_cost(member_maps: Tensor, goals: Tensor, weight: float, last_weight: float = 10.0) -> Tensor:
+def disagreement_cost(member_maps: Tensor, goals: Tensor, weight: float, last_weight: float = LAST_WEIGHT) -> Tensor:
     """Several models' designated-pixel costs: their mean plus ``weight`` times their spread.
 
     ``member_maps`` (K, N, T, M, H, W), one prediction per model. A planner minimising the
@@ -46,7 +47,7 @@ def disagreement_cost(member_maps: Tensor, goals: Tensor, weight: float, last_we
     return costs.mean(0) + weight * costs.std(0, correction=0)
 
 
-def goal_image_cost(frames: Tensor, goal: Tensor, last_weight: float = 10.0) -> Tensor:
+def goal_image_cost(frames: Tensor, goal: Tensor, last_weight: float = LAST_WEIGHT) -> Tensor:
     """Mean squared distance of predicted frames (N, T, C, H, W) to a goal image (C, H, W), per sequence."""
     t = frames.shape[1]
     per_step = (frames.float() - goal.float().unsqueeze(0).unsqueeze(0)).pow(2).mean(dim=(2, 3, 4))

@@ -16,7 +16,7 @@ from torch import Tensor
 from robonet.errors import ConfigError
 from robonet.planning.costs import disagreement_cost, expected_pixels, pixel_distance_cost
 from robonet.planning.interface import Predictor
-from robonet.planning.optimizer import PlannerConfig, PlanResult, SamplingPlanner
+from robonet.planning.optimizer import LAST_WEIGHT, PlannerConfig, PlanResult, SamplingPlanner
 
 
 @dataclass
@@ -35,7 +35,7 @@ class PixelMPC:
     the (averaged) maps."""
 
     def __init__(self, model: Predictor, goals: Tensor, config: PlannerConfig | None = None,
-                 last_weight: float = 10.0, disagreement: float = 0.0):
+                 last_weight: float = LAST_WEIGHT, disagreement: float = 0.0):
         if disagreement < 0:
             raise ConfigError(f"disagreement must be >= 0, got {disagreement}")
         self.model = model

@@ -12,6 +12,10 @@ from robonet.planning.noise import correlated_noise
 
 CostFn = Callable[[np.ndarray], np.ndarray]
 
+# The designated-pixel cost's weight of a plan's last step against 1 for each earlier one (the original's):
+# torch-free here, beside the planner's config, for the light command-line configs.
+LAST_WEIGHT = 10.0
+
 
 @dataclass
 class PlannerConfig:

@@ -23,6 +23,7 @@ from robonet.control.push_config import LEARNED, POLICIES
 from robonet.control.tasks.push import PushScene
 from robonet.errors import ConfigError
 from robonet.planning import PixelMPC, PlannerConfig, expected_pixels, point_maps
+from robonet.planning.optimizer import LAST_WEIGHT
 
 
 class RandomPusher(Policy):
@@ -53,9 +54,10 @@ class PixelPlanner(Policy):
     object in the camera's frames."""
 
     def __init__(self, scene: PushScene, predictor, config: PlannerConfig, context: int, tracked: bool = False,
-                 name: str = "planner", disagreement: float = 0.0, footprints: CommandedFootprints | None = None):
+                 name: str = "planner", disagreement: float = 0.0, footprints: CommandedFootprints | None = None,
+                 last_weight: float = LAST_WEIGHT):
         goals = torch.from_numpy(scene.goal_pixel()).float()
-        self.mpc = PixelMPC(predictor, goals, config, disagreement=disagreement)
+        self.mpc = PixelMPC(predictor, goals, config, last_weight=last_weight, disagreement=disagreement)
         self.maps = _observed(scene)
         self.context_frames, self.tracked, self.name = context, tracked, name
         self.footprints = footprints
@@ -109,6 +111,7 @@ class PushPolicySpec:
     precision: str = "auto"
     disagreement: float = 0.0  # an ensemble's cost: the models' mean plus this many standard deviations
     gate_sharpness: float = 1.0  # a factor on the models' contact-gate logits (ContactGate.sharpness)
+    last_weight: float = LAST_WEIGHT  # the cost's weight of a plan's last step (each earlier one weighs 1)
 
     def __post_init__(self) -> None:
         if self.policy not in POLICIES:
@@ -123,6 +126,8 @@ class PushPolicySpec:
             raise ConfigError(f"gate_sharpness must be positive, got {self.gate_sharpness}")
         if self.gate_sharpness != 1.0 and self.policy not in LEARNED:
             raise ConfigError(f"the {self.policy} policy has no contact gate to sharpen")
+        if self.last_weight <= 0:
+            raise ConfigError(f"last_weight must be positive, got {self.last_weight}")
 
     def build(self, scene: PushScene) -> Policy:
         if self.policy == "random":
@@ -136,7 +141,7 @@ class PushPolicySpec:
                              f"the task plans at {scene.plan_size}")
         return PixelPlanner(scene, predictor, self.planner, context=predictor.context_frames,
                             tracked=self.policy == "learned-tracked", name=self.policy,
-                            disagreement=self.disagreement,
+                            disagreement=self.disagreement, last_weight=self.last_weight,
                             # Computed for every sampled sequence: only for a model that reads them.
                             footprints=CommandedFootprints(scene, predictor.context_frames)
                             if predictor.reads_tool_points else None)
