@@ -29,23 +29,22 @@ from robonet.control.candidates import first_decision
 from robonet.control.oracle import SimOracle
 from robonet.control.push_config import push_planner
 from robonet.control.tasks.push import PushScene, push_tasks
-from robonet.data.object_samples import MotionSamples
+from robonet.data.object_samples import STILL_PX, MotionSamples
 from robonet.progress import progress_bar
 from robonet.sim.names import robot_list
 
 BANDS = ((0.5, 1.0), (1.0, 2.0), (2.0, 4.0))  # px: how far apart two paths are at their worst step
 NUDGE_M = 5e-4
-STILL_PX = 0.5
 
 
-def path_pairs(samples: MotionSamples) -> list[dict[str, float]]:
+def path_pairs(starts: list[MotionSamples]) -> list[dict[str, float]]:
+    """The pairs of ``starts`` (each the samples of one start, as each file holds them)."""
     ends = {band: [] for band in BANDS}
-    for group in np.unique(samples.group):
-        s = samples.subset(np.flatnonzero(samples.group == group))
+    for s in starts:
         path, low = s.footprints[:, 1:, :2], s.footprints[:, 1:, 2]
         gap = np.abs(path[:, None] - path[None]).max(axis=(2, 3))
         low_gap = np.abs(low[:, None] - low[None]).max(axis=2)
-        moved = np.linalg.norm(s.track[:, -1] - s.start, axis=-1) >= STILL_PX
+        moved = s.moved()
         apart = np.linalg.norm(s.track[:, None, -1] - s.track[None, :, -1], axis=-1)
         i, j = np.triu_indices(len(s), 1)
         keep = (moved[i] | moved[j]) & (low_gap[i, j] < 0.1)
@@ -95,7 +94,7 @@ def main() -> None:
     if args.tasks < 1:
         parser.error("--tasks must be >= 1")
     torch.set_num_threads(os.cpu_count() or 1)
-    pairs = path_pairs(MotionSamples.concat([MotionSamples.load(p) for p in files]))
+    pairs = path_pairs([MotionSamples.load(p) for p in files])
     tasks = push_tasks(args.robots, args.tasks, camera=args.camera)
     rows = [nudged(t) for t in progress_bar(tasks, desc="nudged objects", unit="task")]
     summary = {"ends_apart_median_px_paths_1_2px": next(r["ends_apart_median_px"] for r in pairs
@@ -108,9 +107,10 @@ def main() -> None:
     print(table)
     notes = (f"Samples: {args.samples} ({len(files)} starts). First table: pairs of sampled sequences of one start "
              "whose commanded footprints are at most the band apart at their worst step (lowness within 0.1), at "
-             "least one moving the object 0.5 px or more, and how far apart they leave it. Second: the benchmark's "
-             f"first decisions (camera {args.camera}), the oracle's samples rolled out again with the object moved "
-             f"{NUDGE_M * 1000:g} mm each way (four rollouts); the mean shift of each pushing sample's end point.")
+             f"least one moving the object {STILL_PX} px or more, and how far apart they leave it. Second: the "
+             f"benchmark's first decisions (camera {args.camera}), the oracle's samples rolled out again with the "
+             f"object moved {NUDGE_M * 1000:g} mm each way (four rollouts); the mean shift of each pushing sample's "
+             "end point.")
     write_results("push_sensitivity", summary, {"path_pairs": pairs, "nudged": rows}, table, notes)
 
 

@@ -30,6 +30,7 @@ from robonet.control.learned import load_predictor
 from robonet.control.policies.push import PushPolicySpec
 from robonet.control.push_config import push_planner
 from robonet.control.tasks.push import PushScene, push_tasks
+from robonet.data.object_samples import STILL_PX  # the object moved less than this: a push that did not happen
 from robonet.errors import RoboNetError
 from robonet.planning import expected_pixels, pixel_distance_cost
 from robonet.progress import progress_bar
@@ -38,7 +39,6 @@ from robonet.sim.names import robot_list
 NOISE_PX = (1.0, 2.0, 4.0)  # how precise must a model be: the oracle's pick under this much noise (std, per axis)
 NOISE_DRAWS = 5
 RANKING_STREAM = 90  # the noise draws' own random stream of each task (PushTask.rng)
-STILL_PX = 0.5  # the object moved less than this: a push that did not happen
 PUSHED_PX = 2.0  # moved more than this: a push whose direction is worth comparing
 
 

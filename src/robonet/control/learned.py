@@ -92,7 +92,7 @@ class ObjectMotionPredictor(_OneModel):
         glimpses = object_glimpse(context_frames[0, -1:].float().expand(m, -1, -1, -1), starts,
                                   self.model.config.glimpse)
         path = tool_points[:, -(horizon + 1):].float()  # now, then after each step
-        track = self.model(starts.repeat(n, 1), path.repeat_interleave(m, dim=0), glimpses.repeat(n, 1, 1, 1))
+        track = self.model(starts.repeat(n, 1), path.repeat_interleave(m, dim=0), glimpses)
         track = track.view(n, m, horizon, 2).transpose(1, 2)
         return LearnedRollout(None, point_maps(track, self.image_size))
 

@@ -30,7 +30,7 @@ def _collect(args: argparse.Namespace) -> int:
         raise ConfigError(f"--per-robot must be at least 1, got {args.per_robot}")
     samples = collect_motion_samples(args.out, args.robots, args.per_robot, seed=args.seed, camera=args.camera,
                                      workers=args.workers)
-    moved = ((samples.track[:, -1] - samples.start) ** 2).sum(-1) ** 0.5 >= 0.5
+    moved = samples.moved()
     print(f"{len(samples)} samples from {len(set(samples.group.tolist()))} starts in {args.out}; "
           f"the object moved in {moved.mean():.0%}")
     return 0

@@ -37,7 +37,9 @@ class ObjectMotionModel(nn.Module):
 
     ``start`` (N, 2) is the object's pixel now, ``footprints`` (N, T + 1, 3) the commanded
     tool's (row, col, lowness) now and after each step (:func:`robonet.data.tracks.footprints`),
-    ``glimpse`` (N, C, P, P) the current frame around the object (:func:`object_glimpse`).
+    ``glimpse`` (G, C, P, P) the current frame around the object (:func:`object_glimpse`), one
+    per sample or G that sample i shares with every sample of the same i mod G: a planner's
+    samples of one start share its glimpses, whose embedding is then computed once.
 
     A push does not depend on which way the table is crossed, so each step is seen in the
     frame of the tool's own motion: the object's offset from the tool along and across the
@@ -67,6 +69,8 @@ class ObjectMotionModel(nn.Module):
     def forward(self, start: Tensor, footprints: Tensor, glimpse: Tensor) -> Tensor:
         c = self.config
         shape = self.glimpse(glimpse)
+        if len(shape) != len(start):
+            shape = shape.repeat(len(start) // len(shape), 1)
         position, last = start, torch.zeros_like(start)
         out = []
         for t in range(footprints.shape[1] - 1):

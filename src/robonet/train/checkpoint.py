@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import torch
 
@@ -13,10 +13,19 @@ from robonet.atomic import atomic_path
 from robonet.models.loading import MODELS, kind, kind_of, load_model, model_config, read_state
 from robonet.train.config import TrainConfig
 
-__all__ = ["MODELS", "kind", "load", "load_model", "model_config", "save"]
+__all__ = ["LAST", "MODELS", "kind", "load", "load_model", "model_config", "save"]
+
+LAST = "last.pt"  # a run folder's latest checkpoint, the one a stopped run resumes from
 
 
-def save(path: str | os.PathLike, model: torch.nn.Module, train_config: TrainConfig, step: int,
+class RunConfig(Protocol):
+    """A training run's settings as a checkpoint keeps them (:class:`TrainConfig`, or the
+    object model's :class:`~robonet.train.object_motion.ObjectTrainConfig`)."""
+
+    def to_dict(self) -> dict: ...
+
+
+def save(path: str | os.PathLike, model: torch.nn.Module, train_config: TrainConfig | RunConfig, step: int,
          optimizer: torch.optim.Optimizer | None = None, scheduler: Any = None, extra: dict | None = None) -> Path:
     path = Path(path)
     state = {

@@ -27,13 +27,13 @@ from robonet.models.configs import get_config, kind_of_config
 from robonet.models.precision import to_channels_last
 from robonet.progress import progress_bar
 from robonet.train import checkpoint, distributed
+from robonet.train.checkpoint import LAST
 from robonet.train.config import TrainConfig
 from robonet.train.datasets import datasets
 from robonet.train.inverse_task import InverseTask
 from robonet.train.tasks import Start, Task
 from robonet.train.video_task import VideoTask
 
-LAST = "last.pt"
 GRAD_EVERY = 10  # steps between logged gradient norms
 
 

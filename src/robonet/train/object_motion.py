@@ -18,15 +18,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from robonet.atomic import atomic_path
 from robonet.data.object_samples import MotionSamples
 from robonet.errors import ConfigError
 from robonet.models.configs import ObjectMotionConfig
 from robonet.models.object_motion import ObjectMotionModel
 from robonet.progress import progress_bar
-
-LAST = "last.pt"
-STILL_PX = 0.5  # an object that moved less than this over a sample stayed where it was
+from robonet.train import checkpoint
+from robonet.train.checkpoint import LAST
 
 
 @dataclass
@@ -45,6 +43,9 @@ class ObjectTrainConfig:
         if self.steps < 1 or self.batch_size < 1 or self.lr <= 0 or not 0 < self.val_fraction < 1:
             raise ConfigError("steps and batch_size must be positive, lr > 0, and 0 < val_fraction < 1")
 
+    def to_dict(self) -> dict:
+        return asdict(self)
+
 
 def split(samples: MotionSamples, fraction: float, seed: int) -> tuple[MotionSamples, MotionSamples]:
     """(train, validation), by start: no scene is in both."""
@@ -58,14 +59,15 @@ def split(samples: MotionSamples, fraction: float, seed: int) -> tuple[MotionSam
 def evaluate(model: ObjectMotionModel, samples: MotionSamples) -> dict[str, float]:
     """Final-step errors (pixels) on the samples that moved the object and on those that did
     not, beside what leaving the object where it is would be off by."""
+    was_training = model.training
     model.eval()
     start, footprints, glimpse, track = samples.tensors()
     predicted = torch.cat([model(*b) for b in zip(start.split(4096), footprints.split(4096), glimpse.split(4096),
                                                    strict=True)])
-    model.train()
+    model.train(was_training)
     error = (predicted[:, -1] - track[:, -1]).norm(dim=-1)
     moved = (track[:, -1] - start).norm(dim=-1)
-    pushed = moved >= STILL_PX
+    pushed = torch.from_numpy(samples.moved())
     return {"samples": float(len(samples)), "pushed_share": float(pushed.float().mean()),
             "pushed_error_px": float(error[pushed].median()) if pushed.any() else float("nan"),
             "pushed_copy_px": float(moved[pushed].median()) if pushed.any() else float("nan"),
@@ -89,25 +91,22 @@ def train_object_model(samples: MotionSamples, out: str | Path, config: ObjectMo
     model = ObjectMotionModel(config)
     optimizer = torch.optim.Adam(model.parameters(), lr=train.lr)
     scheduler = torch.optim.lr_scheduler.OneCycleLR(optimizer, train.lr, total_steps=train.steps)
+    generator = torch.Generator().manual_seed(train.seed)  # the batches: their stream resumes with the run
     step, seconds = 0, 0.0
     if (out / LAST).exists():
-        state = torch.load(out / LAST, map_location="cpu", weights_only=False)
-        if state["model_config"] != asdict(config) or state["object_train_config"] != asdict(train):
+        state = checkpoint.load(out / LAST)
+        if state["model_config"] != asdict(config) or state["train_config"] != train.to_dict():
             raise ConfigError(f"{out / LAST}: started with other settings; use a new output folder")
         model.load_state_dict(state["model"])
         optimizer.load_state_dict(state["optimizer"])
         scheduler.load_state_dict(state["scheduler"])
-        step, seconds = int(state["step"]), float(state["seconds"])
+        generator.set_state(state["extra"]["batches_rng"])
+        step, seconds = int(state["step"]), float(state["extra"]["seconds"])
     start, footprints, glimpse, track = train_set.tensors()
-    generator = torch.Generator().manual_seed(train.seed)
-    for _ in range(step):  # the batches a resumed run has already drawn
-        torch.randint(0, len(start), (train.batch_size,), generator=generator)
 
     def save() -> None:
-        with atomic_path(out / LAST) as tmp:
-            torch.save({"model_kind": "object", "model_config": asdict(config), "model": model.state_dict(),
-                        "object_train_config": asdict(train), "optimizer": optimizer.state_dict(),
-                        "scheduler": scheduler.state_dict(), "step": step, "seconds": seconds}, tmp)
+        checkpoint.save(out / LAST, model, train, step, optimizer, scheduler,
+                        extra={"seconds": seconds, "batches_rng": generator.get_state()})
 
     bar = progress_bar(total=train.steps, initial=step, desc="object model", unit="step")
     began = time.perf_counter() - seconds
