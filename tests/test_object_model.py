@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import io
+import zipfile
+
 import numpy as np
 import pytest
 import torch
@@ -96,6 +99,19 @@ def test_samples_round_trip_and_refuse_a_bad_file(tmp_path):
                                         "track": samples.track[:3]})
     with pytest.raises(RoboNetError, match="short.npz"):
         MotionSamples.load(tmp_path / "short.npz")
+    # A header that claims a terabyte of glimpses in a file of a few hundred bytes: refused
+    # before anything of that size is allocated.
+    header = np.lib.format.header_data_from_array_1_0(samples.glimpse)
+    header["shape"] = (10**6, 3, 1000, 1000)
+    member = io.BytesIO()
+    np.lib.format.write_array_header_1_0(member, header)
+    with zipfile.ZipFile(tmp_path / "huge.npz", "w") as archive:
+        for name in ("start", "footprints", "track", "group"):
+            with archive.open(f"{name}.npy", "w") as f:
+                np.lib.format.write_array(f, getattr(samples, name))
+        archive.writestr("glimpse.npy", member.getvalue() + b"\0" * 64)
+    with pytest.raises(RoboNetError, match="huge.npz.*claims"):
+        MotionSamples.load(tmp_path / "huge.npz")
 
 
 def test_the_planner_plans_with_an_object_model_from_simulator_samples(tmp_path):

@@ -133,8 +133,8 @@ class RoboNetDataset(Dataset):
         points = self._annotation(index, "tool points", tool_footprints)
         if points is None and not known and not self._said_uncalibrated:
             self._said_uncalibrated = True
-            warnings.warn(f"{self.rows[index]['path']}: no usable camera matrices or tool pose, so its clips (and those "
-                          "of any other such file) carry zero tool points", stacklevel=2)
+            warnings.warn(f"{self.rows[index]['path']}: no usable camera matrices or tool pose, so its clips (and "
+                          "those of any other such file) carry zero tool points", stacklevel=2)
         return points
 
     def _annotation(self, index: int, what: str, read: Callable[[TrajectoryFile, tuple[int, int]], Any]) -> Any:
