@@ -66,7 +66,7 @@ demo: demo-deps $(STAMP)
 	$(VENV)/bin/robonet demo --out demo_out
 
 test: system-deps $(STAMP) $(LEROBOT_STAMP) $(RLDS_STAMP)
-	$(PY) -m pytest -q -n auto --dist loadgroup
+	$(PY) -m pytest -q -n auto --dist loadgroup --durations=25
 
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"

@@ -121,7 +121,7 @@ def test_the_planner_plans_with_an_object_model_from_simulator_samples(tmp_path)
     from robonet.control.learned import ObjectMotionPredictor, load_predictor
     from robonet.control.motion_data import collect_motion_samples
     from robonet.control.policies.push import PushPolicySpec
-    from robonet.control.push_config import push_planner
+    from robonet.control.push_config import MOTION_DATA_SEED, push_planner
     from robonet.control.tasks.push import PushScene, PushTask
 
     planner = push_planner(samples=6, horizon=3, iterations=2)
@@ -140,6 +140,36 @@ def test_the_planner_plans_with_an_object_model_from_simulator_samples(tmp_path)
     _, _ = train_object_model(samples, tmp_path / "model", ObjectMotionConfig(hidden=16, layers=1),
                               ObjectTrainConfig(steps=5, batch_size=8, val_fraction=0.5))
     ckpt = str(tmp_path / "model" / "last.pt")
+
+    # On the learned planner's own episode: each decision's last CEM iteration, labelled by
+    # the simulator from the state the planner saw (a fresh scene rolls the same out again).
+    from robonet.control.episode import run_episode
+    from robonet.control.motion_data import LabellingPlanner
+    from robonet.control.oracle import SimOracle
+
+    scene = PushScene(PushTask("panda", 0, MOTION_DATA_SEED, camera="workspace-top"))
+    try:
+        labelling = LabellingPlanner(PushPolicySpec("learned", planner, ckpt).build(scene), scene, 7,
+                                     ObjectMotionConfig().glimpse)
+        result = run_episode(scene, labelling, 1)
+        tried = labelling.recording.sequences[-2]
+    finally:
+        scene.close()
+    labelled = labelling.samples[0]
+    assert result.steps == 1 and len(labelled) == 6 and set(labelled.group.tolist()) == {7}
+    fresh = PushScene(PushTask("panda", 0, MOTION_DATA_SEED, camera="workspace-top"))
+    try:
+        fresh.start()
+        truth = SimOracle(fresh.robot, [fresh.body], fresh.matrix, fresh.plan_size).predict(
+            None, None, torch.from_numpy(tried)).pixels[:, :, 0]
+    finally:
+        fresh.close()
+    np.testing.assert_allclose(labelled.track, truth, atol=1e-5)
+    episodes = collect_motion_samples(tmp_path / "episodes", ["panda"], 1, planner=planner, camera="workspace-top",
+                                      workers=1, progress=False, ckpt=ckpt, steps=2)
+    assert len(episodes) == 12 and episodes.track.shape == (12, 3, 2)
+    with pytest.raises(ConfigError, match="learned planner"):
+        collect_motion_samples(tmp_path / "x", ["panda"], 1, ckpt=ckpt, policy="oracle")
     assert isinstance(load_predictor(ckpt), ObjectMotionPredictor)
     with pytest.raises(ModelError, match="contact gate"):
         load_predictor(ckpt, gate_sharpness=2.0)
@@ -194,6 +224,8 @@ def test_object_commands_give_one_line_errors(tmp_path, capsys):
     assert err.count("\n") == 0 and "motion_panda_00000.npz" in err
     assert main(["object", "collect", "--out", str(tmp_path / "c"), "--per-robot", "0"]) == 2
     assert "--per-robot" in capsys.readouterr().err
+    assert main(["object", "collect", "--out", str(tmp_path / "c"), "--ckpt", "x.pt", "--steps", "0"]) == 2
+    assert "--steps" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["object", "collect", "--out", str(tmp_path / "c"), "--camera", "nocam"])
     assert "unknown camera nocam" in capsys.readouterr().err

@@ -31,7 +31,7 @@ class Candidates:
     costs: np.ndarray
 
 
-class _Recording:
+class Recording:
     """The oracle's predictor, keeping every batch of sequences it is asked about and what it foresaw."""
 
     def __init__(self, predictor):
@@ -51,7 +51,7 @@ def first_decision(scene: PushScene, planner: PlannerConfig) -> tuple[Observatio
     frames, actions, states = scene.start()
     obs = Observation(frames, actions, 1, scene, scene.rng, states)
     oracle = PushPolicySpec("oracle", planner).build(scene)
-    recording = _Recording(oracle.mpc.model)
+    recording = Recording(oracle.mpc.model)
     oracle.mpc.model = recording
     oracle.act(obs)
     outputs = recording.outputs[:-1]  # one per CEM iteration; the last call rolls out the chosen plan

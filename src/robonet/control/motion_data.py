@@ -1,11 +1,13 @@
-"""The object model's training data, from the simulator without rendering a video: at each
-pushing start the oracle planner's first decision, and for every sequence its CEM sampled
-the commanded footprints and where the object really went.
+"""The object model's training data, from the simulator without rendering a video: for
+every sequence a planner sampled, the commanded footprints and where the object really went.
 
-A start costs one rendered frame and the decision's 180 rollouts of physics (about 10 s of
-one core here), where recording the same samples as video clips costs seconds each
-(:func:`robonet.control.push_data.collect_candidate_data`). The samples are the planner's own
-distribution: sweeps, near misses and pushes around the object.
+Two sources. At a pushing start, the oracle planner's first decision: one rendered frame and
+the decision's 180 rollouts of physics (about 10 s of one core here), where recording the same
+samples as video clips costs seconds each (:func:`robonet.control.push_data.collect_candidate_data`);
+sweeps, near misses and pushes around the object. And along a learned planner's own
+episodes, each decision's last CEM iteration labelled by the simulator: the states the
+model's planner reaches (the tool beside the object, the object already moved) and the
+sequences it believes best, which a model trained only on first decisions never saw.
 """
 
 from __future__ import annotations
@@ -18,27 +20,71 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from robonet.control.candidates import first_decision
+from robonet.control.candidates import Recording, first_decision
+from robonet.control.episode import EpisodeResult, run_episode
 from robonet.control.footprints import CommandedFootprints
-from robonet.control.push_config import MOTION_DATA_SEED, push_planner
+from robonet.control.oracle import SimOracle
+from robonet.control.policies.base import Choice, Observation, Policy
+from robonet.control.policies.push import PixelPlanner, PushPolicySpec
+from robonet.control.push_config import LEARNED, MOTION_DATA_SEED, push_planner
 from robonet.control.tasks.push import PushScene, PushTask
 from robonet.data.object_samples import MotionSamples
+from robonet.errors import ConfigError
 from robonet.models.configs import ObjectMotionConfig
 from robonet.models.object_motion import object_glimpse
 from robonet.parallel import map_progress, threads_per_worker
 from robonet.planning import PlannerConfig
 
 
-def start_samples(scene: PushScene, planner: PlannerConfig, group: int, glimpse: int) -> MotionSamples:
-    """Every sequence of ``scene``'s first oracle decision as object-model samples of ``group``."""
-    obs, candidates = first_decision(scene, planner)
-    n = len(candidates.sequences)
-    footprints = CommandedFootprints(scene, 1)(obs.actions, candidates.sequences).numpy()
+def _samples(scene: PushScene, obs: Observation, sequences: np.ndarray, track: np.ndarray, group: int,
+             glimpse: int) -> MotionSamples:
+    """``sequences`` (N, T, A) tried from ``scene``'s state now and ``track`` (N, T, 2) where the
+    simulator took the object under each, as samples of ``group``."""
+    n = len(sequences)
+    footprints = CommandedFootprints(scene, 1)(obs.actions, sequences).numpy()
     start = scene.object_pixel()[:1].astype(np.float32)
     frame = obs.frames[-1][None].float()
     crop = object_glimpse(frame, torch.from_numpy(start), glimpse).mul(255).round().byte().numpy()
-    return MotionSamples(np.repeat(start, n, 0), footprints, np.repeat(crop, n, 0),
-                         candidates.pixels[:, :, 0].astype(np.float32), np.full(n, group, np.int64))
+    return MotionSamples(np.repeat(start, n, 0), footprints, np.repeat(crop, n, 0), track.astype(np.float32),
+                         np.full(n, group, np.int64))
+
+
+def start_samples(scene: PushScene, planner: PlannerConfig, group: int, glimpse: int) -> MotionSamples:
+    """Every sequence of ``scene``'s first oracle decision as object-model samples of ``group``."""
+    obs, candidates = first_decision(scene, planner)
+    return _samples(scene, obs, candidates.sequences, candidates.pixels[:, :, 0], group, glimpse)
+
+
+class LabellingPlanner(Policy):
+    """A learned planner whose every decision also yields samples: the sequences its last CEM
+    iteration sampled (those around what its model believes best, where a model's errors are
+    chosen), each rolled out in the simulator from the state the planner saw."""
+
+    def __init__(self, policy: PixelPlanner, scene: PushScene, group: int, glimpse: int):
+        self.policy, self.scene, self.group, self.glimpse = policy, scene, group, glimpse
+        self.name = policy.name
+        self.recording = Recording(policy.mpc.model)
+        policy.mpc.model = self.recording
+        self.oracle = SimOracle(scene.robot, [scene.body], scene.matrix, scene.plan_size)
+        self.samples: list[MotionSamples] = []
+
+    def act(self, obs: Observation) -> Choice:
+        self.recording.sequences.clear()
+        self.recording.outputs.clear()
+        choice = self.policy.act(obs)
+        sequences = self.recording.sequences[-2]  # the last call rolls out the chosen plan
+        truth = self.oracle.predict(None, None, torch.from_numpy(sequences)).pixels[:, :, 0]
+        self.samples.append(_samples(self.scene, obs, sequences, truth, self.group, self.glimpse))
+        return choice
+
+
+def episode_samples(scene: PushScene, spec: PushPolicySpec, steps: int, group: int,
+                    glimpse: int) -> tuple[MotionSamples, EpisodeResult]:
+    """One episode of the learned planner ``spec`` on ``scene``, labelled at every decision
+    (:class:`LabellingPlanner`), as samples of ``group``; and the episode's result."""
+    policy = LabellingPlanner(spec.build(scene), scene, group, glimpse)
+    result = run_episode(scene, policy, steps)
+    return MotionSamples.concat(policy.samples), result
 
 
 @dataclass(frozen=True)
@@ -49,6 +95,8 @@ class _Job:
     planner: PlannerConfig
     glimpse: int
     threads: int
+    policy: PushPolicySpec | None = None  # on the learned planner's episodes; None: the oracle's first decision
+    steps: int = 0
 
 
 def _collect(job: _Job) -> str:
@@ -56,7 +104,11 @@ def _collect(job: _Job) -> str:
         torch.set_num_threads(job.threads)
         scene = PushScene(job.task)
         try:
-            start_samples(scene, job.planner, job.group, job.glimpse).save(job.path)
+            if job.policy is None:
+                samples = start_samples(scene, job.planner, job.group, job.glimpse)
+            else:
+                samples, _ = episode_samples(scene, job.policy, job.steps, job.group, job.glimpse)
+            samples.save(job.path)
         finally:
             scene.close()
     return job.path
@@ -65,18 +117,28 @@ def _collect(job: _Job) -> str:
 def collect_motion_samples(out_dir: str | os.PathLike, robots: Sequence[str], n_per_robot: int,
                            planner: PlannerConfig | None = None, seed: int = MOTION_DATA_SEED,
                            camera: str | None = None, config: ObjectMotionConfig | None = None,
-                           workers: int | None = None, progress: bool = True) -> MotionSamples:
+                           workers: int | None = None, progress: bool = True, ckpt: str | None = None,
+                           policy: str = "learned", steps: int = 15) -> MotionSamples:
     """The samples of ``n_per_robot`` pushing starts per robot (tasks of ``seed``), one file per
     start in ``out_dir`` (``motion_<robot>_<i>.npz``): a collection stopped midway resumes, and
-    one already made costs only reading. The default planner is the benchmark's."""
+    one already made costs only reading. The default planner is the benchmark's.
+
+    Without ``ckpt`` a start's samples are the oracle planner's first decision. With it, they
+    are a whole episode of ``steps`` decisions of the learned ``policy`` planning with that
+    model (an object model or an ensemble of them, comma-separated), labelled at each decision
+    by the simulator: the states and the sequences the model's own planner reaches, where the
+    first decisions of the oracle never go (a round of DAgger)."""
     planner = planner or push_planner()
     glimpse = (config or ObjectMotionConfig()).glimpse
+    spec = None if ckpt is None else PushPolicySpec(policy, planner, ckpt)
+    if spec is not None and policy not in LEARNED:
+        raise ConfigError(f"episodes to label are a learned planner's ({', '.join(LEARNED)}), not {policy}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     threads = threads_per_worker(workers)
     jobs = [_Job(PushTask(robot, i, seed, camera=camera), str(out / f"motion_{robot}_{i:05d}.npz"),
-                 k * n_per_robot + i, planner, glimpse, threads)
+                 k * n_per_robot + i, planner, glimpse, threads, spec, steps)
             for k, robot in enumerate(robots) for i in range(n_per_robot)]
-    paths = list(map_progress(_collect, jobs, workers=workers, desc="object starts", unit="start",
-                              progress=progress, min_items=2))
+    paths = list(map_progress(_collect, jobs, workers=workers, desc="object starts" if spec is None else "episodes",
+                              unit="start" if spec is None else "episode", progress=progress, min_items=2))
     return MotionSamples.concat([MotionSamples.load(p) for p in paths])

@@ -5,12 +5,15 @@ loads like a video model's (``robonet bench push --learned-policies learned --ck
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
-from robonet.control.push_config import MOTION_DATA_SEED
+from robonet.control.push_config import LEARNED, MOTION_DATA_SEED
 from robonet.errors import ConfigError
 from robonet.flags import known_names
 from robonet.sim.names import robot_list
+
+FOLDER_GROUPS = 10**6  # group numbers per folder of samples: more starts than any collection makes
 
 
 def _camera(text: str) -> str:
@@ -28,8 +31,10 @@ def _collect(args: argparse.Namespace) -> int:
 
     if args.per_robot < 1:
         raise ConfigError(f"--per-robot must be at least 1, got {args.per_robot}")
+    if args.steps < 1:
+        raise ConfigError(f"--steps must be at least 1, got {args.steps}")
     samples = collect_motion_samples(args.out, args.robots, args.per_robot, seed=args.seed, camera=args.camera,
-                                     workers=args.workers)
+                                     workers=args.workers, ckpt=args.ckpt, policy=args.policy, steps=args.steps)
     moved = samples.moved()
     print(f"{len(samples)} samples from {len(set(samples.group.tolist()))} starts in {args.out}; "
           f"the object moved in {moved.mean():.0%}")
@@ -43,15 +48,20 @@ def _train(args: argparse.Namespace) -> int:
 
     config = ObjectMotionConfig(hidden=args.hidden, layers=args.layers)
     train = ObjectTrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed)
-    files = sorted(p for folder in args.samples for p in Path(folder).glob("motion_*.npz"))
+    files = [(p, k) for k, folder in enumerate(args.samples) for p in sorted(Path(folder).glob("motion_*.npz"))]
     if not files:
         raise ConfigError(f"no motion_*.npz samples in {', '.join(args.samples)} (robonet object collect makes them)")
-    samples = MotionSamples.concat([MotionSamples.load(p) for p in files])
+    # Each folder numbers its starts from 0: set apart, so that no two folders' starts are one group.
+    samples = MotionSamples.concat([_regrouped(MotionSamples.load(p), k) for p, k in files])
     _, val = train_object_model(samples, args.out, config, train)
     print(f"validation, last step: pushed objects off by {val['pushed_error_px']:.2f} px (median; they moved "
           f"{val['pushed_copy_px']:.2f}), still ones moved {val['still_error_px']:.2f} px")
     print(f"checkpoint: {Path(args.out) / 'last.pt'}")
     return 0
+
+
+def _regrouped(samples, folder: int):
+    return samples if folder == 0 else replace(samples, group=samples.group + folder * FOLDER_GROUPS)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -63,6 +73,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--per-robot", type=int, default=120, help="pushing starts per robot")
     c.add_argument("--seed", type=int, default=MOTION_DATA_SEED, help="task seed of the starts (the benchmark's is 0)")
     c.add_argument("--camera", type=_camera, default="workspace-top")
+    c.add_argument("--ckpt", default=None, help="an object model (or comma-separated ensemble): label its "
+                   "planner's own episodes instead of the oracle's first decisions")
+    c.add_argument("--policy", choices=LEARNED, default="learned", help="with --ckpt: the learned planner to run")
+    c.add_argument("--steps", type=int, default=15, help="with --ckpt: decisions per episode")
     c.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
     c.set_defaults(func=_collect)
     t = actions.add_parser("train", help="train an object model on collected samples")
