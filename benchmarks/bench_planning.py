@@ -119,12 +119,16 @@ def main() -> None:
     parser.add_argument("--camera", default=None, help="one named camera for every task (e.g. sim055); default: "
                         "the camera on the model's card (a shipped model's), else each task's own")
     parser.add_argument("--skip-timing", action="store_true")
-    parser.add_argument("--reuse-baselines", action="store_true",
-                        help="run the learned planner only; take random and oracle from the last planning.json, "
-                             "whose tasks and planners must be the same")
+    parser.add_argument("--reuse-baselines", nargs="?", const="planning.json", default=None, metavar="RESULTS",
+                        help="run the learned planner only; take random and oracle (and with --skip-timing, the "
+                             "timing) from benchmarks/results/RESULTS (default planning.json), whose tasks and "
+                             "planners must be the same")
     parser.add_argument("--timing-only", action="store_true", help="print the timing table and stop")
     args = parser.parse_args()
     torch.set_num_threads(os.cpu_count() or 1)
+    baselines = None if args.reuse_baselines is None else RESULTS / Path(args.reuse_baselines).name
+    if baselines is not None and not baselines.is_file():
+        raise SystemExit(f"--reuse-baselines: no {baselines}")
     for ckpt in checkpoint_list(args.ckpt):
         if not Path(ckpt).exists():
             raise SystemExit(f"{ckpt}: no video model; run benchmarks/bench_train.py first or pass --ckpt")
@@ -149,7 +153,7 @@ def main() -> None:
             timing[key] = replan_timing(config, precision, args.repeat, planner)
             print(f"{key}: {timing[key]} ({time.time() - began:.0f} s)", flush=True)
     if args.skip_timing:  # the timing of an earlier --timing-only run, measured on a quieter machine
-        previous = json.loads((RESULTS / "planning.json").read_text())
+        previous = json.loads((baselines or RESULTS / "planning.json").read_text())
         timing, timing_command = previous["detail"]["timing"], previous["detail"]["timing_command"]
     else:
         timing_command = "python " + " ".join(["benchmarks/bench_planning.py", *sys.argv[1:]])
@@ -172,13 +176,12 @@ def main() -> None:
                              learned=push_planner(args.learned_samples, args.horizon),
                              camera=camera_of(args.ckpt, args.camera), policies=policies_run,
                              out=str(out))
-    previous = json.loads((RESULTS / "planning.json").read_text())["detail"]["control"] if args.reuse_baselines \
-        else None
+    previous = json.loads(baselines.read_text())["detail"]["control"] if baselines else None
     if previous is not None:
         same = ("robots", "per_robot", "seed", "steps", "oracle", "goal_distance", "radius", "camera")
         mismatch = [k for k in same if json.loads(json.dumps(dataclasses.asdict(cfg)[k])) != previous["config"][k]]
         if mismatch:
-            raise SystemExit(f"--reuse-baselines: the last run differs in {', '.join(mismatch)}; run them all")
+            raise SystemExit(f"--reuse-baselines: {baselines.name} differs in {', '.join(mismatch)}; run them all")
         cfg = dataclasses.replace(cfg, policies=learned)
     began = time.time()
     report = run_control_benchmark(cfg)
@@ -220,7 +223,8 @@ def main() -> None:
                for p in cfg.policies}, "success rate")
     def gif_link(policy: str, robot: str) -> str:  # a reused baseline's GIF stays where its run put it
         name = f"{policy}_{robot}-00.gif"
-        folder = gifs if (gifs / name).exists() or previous is None else DOCS / "control"
+        folder = gifs if (gifs / name).exists() or previous is None else DOCS / baselines.stem.replace("planning",
+                                                                                                     "control", 1)
         return f"[{policy} {robot}]({folder.name}/{name})"
 
     gif_list = " ".join(gif_link(p, r) for r in cfg.robots for p in cfg.policies)
