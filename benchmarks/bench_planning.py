@@ -36,7 +36,7 @@ from common import DOCS, RESULTS, bar_chart, interleaved_medians, markdown_table
 from robonet.control.learned import LearnedPredictor, checkpoint_list
 from robonet.control.policies.push import PushPolicySpec
 from robonet.control.push_benchmark import build_report, episodes_of, format_report, run_control_benchmark
-from robonet.control.push_config import LEARNED, ControlBenchConfig, push_planner
+from robonet.control.push_config import LEARNED, PUSH_STEP, ControlBenchConfig, push_planner
 from robonet.errors import ConfigError
 from robonet.flags import comma_list
 from robonet.models import build
@@ -115,6 +115,8 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=15)
     parser.add_argument("--oracle-samples", type=int, default=60)
     parser.add_argument("--learned-samples", type=int, default=60)
+    parser.add_argument("--learned-step", type=float, default=PUSH_STEP,
+                        help="the learned planner's largest step in x and y, metres (the oracle's is the default)")
     parser.add_argument("--horizon", type=int, default=8)
     parser.add_argument("--camera", default=None, help="one named camera for every task (e.g. sim055); default: "
                         "the camera on the model's card (a shipped model's), else each task's own")
@@ -137,6 +139,8 @@ def main() -> None:
                        last_weight=args.last_weight)
     except ConfigError as e:
         raise SystemExit(f"--disagreement/--gate-sharpness/--last-weight: {e}") from None
+    if args.learned_step <= 0:
+        parser.error(f"--learned-step must be positive, got {args.learned_step}")
     unknown = [p for p in args.learned_policies if p not in LEARNED]
     if unknown:
         raise SystemExit(f"--learned-policies: unknown {', '.join(unknown)}; known: {', '.join(LEARNED)}")
@@ -173,7 +177,7 @@ def main() -> None:
                              ckpt=args.ckpt, disagreement=args.disagreement, gate_sharpness=args.gate_sharpness,
                              last_weight=args.last_weight,
                              oracle=push_planner(args.oracle_samples, args.horizon),
-                             learned=push_planner(args.learned_samples, args.horizon),
+                             learned=push_planner(args.learned_samples, args.horizon, step=args.learned_step),
                              camera=camera_of(args.ckpt, args.camera), policies=policies_run,
                              out=str(out))
     previous = json.loads(baselines.read_text())["detail"]["control"] if baselines else None
@@ -234,6 +238,8 @@ def main() -> None:
              f"over the table. Planners: CEM over (dx, dy, dz), horizon {args.horizon}, 3 iterations, "
              f"{args.oracle_samples} samples for the oracle (physics rollouts, nothing rendered) and "
              f"{args.learned_samples} for the learned model ({args.ckpt}"
+             + (f"; steps of at most {args.learned_step * 100:g} cm in x and y, against the oracle's "
+                f"{PUSH_STEP * 100:g}" if args.learned_step != PUSH_STEP else "")
              + (f"; a plan costs the models' mean plus {args.disagreement:g} standard deviations"
                 if args.disagreement else "")
              + (f"; contact-gate logits times {args.gate_sharpness:g}" if args.gate_sharpness != 1 else "")

@@ -188,6 +188,9 @@ def test_the_planner_plans_with_an_object_model_from_simulator_samples(tmp_path)
         assert policy.mpc.cost_of(out).shape == (5,)
         choice = policy.act(obs)
         assert choice.action.shape == (4,) and np.isfinite(choice.action).all()
+        short = PushPolicySpec("learned", push_planner(samples=6, horizon=3, iterations=2, step=0.01), ckpt)
+        plan = short.build(scene).act(obs).plan
+        assert np.abs(plan[:, :2]).max() <= 0.01 + 1e-9 and np.abs(plan[:, 2]).max() > 0.01  # x, y only
     finally:
         scene.close()
 

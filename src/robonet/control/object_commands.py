@@ -8,7 +8,7 @@ import argparse
 from dataclasses import replace
 from pathlib import Path
 
-from robonet.control.push_config import LEARNED, MOTION_DATA_SEED
+from robonet.control.push_config import LEARNED, MOTION_DATA_SEED, PUSH_STEP
 from robonet.errors import ConfigError
 from robonet.flags import known_names
 from robonet.sim.names import robot_list
@@ -28,13 +28,15 @@ def _camera(text: str) -> str:
 
 def _collect(args: argparse.Namespace) -> int:
     from robonet.control.motion_data import collect_motion_samples
+    from robonet.control.push_config import push_planner
 
     if args.per_robot < 1:
         raise ConfigError(f"--per-robot must be at least 1, got {args.per_robot}")
     if args.steps < 1:
         raise ConfigError(f"--steps must be at least 1, got {args.steps}")
-    samples = collect_motion_samples(args.out, args.robots, args.per_robot, seed=args.seed, camera=args.camera,
-                                     workers=args.workers, ckpt=args.ckpt, policy=args.policy, steps=args.steps)
+    samples = collect_motion_samples(args.out, args.robots, args.per_robot, push_planner(step=args.step),
+                                     seed=args.seed, camera=args.camera, workers=args.workers, ckpt=args.ckpt,
+                                     policy=args.policy, steps=args.steps)
     moved = samples.moved()
     print(f"{len(samples)} samples from {len(set(samples.group.tolist()))} starts in {args.out}; "
           f"the object moved in {moved.mean():.0%}")
@@ -77,6 +79,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "planner's own episodes instead of the oracle's first decisions")
     c.add_argument("--policy", choices=LEARNED, default="learned", help="with --ckpt: the learned planner to run")
     c.add_argument("--steps", type=int, default=15, help="with --ckpt: decisions per episode")
+    c.add_argument("--step", type=float, default=PUSH_STEP, help="the planner's largest step in x and y, metres")
     c.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
     c.set_defaults(func=_collect)
     t = actions.add_parser("train", help="train an object model on collected samples")

@@ -1,14 +1,14 @@
 """``robonet bench push``: designated-pixel pushing with random, oracle and learned planners.
 
 Its options are :class:`~robonet.control.push_config.ControlBenchConfig`'s fields; the two
-planners' sizes are the four below, their defaults the config's default planners."""
+planners' sizes and steps are the six below, their defaults the config's default planners."""
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
 
-from robonet.control.push_config import ControlBenchConfig, push_planner
+from robonet.control.push_config import PUSH_STEP, ControlBenchConfig, push_planner
 from robonet.flags import add_config_flags, config_from_args
 
 _PLANNERS = ("oracle", "learned")
@@ -17,7 +17,8 @@ _PLANNERS = ("oracle", "learned")
 def _run(args: argparse.Namespace) -> int:
     from robonet.control.push_benchmark import format_report, run_control_benchmark
 
-    planners = {name: push_planner(getattr(args, f"{name}_samples"), args.horizon, args.iterations, args.seed)
+    planners = {name: push_planner(getattr(args, f"{name}_samples"), args.horizon, args.iterations, args.seed,
+                                   getattr(args, f"{name}_step"))
                 for name in _PLANNERS}
     cfg = dataclasses.replace(config_from_args(ControlBenchConfig, args), **planners)
     report = run_control_benchmark(cfg)
@@ -36,4 +37,6 @@ def register(benches: argparse._SubParsersAction) -> None:
     for name in _PLANNERS:
         p.add_argument(f"--{name}-samples", type=int, default=getattr(default, name).samples,
                        help=f"action sequences the {name} planner samples per iteration")
+        p.add_argument(f"--{name}-step", type=float, default=PUSH_STEP,
+                       help=f"the {name} planner's largest step in x and y, metres")
     p.set_defaults(func=_run)

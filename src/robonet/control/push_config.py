@@ -25,15 +25,23 @@ POLICIES = ("random", "oracle", "learned", "learned-tracked")
 LEARNED = ("learned", "learned-tracked")
 
 
-def push_planner(samples: int = 60, horizon: int = 8, iterations: int = 3, seed: int = 0) -> PlannerConfig:
+PUSH_STEP = 0.06  # metres: the planners' largest step in x and y, RoboNet's exploration deltas
+
+
+def push_planner(samples: int = 60, horizon: int = 8, iterations: int = 3, seed: int = 0,
+                 step: float = PUSH_STEP) -> PlannerConfig:
     """CEM over (dx, dy, dz) for pushing; yaw is held (its std at the floor), the gripper is autograsp's.
 
-    The spread matches RoboNet's exploration deltas (a few cm per step), which is what the
-    video model saw in training.
+    By default the spread matches RoboNet's exploration deltas (a few cm per step), which is
+    what the video model saw in training. ``step`` bounds each step in x and y (its sampling
+    spread is half that): the object model's planner pushes better with short steps, whose
+    pushes are gentler and more predictable (docs/models.md, round 21).
     """
+    if step <= 0:
+        raise ConfigError(f"the planner's step must be positive, got {step}")
     return PlannerConfig(samples=samples, horizon=horizon, iterations=iterations, method="cem",
-                         std=(0.03, 0.03, 0.05, 0.0), low=(-0.06, -0.06, -0.08, 0.0),
-                         high=(0.06, 0.06, 0.08, 0.0), beta=0.5, seed=seed)
+                         std=(step / 2, step / 2, 0.05, 0.0), low=(-step, -step, -0.08, 0.0),
+                         high=(step, step, 0.08, 0.0), beta=0.5, seed=seed)
 
 
 @dataclass
