@@ -182,8 +182,10 @@ def main() -> None:
                              out=str(out))
     previous = json.loads(baselines.read_text())["detail"]["control"] if baselines else None
     if previous is not None:
-        same = ("robots", "per_robot", "seed", "steps", "oracle", "goal_distance", "radius", "camera")
+        # More tasks than the baselines ran is allowed: the seeded tasks' first ones are theirs.
+        same = ("robots", "seed", "steps", "oracle", "goal_distance", "radius", "camera")
         mismatch = [k for k in same if json.loads(json.dumps(dataclasses.asdict(cfg)[k])) != previous["config"][k]]
+        mismatch += ["per_robot (fewer)"] if cfg.per_robot < previous["config"]["per_robot"] else []
         if mismatch:
             raise SystemExit(f"--reuse-baselines: {baselines.name} differs in {', '.join(mismatch)}; run them all")
         cfg = dataclasses.replace(cfg, policies=learned)
@@ -211,7 +213,8 @@ def main() -> None:
     summary = {**timing_summary, **{f"{key(p)}_success": policies[p]["success"] for p in policies},
                **{f"{key(p)}_over_oracle": policies[p]["success"] / oracle for p in learned},
                **{f"{key(p)}_{name}": count for p in learned for name, count in outcomes(report, p).items()},
-               "control_minutes": control_minutes}
+               **{f"{key(p)}_tasks": policies[p]["tasks"] for p in learned},
+               "oracle_tasks": policies["oracle"]["tasks"], "control_minutes": control_minutes}
     def row(policy: str, robot: str, s: dict) -> list:
         distance = f"{s['final_distance_cm']:.1f} ± {s['final_distance_se_cm']:.1f}"
         return [policy, robot, s["tasks"], f"{s['success']:.0%}", distance, s["replan_seconds"]]
@@ -248,8 +251,11 @@ def main() -> None:
              f"object, as a perfect point tracker would (learned-tracked). The control part took "
              f"{control_minutes:.1f} minutes on "
              f"{cfg.workers} workers" + (" for the learned planner alone: random and oracle episodes are those of "
-                                        "the previous run on the same seeded tasks and planner (--reuse-baselines)"
-                                        if previous is not None else "")
+                                        f"the run of {baselines.name} on the same seeded tasks and planner "
+                                        "(--reuse-baselines)" if previous is not None else "")
+             + (f"; the learned planner ran {cfg.per_robot} tasks per robot, the baselines the first "
+                f"{previous['config']['per_robot']} of them, and learned_over_oracle divides the two rates"
+                if previous is not None and cfg.per_robot > previous["config"]["per_robot"] else "")
              + f". GIFs (goal green, object blue, the agent's belief red, plan yellow): {gif_list}")
     write_results("planning", summary, {"timing": timing, "timing_command": timing_command, "control": report},
                   table, notes)
