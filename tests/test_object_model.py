@@ -66,7 +66,7 @@ def test_object_model_learns_which_sweeps_push_and_resumes(tmp_path):
     than a push; a run stopped midway and resumed ends where the uninterrupted run does."""
     samples = _pushes(6000, 0)
     config = ObjectMotionConfig(hidden=64, layers=2)
-    train = ObjectTrainConfig(steps=600, batch_size=128, lr=3e-3, save_every=300)
+    train = ObjectTrainConfig(steps=450, batch_size=128, lr=3e-3, save_every=150)
     model, val = train_object_model(samples, tmp_path / "run", config, train)
     assert val["pushed_share"] > 0.2
     assert val["pushed_error_px"] < 0.3 * val["pushed_copy_px"], val
@@ -75,13 +75,13 @@ def test_object_model_learns_which_sweeps_push_and_resumes(tmp_path):
     assert untrained["pushed_error_px"] == pytest.approx(untrained["pushed_copy_px"], rel=1e-5)
 
     stopped = tmp_path / "stopped"
-    train_object_model(samples, stopped, config, train, stop_at=250)
-    assert torch.load(stopped / "last.pt", weights_only=False)["step"] == 250
+    train_object_model(samples, stopped, config, train, stop_at=200)
+    assert torch.load(stopped / "last.pt", weights_only=False)["step"] == 200
     with pytest.raises(ConfigError, match="other settings"):
         train_object_model(samples, stopped, config.replace(hidden=32), train)
     resumed, _ = train_object_model(samples, stopped, config, train)
     state = torch.load(stopped / "last.pt", weights_only=False)
-    assert state["step"] == 600 and state["model_kind"] == "object"
+    assert state["step"] == 450 and state["model_kind"] == "object"
     for a, b in zip(resumed.state_dict().values(), model.state_dict().values(), strict=True):
         torch.testing.assert_close(a, b)
 
