@@ -229,6 +229,9 @@ def test_object_commands_give_one_line_errors(tmp_path, capsys):
     assert "--per-robot" in capsys.readouterr().err
     assert main(["object", "collect", "--out", str(tmp_path / "c"), "--ckpt", "x.pt", "--steps", "0"]) == 2
     assert "--steps" in capsys.readouterr().err
+    assert main(["object", "collect", "--out", str(tmp_path / "e"), "--ckpt", str(tmp_path / "none.pt")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "none.pt" in err and not (tmp_path / "e").exists()
     with pytest.raises(SystemExit):
         main(["object", "collect", "--out", str(tmp_path / "c"), "--camera", "nocam"])
     assert "unknown camera nocam" in capsys.readouterr().err

@@ -23,6 +23,7 @@ import torch
 from robonet.control.candidates import Recording, first_decision
 from robonet.control.episode import EpisodeResult, run_episode
 from robonet.control.footprints import CommandedFootprints
+from robonet.control.learned import checkpoint_list, load_predictor
 from robonet.control.oracle import SimOracle
 from robonet.control.policies.base import Choice, Observation, Policy
 from robonet.control.policies.push import PixelPlanner, PushPolicySpec
@@ -133,6 +134,8 @@ def collect_motion_samples(out_dir: str | os.PathLike, robots: Sequence[str], n_
     spec = None if ckpt is None else PushPolicySpec(policy, planner, ckpt)
     if spec is not None and policy not in LEARNED:
         raise ConfigError(f"episodes to label are a learned planner's ({', '.join(LEARNED)}), not {policy}")
+    for name in checkpoint_list(ckpt) if ckpt else []:
+        load_predictor(name)  # a wrong checkpoint stops here, before any folder or worker
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     threads = threads_per_worker(workers)
