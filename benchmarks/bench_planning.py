@@ -116,7 +116,9 @@ def main() -> None:
     parser.add_argument("--oracle-samples", type=int, default=60)
     parser.add_argument("--learned-samples", type=int, default=60)
     parser.add_argument("--learned-step", type=float, default=PUSH_STEP,
-                        help="the learned planner's largest step in x and y, metres (the oracle's is the default)")
+                        help="the learned planner's largest step in x and y, metres")
+    parser.add_argument("--oracle-step", type=float, default=PUSH_STEP,
+                        help="the oracle planner's largest step in x and y, metres")
     parser.add_argument("--horizon", type=int, default=8)
     parser.add_argument("--camera", default=None, help="one named camera for every task (e.g. sim055); default: "
                         "the camera on the model's card (a shipped model's), else each task's own")
@@ -139,8 +141,9 @@ def main() -> None:
                        last_weight=args.last_weight)
     except ConfigError as e:
         raise SystemExit(f"--disagreement/--gate-sharpness/--last-weight: {e}") from None
-    if args.learned_step <= 0:
-        parser.error(f"--learned-step must be positive, got {args.learned_step}")
+    for flag, step in (("--learned-step", args.learned_step), ("--oracle-step", args.oracle_step)):
+        if step <= 0:
+            parser.error(f"{flag} must be positive, got {step}")
     unknown = [p for p in args.learned_policies if p not in LEARNED]
     if unknown:
         raise SystemExit(f"--learned-policies: unknown {', '.join(unknown)}; known: {', '.join(LEARNED)}")
@@ -176,7 +179,7 @@ def main() -> None:
     cfg = ControlBenchConfig(robots=args.robots, per_robot=args.tasks, steps=args.steps,
                              ckpt=args.ckpt, disagreement=args.disagreement, gate_sharpness=args.gate_sharpness,
                              last_weight=args.last_weight,
-                             oracle=push_planner(args.oracle_samples, args.horizon),
+                             oracle=push_planner(args.oracle_samples, args.horizon, step=args.oracle_step),
                              learned=push_planner(args.learned_samples, args.horizon, step=args.learned_step),
                              camera=camera_of(args.ckpt, args.camera), policies=policies_run,
                              out=str(out))
@@ -242,7 +245,9 @@ def main() -> None:
              f"{args.oracle_samples} samples for the oracle (physics rollouts, nothing rendered) and "
              f"{args.learned_samples} for the learned model ({args.ckpt}"
              + (f"; steps of at most {args.learned_step * 100:g} cm in x and y, against the oracle's "
-                f"{PUSH_STEP * 100:g}" if args.learned_step != PUSH_STEP else "")
+                f"{args.oracle_step * 100:g}" if args.learned_step != args.oracle_step else
+                f"; both with steps of at most {args.learned_step * 100:g} cm in x and y"
+                if args.learned_step != PUSH_STEP else "")
              + (f"; a plan costs the models' mean plus {args.disagreement:g} standard deviations"
                 if args.disagreement else "")
              + (f"; contact-gate logits times {args.gate_sharpness:g}" if args.gate_sharpness != 1 else "")
