@@ -72,3 +72,22 @@ def test_the_wheel_installs_and_runs_without_the_checkout(tmp_path: Path, sample
     finally:
         server.terminate()
         server.wait(timeout=30)
+
+
+def test_no_source_file_is_hidden_by_gitignore() -> None:
+    """A pattern in .gitignore once matched src/robonet/data/ and a new module never reached
+    CI: every file under the source, test, benchmark and docs folders is one git would add."""
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    folders = ["src", "tests", "benchmarks", "docs", "Makefile", "pyproject.toml", "README.md"]
+
+    def git_ls(*flags: str) -> list[str]:
+        return subprocess.run(["git", "ls-files", *flags, "--ignored", "--exclude-standard", "--", *folders],
+                              cwd=ROOT, check=True, capture_output=True, text=True).stdout.split()
+
+    # Untracked files a pattern hides, and tracked ones it matches: the same pattern would
+    # hide their next sibling.
+    listed = git_ls("--others") + git_ls("--cached")
+    generated = ("__pycache__/", ".pyc", ".egg-info/")
+    hidden = [p for p in listed if not any(g in p or p.endswith(g) for g in generated)]
+    assert not hidden, f"matched by .gitignore (a new file there is never committed): {hidden}"
