@@ -34,7 +34,7 @@ def _collect(args: argparse.Namespace) -> int:
         raise ConfigError(f"--per-robot must be at least 1, got {args.per_robot}")
     if args.steps < 1:
         raise ConfigError(f"--steps must be at least 1, got {args.steps}")
-    samples = collect_motion_samples(args.out, args.robots, args.per_robot, push_planner(step=args.step),
+    samples = collect_motion_samples(args.out, args.robots, args.per_robot, push_planner(step=args.planner_step),
                                      seed=args.seed, camera=args.camera, workers=args.workers, ckpt=args.ckpt,
                                      policy=args.policy, steps=args.steps)
     moved = samples.moved()
@@ -79,7 +79,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "planner's own episodes instead of the oracle's first decisions")
     c.add_argument("--policy", choices=LEARNED, default="learned", help="with --ckpt: the learned planner to run")
     c.add_argument("--steps", type=int, default=15, help="with --ckpt: decisions per episode")
-    c.add_argument("--step", type=float, default=PUSH_STEP, help="the planner's largest step in x and y, metres")
+    c.add_argument("--planner-step", type=float, default=PUSH_STEP,
+                   help="the planner's largest step in x and y, metres")
     c.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
     c.set_defaults(func=_collect)
     t = actions.add_parser("train", help="train an object model on collected samples")
