@@ -141,9 +141,11 @@ def main() -> None:
                        last_weight=args.last_weight)
     except ConfigError as e:
         raise SystemExit(f"--disagreement/--gate-sharpness/--last-weight: {e}") from None
-    for flag, step in (("--learned-step", args.learned_step), ("--oracle-step", args.oracle_step)):
-        if step <= 0:
-            parser.error(f"{flag} must be positive, got {step}")
+    try:
+        oracle_planner = push_planner(args.oracle_samples, args.horizon, step=args.oracle_step)
+        learned_planner = push_planner(args.learned_samples, args.horizon, step=args.learned_step)
+    except ConfigError as e:
+        raise SystemExit(f"--oracle-step/--learned-step: {e}") from None
     unknown = [p for p in args.learned_policies if p not in LEARNED]
     if unknown:
         raise SystemExit(f"--learned-policies: unknown {', '.join(unknown)}; known: {', '.join(LEARNED)}")
@@ -179,8 +181,7 @@ def main() -> None:
     cfg = ControlBenchConfig(robots=args.robots, per_robot=args.tasks, steps=args.steps,
                              ckpt=args.ckpt, disagreement=args.disagreement, gate_sharpness=args.gate_sharpness,
                              last_weight=args.last_weight,
-                             oracle=push_planner(args.oracle_samples, args.horizon, step=args.oracle_step),
-                             learned=push_planner(args.learned_samples, args.horizon, step=args.learned_step),
+                             oracle=oracle_planner, learned=learned_planner,
                              camera=camera_of(args.ckpt, args.camera), policies=policies_run,
                              out=str(out))
     previous = json.loads(baselines.read_text())["detail"]["control"] if baselines else None

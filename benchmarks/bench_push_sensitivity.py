@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import os
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -29,7 +28,7 @@ from robonet.control.candidates import first_decision
 from robonet.control.oracle import SimOracle
 from robonet.control.push_config import push_planner
 from robonet.control.tasks.push import PushScene, push_tasks
-from robonet.data.object_samples import STILL_PX, MotionSamples
+from robonet.data.object_samples import PATTERN, STILL_PX, MotionSamples, sample_files
 from robonet.progress import progress_bar
 from robonet.sim.names import robot_list
 
@@ -88,9 +87,9 @@ def main() -> None:
     parser.add_argument("--tasks", type=int, default=3, help="per robot, for the nudged object")
     parser.add_argument("--camera", default="workspace-top")
     args = parser.parse_args()
-    files = sorted(Path(args.samples).glob("motion_*.npz"))
+    files = sample_files(args.samples)
     if not files:
-        raise SystemExit(f"{args.samples}: no motion_*.npz (robonet object collect makes them)")
+        raise SystemExit(f"{args.samples}: no {PATTERN} (robonet object collect makes them)")
     if args.tasks < 1:
         parser.error("--tasks must be >= 1")
     torch.set_num_threads(os.cpu_count() or 1)

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from robonet.control.candidates import Recording, first_decision
-from robonet.control.episode import EpisodeResult, run_episode
+from robonet.control.episode import run_episode
 from robonet.control.footprints import CommandedFootprints
 from robonet.control.learned import checkpoint_list, load_predictor
 from robonet.control.oracle import SimOracle
@@ -79,13 +79,12 @@ class LabellingPlanner(Policy):
         return choice
 
 
-def episode_samples(scene: PushScene, spec: PushPolicySpec, steps: int, group: int,
-                    glimpse: int) -> tuple[MotionSamples, EpisodeResult]:
+def episode_samples(scene: PushScene, spec: PushPolicySpec, steps: int, group: int, glimpse: int) -> MotionSamples:
     """One episode of the learned planner ``spec`` on ``scene``, labelled at every decision
-    (:class:`LabellingPlanner`), as samples of ``group``; and the episode's result."""
+    (:class:`LabellingPlanner`), as samples of ``group``."""
     policy = LabellingPlanner(spec.build(scene), scene, group, glimpse)
-    result = run_episode(scene, policy, steps)
-    return MotionSamples.concat(policy.samples), result
+    run_episode(scene, policy, steps)
+    return MotionSamples.concat(policy.samples)
 
 
 @dataclass(frozen=True)
@@ -108,7 +107,7 @@ def _collect(job: _Job) -> str:
             if job.policy is None:
                 samples = start_samples(scene, job.planner, job.group, job.glimpse)
             else:
-                samples, _ = episode_samples(scene, job.policy, job.steps, job.group, job.glimpse)
+                samples = episode_samples(scene, job.policy, job.steps, job.group, job.glimpse)
             samples.save(job.path)
         finally:
             scene.close()

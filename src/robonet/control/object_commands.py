@@ -5,15 +5,12 @@ loads like a video model's (``robonet bench push --learned-policies learned --ck
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
 from pathlib import Path
 
 from robonet.control.push_config import LEARNED, MOTION_DATA_SEED, PUSH_STEP
 from robonet.errors import ConfigError
 from robonet.flags import known_names
 from robonet.sim.names import robot_list
-
-FOLDER_GROUPS = 10**6  # group numbers per folder of samples: more starts than any collection makes
 
 
 def _camera(text: str) -> str:
@@ -44,26 +41,18 @@ def _collect(args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from robonet.data.object_samples import MotionSamples
+    from robonet.data.object_samples import load_folders
     from robonet.models.configs import ObjectMotionConfig
     from robonet.train.object_motion import ObjectTrainConfig, train_object_model
 
     config = ObjectMotionConfig(hidden=args.hidden, layers=args.layers)
     train = ObjectTrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed)
-    files = [(p, k) for k, folder in enumerate(args.samples) for p in sorted(Path(folder).glob("motion_*.npz"))]
-    if not files:
-        raise ConfigError(f"no motion_*.npz samples in {', '.join(args.samples)} (robonet object collect makes them)")
-    # Each folder numbers its starts from 0: set apart, so that no two folders' starts are one group.
-    samples = MotionSamples.concat([_regrouped(MotionSamples.load(p), k) for p, k in files])
+    samples = load_folders(args.samples)
     _, val = train_object_model(samples, args.out, config, train)
     print(f"validation, last step: pushed objects off by {val['pushed_error_px']:.2f} px (median; they moved "
           f"{val['pushed_copy_px']:.2f}), still ones moved {val['still_error_px']:.2f} px")
     print(f"checkpoint: {Path(args.out) / 'last.pt'}")
     return 0
-
-
-def _regrouped(samples, folder: int):
-    return samples if folder == 0 else replace(samples, group=samples.group + folder * FOLDER_GROUPS)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

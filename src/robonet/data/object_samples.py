@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import zipfile
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +20,8 @@ from robonet.atomic import atomic_path
 from robonet.errors import RoboNetError
 
 STILL_PX = 0.5  # the object's end point moved less than this: a push that did not happen
+PATTERN = "motion_*.npz"  # a folder's sample files, one per start (or episode)
+FOLDER_GROUPS = 10**6  # group numbers per folder in load_folders: more starts than any collection makes
 
 # name: (dtype, rank); every array has one row per sample.
 _ARRAYS = {"start": (np.float32, 2), "footprints": (np.float32, 3), "glimpse": (np.uint8, 4),
@@ -85,10 +87,27 @@ class MotionSamples:
                 arrays = {name: _read(archive, name) for name in _ARRAYS}
         except (OSError, zipfile.BadZipFile, ValueError, EOFError) as exc:
             raise SamplesError(f"{path}: not a motion-samples file ({exc})") from None
-        problem = _problem(arrays)
-        if problem:
-            raise SamplesError(f"{path}: {problem}")
-        return cls(**arrays)
+        try:
+            return cls(**arrays)
+        except SamplesError as exc:
+            raise SamplesError(f"{path}: {exc}") from None
+
+
+def sample_files(folder: str | os.PathLike) -> list[Path]:
+    """The sample files ``robonet object collect`` wrote in ``folder``, in order."""
+    return sorted(Path(folder).glob(PATTERN))
+
+
+def load_folders(folders: list[str]) -> MotionSamples:
+    """Every sample file of ``folders`` as one set. Each folder numbers its starts from 0, so
+    each folder's groups are set apart: no two folders' starts become one group."""
+    files = [(p, k) for k, folder in enumerate(folders) for p in sample_files(folder)]
+    if not files:
+        raise SamplesError(f"no {PATTERN} samples in {', '.join(map(str, folders))} "
+                           "(robonet object collect makes them)")
+    parts = [MotionSamples.load(p) for p, _ in files]
+    return MotionSamples.concat([part if k == 0 else replace(part, group=part.group + k * FOLDER_GROUPS)
+                                 for part, (_, k) in zip(parts, files, strict=True)])
 
 
 def _read(archive: zipfile.ZipFile, name: str) -> np.ndarray:
