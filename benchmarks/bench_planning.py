@@ -33,11 +33,11 @@ import numpy as np
 import torch
 from common import DOCS, RESULTS, bar_chart, interleaved_medians, markdown_table, suffixed, write_results
 
-from robonet.control.learned import LearnedPredictor, checkpoint_list
+from robonet.control.learned import LearnedPredictor, checkpoint_list, planner_step
 from robonet.control.policies.push import PushPolicySpec
 from robonet.control.push_benchmark import build_report, episodes_of, format_report, run_control_benchmark
 from robonet.control.push_config import LEARNED, PUSH_STEP, ControlBenchConfig, push_planner
-from robonet.errors import ConfigError
+from robonet.errors import ConfigError, RoboNetError
 from robonet.flags import comma_list
 from robonet.models import build
 from robonet.models.precision import autocast, to_channels_last
@@ -115,8 +115,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=15)
     parser.add_argument("--oracle-samples", type=int, default=60)
     parser.add_argument("--learned-samples", type=int, default=60)
-    parser.add_argument("--learned-step", type=float, default=PUSH_STEP,
-                        help="the learned planner's largest step in x and y, metres")
+    parser.add_argument("--learned-step", type=float, default=None,
+                        help="the learned planner's largest step in x and y, metres (default: the one an object "
+                             f"model records, else {PUSH_STEP})")
     parser.add_argument("--oracle-step", type=float, default=PUSH_STEP,
                         help="the oracle planner's largest step in x and y, metres")
     parser.add_argument("--horizon", type=int, default=8)
@@ -141,6 +142,10 @@ def main() -> None:
                        last_weight=args.last_weight)
     except ConfigError as e:
         raise SystemExit(f"--disagreement/--gate-sharpness/--last-weight: {e}") from None
+    try:
+        args.learned_step = planner_step(args.ckpt, args.learned_step, PUSH_STEP)
+    except RoboNetError as e:
+        raise SystemExit(f"--ckpt: {e}") from None
     try:
         oracle_planner = push_planner(args.oracle_samples, args.horizon, step=args.oracle_step)
         learned_planner = push_planner(args.learned_samples, args.horizon, step=args.learned_step)

@@ -227,8 +227,8 @@ def test_a_planner_gives_a_footprint_reading_model_the_command_it_will_execute()
         footprints = CommandedFootprints(scene, context=2)
         config = push_planner(samples=8, horizon=3, iterations=1)
         choice = PixelPlanner(scene, predictor, config, context=2, footprints=footprints).act(obs)
-        planned = footprints(obs.actions, choice.action[None, None, :4])  # (1, 2 context + 1, 3)
-        assert planned.shape == (1, 3, 3)
+        planned = footprints(obs.actions, choice.action[None, None, :4])  # (1, 2 context + 1, 4)
+        assert planned.shape == (1, 3, 4)
         obs.record(scene.step(choice.action, 1), scene.observe(), scene.robot.state())
         now = footprints(obs.actions, np.zeros((1, 1, 4)))[0]
         torch.testing.assert_close(now[1], planned[0, 2], rtol=0, atol=1e-4)
@@ -238,10 +238,37 @@ def test_a_planner_gives_a_footprint_reading_model_the_command_it_will_execute()
             return _decision(PixelPlanner(scene, predictor, config, context=2, footprints=points).act(obs))
 
         np.testing.assert_array_equal(plan(footprints), plan(footprints))  # the planner's seed, not chance
-        elsewhere = lambda executed, sequences: footprints(executed, sequences) + torch.tensor([6.0, -6.0, 0.0])  # noqa: E731
+        elsewhere = lambda executed, sequences: footprints(executed, sequences) + torch.tensor([6.0, -6.0, 0.0, 0.0])  # noqa: E731
         assert not np.allclose(plan(footprints), plan(elsewhere))
         with pytest.raises(ModelError, match="needs tool_points"):
             plan(None)
+    finally:
+        scene.close()
+
+
+def test_footprint_headings_are_where_the_fingers_lie_in_the_frame():
+    """The fourth footprint column is the image direction of the tool's yaw axis, computed from
+    the command: it matches the simulated tool's own yaw seen through the camera, holds
+    without a yaw action and turns with one."""
+    from robonet.control.footprints import CommandedFootprints
+    from robonet.projection import pixel_rc
+
+    scene = PushScene(EASY)
+    try:
+        frames, actions, states = scene.start()
+        footprints = CommandedFootprints(scene, context=1)
+        turn = np.zeros((2, 1, 4))
+        turn[1, 0, 3] = 0.3  # radians of yaw
+        points = footprints(actions, turn).numpy()
+        heading = points[0, 0, 3]
+        robot = scene.robot
+        yaw = robot.tool_pose()[3]
+        tip = robot.tool_pose()[:3] + 0.05 * np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        seen = np.diff(pixel_rc(scene.matrix, np.stack([robot.tool_pose()[:3], tip])), axis=0)[0]
+        assert abs(np.angle(np.exp(1j * (heading - np.arctan2(seen[1], seen[0]))))) < 0.1
+        np.testing.assert_allclose(points[0, 1, 3], heading, atol=0.05)  # no yaw action: held
+        # The camera looks down on the table, mirrored or not: a turn of 0.3 turns the image direction by as much.
+        assert 0.2 < abs(np.angle(np.exp(1j * (points[1, 1, 3] - heading)))) < 0.4
     finally:
         scene.close()
 

@@ -29,27 +29,33 @@ def test_glimpse_is_the_frame_around_the_pixel_and_zero_outside():
 def test_untrained_model_leaves_the_object_where_it_is():
     model = ObjectMotionModel()
     start = torch.tensor([[20.0, 30.0]])
-    path = torch.tensor([[[20.0, 25.0, 1.0], [20.0, 29.0, 1.0], [20.0, 33.0, 1.0]]])
+    path = torch.tensor([[[20.0, 25.0, 1.0, 0.0], [20.0, 29.0, 1.0, 0.0], [20.0, 33.0, 1.0, 0.0]]])
     with torch.no_grad():
         track = model(start, path, torch.rand(1, 3, 9, 9))
     assert track.shape == (1, 2, 2)
     np.testing.assert_array_equal(track[0], start.expand(2, 2))
 
 
-def _pushes(n: int, seed: int) -> MotionSamples:
+def _pushes(n: int, seed: int, turn: float | None = None, offset: float | None = None) -> MotionSamples:
     """A world whose physics is known: the tool sweeps a straight low line; an object it passes
-    within 2 px of is carried to 2.5 px beyond the tool's end, along the sweep, else it stays."""
+    within the tool's half-width of is carried to 2.5 px beyond the tool's end, along the sweep,
+    else it stays. The tool is a paddle, 0.5 px wide along its heading and 3 px across it: the
+    angle ``turn`` of the sweep from the heading (random unless given) decides what it catches.
+    ``offset``: the object's distance across the sweep, px (random in +-5 unless given)."""
     rng = np.random.default_rng(seed)
     start = rng.uniform([15, 20], [33, 44], (n, 2))
     angle = rng.uniform(0, 2 * np.pi, n)
-    direction = np.stack([np.sin(angle), np.cos(angle)], -1)
-    offset = rng.uniform(-5, 5, n)  # across the sweep
+    direction = np.stack([np.sin(angle), np.cos(angle)], -1)  # (row, col)
+    turns = rng.uniform(-np.pi, np.pi, n) if turn is None else np.full(n, turn)
+    heading = np.arctan2(direction[:, 1], direction[:, 0]) + turns
+    across = rng.uniform(-5, 5, n) if offset is None else np.full(n, offset)
     normal = np.stack([-direction[:, 1], direction[:, 0]], -1)
-    begin = start - 6 * direction + offset[:, None] * normal
+    begin = start - 6 * direction + across[:, None] * normal
     steps = np.linspace(0, 12, 5)[:, None, None]  # 4 steps of 3 px
     tool = begin[None] + steps * direction[None]
-    footprints = np.concatenate([tool, np.ones((5, n, 1))], -1).transpose(1, 0, 2)
-    hit = np.abs(offset) < 2
+    footprints = np.concatenate([tool, np.ones((5, n, 1)), np.broadcast_to(heading[None, :, None], (5, n, 1))],
+                                -1).transpose(1, 0, 2)
+    hit = np.abs(across) < 0.5 + 2.5 * np.abs(np.sin(turns))
     track = np.repeat(start[:, None], 4, 1)
     for t in range(4):
         along = ((tool[t + 1] - start) * direction).sum(-1)  # the tool's front, along the sweep
@@ -63,16 +69,25 @@ def _pushes(n: int, seed: int) -> MotionSamples:
 def test_object_model_learns_which_sweeps_push_and_resumes(tmp_path):
     """In the known world a short run (seconds) learns the pushes: final error under 30% of
     the true displacement where the object moved, and where it did not, a drift much smaller
-    than a push; a run stopped midway and resumed ends where the uninterrupted run does."""
+    than a push. What a sweep catches depends on the tool's heading, and so does the model's
+    answer: 2 px beside the sweep, the paddle held across it pushes, along it misses. A run
+    stopped midway and resumed ends where the uninterrupted run does."""
     samples = _pushes(6000, 0)
     config = ObjectMotionConfig(hidden=64, layers=2)
-    train = ObjectTrainConfig(steps=450, batch_size=128, lr=3e-3, save_every=150)
+    train = ObjectTrainConfig(steps=450, batch_size=128, lr=5e-3, save_every=150)
     model, val = train_object_model(samples, tmp_path / "run", config, train)
     assert val["pushed_share"] > 0.2
     assert val["pushed_error_px"] < 0.3 * val["pushed_copy_px"], val
-    assert val["still_error_px"] < 0.15 * val["pushed_copy_px"], val
+    # The mean drift: the squared loss hedges where a sweep grazes the paddle's edge.
+    assert val["still_error_px"] < 0.2 * val["pushed_copy_px"], val
     untrained = evaluate(ObjectMotionModel(config), samples)
     assert untrained["pushed_error_px"] == pytest.approx(untrained["pushed_copy_px"], rel=1e-5)
+    for turn, pushes in ((np.pi / 2, True), (0.0, False)):
+        probe = _pushes(200, 5, turn=turn, offset=2.0)
+        assert bool(probe.moved().all()) == pushes  # the world's own rule
+        with torch.no_grad():
+            moved = (model(*probe.tensors()[:3])[:, -1] - torch.from_numpy(probe.start)).norm(dim=-1).median()
+        assert (moved > 4.0) if pushes else (moved < 1.0), (turn, float(moved))
 
     stopped = tmp_path / "stopped"
     train_object_model(samples, stopped, config, train, stop_at=200)
@@ -99,6 +114,10 @@ def test_samples_round_trip_and_refuse_a_bad_file(tmp_path):
                                         "track": samples.track[:3]})
     with pytest.raises(RoboNetError, match="short.npz"):
         MotionSamples.load(tmp_path / "short.npz")
+    np.savez(tmp_path / "old.npz", **{**{k: getattr(samples, k) for k in ("start", "glimpse", "track", "group")},
+                                      "footprints": samples.footprints[..., :3]})
+    with pytest.raises(RoboNetError, match="old.npz.*heading.*collect again"):
+        MotionSamples.load(tmp_path / "old.npz")
     # A header that claims a terabyte of glimpses in a file of a few hundred bytes: refused
     # before anything of that size is allocated.
     header = np.lib.format.header_data_from_array_1_0(samples.glimpse)
@@ -127,7 +146,7 @@ def test_the_planner_plans_with_an_object_model_from_simulator_samples(tmp_path)
     planner = push_planner(samples=6, horizon=3, iterations=2)
     samples = collect_motion_samples(tmp_path / "motion", ["panda"], 2, planner=planner, camera="workspace-top",
                                      workers=1, progress=False)
-    assert len(samples) == 24 and samples.footprints.shape == (24, 4, 3) and samples.track.shape == (24, 3, 2)
+    assert len(samples) == 24 and samples.footprints.shape == (24, 4, 4) and samples.track.shape == (24, 3, 2)
     assert sorted(set(samples.group.tolist())) == [0, 1]
     assert samples.glimpse.dtype == np.uint8 and samples.glimpse.std() > 0  # a real frame, not padding
     # Where the footprints start: the commanded tool now, the same for every sample of a start.
@@ -140,6 +159,16 @@ def test_the_planner_plans_with_an_object_model_from_simulator_samples(tmp_path)
     _, _ = train_object_model(samples, tmp_path / "model", ObjectMotionConfig(hidden=16, layers=1),
                               ObjectTrainConfig(steps=5, batch_size=8, val_fraction=0.5))
     ckpt = str(tmp_path / "model" / "last.pt")
+    # The step its planner takes unless told: the model records it, an ensemble's must agree.
+    from robonet.control.learned import planner_step
+
+    assert planner_step(ckpt, None, 0.06) == ObjectMotionConfig().planner_step == 0.015
+    assert planner_step(ckpt, 0.03, 0.06) == 0.03 and planner_step(None, None, 0.06) == 0.06
+    _, _ = train_object_model(samples, tmp_path / "wide", ObjectMotionConfig(hidden=16, layers=1, planner_step=0.03),
+                              ObjectTrainConfig(steps=1, batch_size=8, val_fraction=0.5))
+    assert planner_step(f"{ckpt},{ckpt}", None, 0.06) == 0.015
+    with pytest.raises(ConfigError, match="different steps"):
+        planner_step(f"{ckpt},{tmp_path / 'wide' / 'last.pt'}", None, 0.06)
 
     # On the learned planner's own episode: each decision's last CEM iteration, labelled by
     # the simulator from the state the planner saw (a fresh scene rolls the same out again).
@@ -193,6 +222,27 @@ def test_the_planner_plans_with_an_object_model_from_simulator_samples(tmp_path)
         assert np.abs(plan[:, :2]).max() <= 0.01 + 1e-9 and np.abs(plan[:, 2]).max() > 0.01  # x, y only
     finally:
         scene.close()
+
+
+def test_a_diverging_run_stops_before_it_saves_nan_weights(tmp_path):
+    samples = _pushes(256, 2)
+    train = ObjectTrainConfig(steps=50, batch_size=64, lr=1e30, save_every=10)
+    with pytest.raises(RoboNetError, match="diverged at step"):
+        train_object_model(samples, tmp_path / "run", ObjectMotionConfig(hidden=16, layers=1), train)
+    if (tmp_path / "run" / "last.pt").exists():  # a checkpoint from before the divergence holds finite weights
+        state = torch.load(tmp_path / "run" / "last.pt", weights_only=False)
+        assert all(torch.isfinite(v).all() for v in state["model"].values())
+
+
+def test_a_checkpoint_whose_weights_do_not_fit_is_refused_in_one_line(tmp_path):
+    from robonet.models.loading import load_model
+
+    model = ObjectMotionModel()
+    state = {"model_kind": "object", "model_config": {"name": "object"}, "model": model.state_dict()}
+    state["model"]["step.0.weight"] = torch.zeros(256, 23)  # the first layer of an object model without headings
+    torch.save(state, tmp_path / "old.pt")
+    with pytest.raises(ModelError, match="old.pt: its weights do not fit.*train it again"):
+        load_model(tmp_path / "old.pt")
 
 
 def test_object_model_refuses_what_it_cannot_do():

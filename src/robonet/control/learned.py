@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
+from robonet.errors import ConfigError
 from robonet.models.exceptions import ModelError
 from robonet.models.object_motion import ObjectMotionModel, object_glimpse
 from robonet.models.pixel_maps import expected_pixels, point_maps
@@ -57,12 +58,14 @@ class LearnedPredictor(_OneModel):
                 pixel_maps: Tensor | None = None, context_states: Tensor | None = None,
                 tool_points: Tensor | None = None) -> LearnedRollout:
         """``context_states`` and ``tool_points`` go to a model that reads them (it raises
-        without them) and are dropped for one that does not."""
+        without them) and are dropped for one that does not; of the footprints the video model
+        reads (row, col, lowness), not the heading."""
         config = self.model.config
+        points = tool_points[..., :3] if config.tool_points and tool_points is not None else None
         with autocast(self.precision):
             out = self.model.predict(context_frames, context_actions, future_actions, pixel_maps=pixel_maps,
                                      context_states=context_states if config.use_state else None,
-                                     tool_points=tool_points if config.tool_points else None)
+                                     tool_points=points)
         if out.maps is None:
             return LearnedRollout(out.frames, None)
         return LearnedRollout(out.frames, out.maps.float(), out.map_mass.float())
@@ -82,8 +85,9 @@ class ObjectMotionPredictor(_OneModel):
     def predict(self, context_frames: Tensor, context_actions: Tensor, future_actions: Tensor,
                 pixel_maps: Tensor | None = None, context_states: Tensor | None = None,
                 tool_points: Tensor | None = None) -> LearnedRollout:
-        """``pixel_maps`` (1, M, H, W) and ``tool_points`` (N, context + T, 3) are required: the
-        model moves the designated pixels by the tool's path."""
+        """``pixel_maps`` (1, M, H, W) and ``tool_points`` (N, context + T, 4) are required: the
+        model moves the designated pixels by the tool's path
+        (:data:`~robonet.data.tracks.FOOTPRINT_COLUMNS`)."""
         if pixel_maps is None or tool_points is None:
             raise ModelError("the object model needs the designated pixels' maps and the tool's footprints")
         n, horizon = future_actions.shape[:2]
@@ -146,6 +150,25 @@ def checkpoint_list(ckpts: str | os.PathLike) -> list[str]:
     """The checkpoints a learned planner's ``ckpt`` names: one path, or several comma-separated
     (an :class:`EnsemblePredictor`)."""
     return [c for c in str(ckpts).split(",") if c]
+
+
+def planner_step(ckpt: str | None, given: float | None, default: float) -> float:
+    """The learned planner's largest step in x and y: ``given``, else the one the checkpoint's
+    object model records (``ObjectMotionConfig.planner_step``; an ensemble's must agree), else
+    ``default`` (a video model records none)."""
+    from robonet.models.loading import kind, model_config, read_state
+
+    if given is not None or not ckpt:
+        return default if given is None else given
+    steps = set()
+    for name in checkpoint_list(ckpt):
+        state = read_state(name)
+        if kind(state) == "object":
+            steps.add(model_config(state).planner_step)
+    if len(steps) > 1:
+        listed = ", ".join(map(str, sorted(steps)))
+        raise ConfigError(f"the ensemble's object models plan with different steps ({listed} m): name one")
+    return steps.pop() if steps else default
 
 
 def load_predictor(ckpt: str | os.PathLike, precision: str = "auto",

@@ -10,6 +10,7 @@ from pathlib import Path
 from robonet.control.push_config import LEARNED, MOTION_DATA_SEED, PUSH_STEP
 from robonet.errors import ConfigError
 from robonet.flags import known_names
+from robonet.models.configs import ObjectMotionConfig
 from robonet.sim.names import robot_list
 
 
@@ -24,6 +25,7 @@ def _camera(text: str) -> str:
 
 
 def _collect(args: argparse.Namespace) -> int:
+    from robonet.control.learned import planner_step
     from robonet.control.motion_data import collect_motion_samples
     from robonet.control.push_config import push_planner
 
@@ -31,7 +33,8 @@ def _collect(args: argparse.Namespace) -> int:
         raise ConfigError(f"--per-robot must be at least 1, got {args.per_robot}")
     if args.steps < 1:
         raise ConfigError(f"--steps must be at least 1, got {args.steps}")
-    samples = collect_motion_samples(args.out, args.robots, args.per_robot, push_planner(step=args.planner_step),
+    step = planner_step(args.ckpt, args.planner_step, PUSH_STEP)  # with --ckpt, the step its model records
+    samples = collect_motion_samples(args.out, args.robots, args.per_robot, push_planner(step=step),
                                      seed=args.seed, camera=args.camera, workers=args.workers, ckpt=args.ckpt,
                                      policy=args.policy, steps=args.steps)
     moved = samples.moved()
@@ -42,10 +45,9 @@ def _collect(args: argparse.Namespace) -> int:
 
 def _train(args: argparse.Namespace) -> int:
     from robonet.data.object_samples import load_folders
-    from robonet.models.configs import ObjectMotionConfig
     from robonet.train.object_motion import ObjectTrainConfig, train_object_model
 
-    config = ObjectMotionConfig(hidden=args.hidden, layers=args.layers)
+    config = ObjectMotionConfig(hidden=args.hidden, layers=args.layers, planner_step=args.planner_step)
     train = ObjectTrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed)
     samples = load_folders(args.samples)
     _, val = train_object_model(samples, args.out, config, train)
@@ -68,8 +70,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "planner's own episodes instead of the oracle's first decisions")
     c.add_argument("--policy", choices=LEARNED, default="learned", help="with --ckpt: the learned planner to run")
     c.add_argument("--steps", type=int, default=15, help="with --ckpt: decisions per episode")
-    c.add_argument("--planner-step", type=float, default=PUSH_STEP,
-                   help="the planner's largest step in x and y, metres")
+    c.add_argument("--planner-step", type=float, default=None,
+                   help=f"the planner's largest step in x and y, metres (default: with --ckpt, the one its model "
+                        f"records, else {PUSH_STEP})")
     c.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
     c.set_defaults(func=_collect)
     t = actions.add_parser("train", help="train an object model on collected samples")
@@ -81,4 +84,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--hidden", type=int, default=256)
     t.add_argument("--layers", type=int, default=3)
     t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--planner-step", type=float, default=ObjectMotionConfig.planner_step,
+                   help="recorded in the model: its pushing planner's largest step in x and y unless told "
+                        "otherwise, metres")
     t.set_defaults(func=_train)

@@ -15,10 +15,12 @@ _PLANNERS = ("oracle", "learned")
 
 
 def _run(args: argparse.Namespace) -> int:
+    from robonet.control.learned import planner_step
     from robonet.control.push_benchmark import format_report, run_control_benchmark
 
+    steps = {"oracle": args.oracle_step, "learned": planner_step(args.ckpt, args.learned_step, PUSH_STEP)}
     planners = {name: push_planner(getattr(args, f"{name}_samples"), args.horizon, args.iterations, args.seed,
-                                   getattr(args, f"{name}_step"))
+                                   steps[name])
                 for name in _PLANNERS}
     cfg = dataclasses.replace(config_from_args(ControlBenchConfig, args), **planners)
     report = run_control_benchmark(cfg)
@@ -37,6 +39,9 @@ def register(benches: argparse._SubParsersAction) -> None:
     for name in _PLANNERS:
         p.add_argument(f"--{name}-samples", type=int, default=getattr(default, name).samples,
                        help=f"action sequences the {name} planner samples per iteration")
-        p.add_argument(f"--{name}-step", type=float, default=PUSH_STEP,
-                       help=f"the {name} planner's largest step in x and y, metres")
+    p.add_argument("--oracle-step", type=float, default=PUSH_STEP,
+                   help="the oracle planner's largest step in x and y, metres")
+    p.add_argument("--learned-step", type=float, default=None,
+                   help="the learned planner's largest step in x and y, metres (default: the one an object "
+                        f"model records, else {PUSH_STEP})")
     p.set_defaults(func=_run)

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from robonet.atomic import atomic_path
+from robonet.data.tracks import FOOTPRINT_COLUMNS
 from robonet.errors import RoboNetError
 
 STILL_PX = 0.5  # the object's end point moved less than this: a push that did not happen
@@ -35,8 +36,8 @@ class SamplesError(RoboNetError):
 @dataclass(frozen=True)
 class MotionSamples:
     """N samples: ``start`` (N, 2) the object's pixel (row, col) before the path,
-    ``footprints`` (N, T + 1, 3) the commanded tool's (row, col, lowness) now and after each
-    step, ``glimpse`` (N, C, P, P) uint8 the frame around the object, ``track`` (N, T, 2) the
+    ``footprints`` (N, T + 1, 4) the commanded tool's (row, col, lowness, heading) now and
+    after each step, ``glimpse`` (N, C, P, P) uint8 the frame around the object, ``track`` (N, T, 2) the
     object's pixel after each step, ``group`` (N,) the start each sample came from."""
 
     start: np.ndarray
@@ -141,8 +142,11 @@ def _problem(arrays: dict[str, np.ndarray]) -> str | None:
     n = len(start)
     if any(len(a) != n for a in arrays.values()):
         return "the arrays hold different numbers of samples: " + ", ".join(f"{k} {len(a)}" for k, a in arrays.items())
-    if start.shape[1] != 2 or footprints.shape[2] != 3 or track.shape[2] != 2:
-        return "start and track must hold (row, col) and footprints (row, col, lowness)"
+    if start.shape[1] != 2 or track.shape[2] != 2:
+        return "start and track must hold (row, col)"
+    if footprints.shape[2] != len(FOOTPRINT_COLUMNS):
+        old = " (collected before the tool's heading was recorded: collect again)" if footprints.shape[2] == 3 else ""
+        return f"footprints must hold (row, col, lowness, heading), got {footprints.shape[2]} columns{old}"
     if footprints.shape[1] != track.shape[1] + 1 or track.shape[1] < 1:
         return f"footprints must hold one more step than track (got {footprints.shape[1]} and {track.shape[1]})"
     if glimpse.shape[2] != glimpse.shape[3]:

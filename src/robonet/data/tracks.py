@@ -94,16 +94,41 @@ def footprints(matrix: np.ndarray, positions: np.ndarray, low_z: float) -> np.nd
     return out.astype(np.float32)
 
 
+# The columns of a planner's commanded footprint (robonet.control.footprints): where the tool
+# would touch the table, how low it is (footprints), and which way its fingers lie in the frame
+# (headings). The video model reads the first three, the object model all four.
+FOOTPRINT_COLUMNS = ("row", "col", "lowness", "heading")
+
+# How far along the tool's yaw axis the second point of its heading is projected: short, so the
+# heading is the image's direction at the tool, long enough that a pixel's rounding does not matter.
+HEADING_ARM_M = 0.03
+
+
+def headings(matrix: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    """(...,) float32 image angle, atan2(d col, d row) in radians, of the tool's yaw axis at
+    ``poses`` (..., 4) (x, y, z metres, yaw radians) through ``matrix`` (3x4): which way a
+    gripper's fingers lie in the frame. A two-finger tool is not round, so where it passes the
+    object decides too little of a push without it (docs/models.md, round 22). 0 where either
+    point is behind the camera."""
+    poses = np.asarray(poses, np.float64)
+    yaw = poses[..., 3]
+    ahead = poses[..., :3] + HEADING_ARM_M * np.stack([np.cos(yaw), np.sin(yaw), np.zeros_like(yaw)], axis=-1)
+    delta = pixel_rc(matrix, ahead) - pixel_rc(matrix, poses[..., :3])
+    angle = np.arctan2(delta[..., 1], delta[..., 0])
+    return np.where(np.isfinite(angle), angle, 0.0).astype(np.float32)
+
+
 def commanded_positions(start: np.ndarray, actions: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
-    """(..., T + 1, 3) commanded tool positions from ``start`` (..., 3) and Cartesian ``actions``
-    (..., T, >= 3): each step adds its delta and clips into the bounds (``low``/``high``, xyz),
-    as :meth:`robonet.collect.Robot.step` does; recorded actions are already clipped, so on a
-    file this only sums them."""
+    """(..., T + 1, D) commanded tool poses from ``start`` (..., D) and Cartesian ``actions``
+    (..., T, >= D): each step adds its delta and clips into the bounds (``low``/``high``, the
+    first D of x, y, z, yaw), as :meth:`robonet.collect.Robot.step` does; recorded actions are
+    already clipped, so on a file this only sums them."""
     actions = np.asarray(actions, np.float64)
-    position = np.broadcast_to(np.clip(np.asarray(start, np.float64), low, high), (*actions.shape[:-2], 3))
+    dims = np.shape(start)[-1]
+    position = np.broadcast_to(np.clip(np.asarray(start, np.float64), low, high), (*actions.shape[:-2], dims))
     out = [position]
     for k in range(actions.shape[-2]):
-        position = np.clip(position + actions[..., k, :3], low, high)
+        position = np.clip(position + actions[..., k, :dims], low, high)
         out.append(position)
     return np.stack(out, axis=-2)
 

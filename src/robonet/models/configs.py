@@ -159,6 +159,9 @@ class ObjectMotionConfig:
     least 5); ``offset_scale`` and ``step_scale`` (pixels) are the units its step network
     sees the tool's offsets and the object's displacements in, so its inputs and outputs are
     of unit size at 48x64. ``context_frames`` is 1: it reads the current frame only.
+    ``planner_step`` is no part of the network: the largest step in x and y (metres) that its
+    pushing planner takes unless told otherwise. Gentle pushes are the predictable ones; at
+    1.5 cm it planned best (docs/models.md, round 21).
     """
 
     name: str = "object"
@@ -171,8 +174,11 @@ class ObjectMotionConfig:
     offset_scale: float = 8.0
     step_scale: float = 2.0
     context_frames: int = 1
+    planner_step: float = 0.015
 
     def __post_init__(self) -> None:
+        if self.planner_step <= 0:
+            raise ModelError(f"planner_step must be positive, got {self.planner_step}")
         if self.glimpse < 5 or self.glimpse % 2 == 0:
             raise ModelError(f"glimpse must be odd and at least 5, got {self.glimpse}")
         if self.layers < 1 or self.hidden < 1 or self.embed < 1:

@@ -66,17 +66,23 @@ def read_state(path: str | os.PathLike) -> dict[str, Any]:
         raise ModelError(f"{path}: not a readable checkpoint ({exc})") from None
 
 
-def from_state(state: dict[str, Any]) -> nn.Module:
-    """The checkpoint's model with its weights, in eval mode."""
+def from_state(state: dict[str, Any], source: str = "the checkpoint") -> nn.Module:
+    """The checkpoint's model with its weights, in eval mode; :class:`ModelError` (naming
+    ``source``) where the weights do not fit the model this version builds from its config."""
     model = MODELS[kind(state)](model_config(state))
-    model.load_state_dict(state["model"])
+    try:
+        model.load_state_dict(state["model"])
+    except RuntimeError as exc:
+        first = str(exc).strip().splitlines()[-1].strip()
+        raise ModelError(f"{source}: its weights do not fit this version's {kind(state)} model ({first}); "
+                         "it was saved by another version of robonet: train it again") from None
     return model.eval()
 
 
 def load_model(path: str | os.PathLike) -> tuple[nn.Module, dict[str, Any]]:
     """The model of a checkpoint with its weights, in eval mode, and the checkpoint itself."""
     state = read_state(path)
-    return from_state(state), state
+    return from_state(state, str(path)), state
 
 
 def with_map_heads(model: VideoPredictor, gate: bool = False) -> VideoPredictor:

@@ -4,8 +4,9 @@ The video predictor moves the object's pixel through the same warps as the frame
 48x64 its pushes were off by as much as they move (docs/models.md, rounds 16-19). This model
 predicts only what the pushing planner ranks by: where the object's pixel goes. Per step it
 reads where the tool's footprint is before and after the step relative to the object (pixels),
-how low the tool is, the object's last displacement, and a small glimpse of the object in the
-current frame (its shape and size), and adds a displacement. Everything it reads is what the
+how low the tool is, which way its fingers lie against the step, the object's last
+displacement, and a small glimpse of the object in the current frame (its shape and size),
+and adds a displacement. Everything it reads is what the
 planner has: the designated pixel, the calibrated footprints of a sampled sequence, the frame.
 """
 
@@ -35,8 +36,9 @@ def object_glimpse(frames: Tensor, centres: Tensor, size: int) -> Tensor:
 class ObjectMotionModel(nn.Module):
     """``forward(start, footprints, glimpse)``: the object's (row, col) after each of T steps.
 
-    ``start`` (N, 2) is the object's pixel now, ``footprints`` (N, T + 1, 3) the commanded
-    tool's (row, col, lowness) now and after each step (:func:`robonet.data.tracks.footprints`),
+    ``start`` (N, 2) is the object's pixel now, ``footprints`` (N, T + 1, 4) the commanded
+    tool's (row, col, lowness, heading) now and after each step
+    (:data:`robonet.data.tracks.FOOTPRINT_COLUMNS`),
     ``glimpse`` (G, C, P, P) the current frame around the object (:func:`object_glimpse`), one
     per sample or G that sample i shares with every sample of the same i mod G: a planner's
     samples of one start share its glimpses, whose embedding is then computed once.
@@ -47,7 +49,10 @@ class ObjectMotionModel(nn.Module):
     displacement in that frame. The network answers in the same frame (along, across), plus
     a share of the last displacement kept (an object still sliding). Without this the network
     had to learn the same contact once for every direction, and 600 steps did not teach it
-    even a world whose pushes are a known rule (tests/test_object_model.py).
+    even a world whose pushes are a known rule (tests/test_object_model.py). A gripper is not
+    round: which way its fingers lie against the step (the heading's angle to it, as cos and
+    sin of once and twice that angle) took the pushed objects' validation error from 4.1 to
+    3.4 px (docs/models.md, round 22).
     The last layer starts at zero, so the untrained model leaves the object where it is."""
 
     def __init__(self, config: ObjectMotionConfig | None = None):
@@ -58,7 +63,7 @@ class ObjectMotionModel(nn.Module):
             nn.Conv2d(config.image_channels, 16, 3), nn.SiLU(), nn.Conv2d(16, 16, 3), nn.SiLU(), nn.Flatten(),
             nn.Linear(16 * (p - 4) ** 2, config.embed))
         layers: list[nn.Module] = []
-        width = 7 + config.embed
+        width = 11 + config.embed
         for _ in range(config.layers):
             layers += [nn.Linear(width, config.hidden), nn.SiLU()]
             width = config.hidden
@@ -79,13 +84,17 @@ class ObjectMotionModel(nn.Module):
             length = motion.norm(dim=1, keepdim=True)
             along = motion / length.clamp_min(1e-3)  # about zero for a tool that stays put
             across = torch.stack([-along[:, 1], along[:, 0]], dim=1)
+            # The heading against the step; a tool that stays put has no step to hold it against.
+            turn = before[:, 3:4] - torch.atan2(along[:, 1:2], along[:, :1])
+            moving = (length > 1e-3).to(turn.dtype)
+            fingers = torch.cat([turn.cos(), turn.sin(), (2 * turn).cos(), (2 * turn).sin()], dim=1) * moving
             offset = position - before[:, :2]
             # In the step's frame: components along and across the tool's motion.
             features = torch.cat([(offset * along).sum(1, keepdim=True) / c.offset_scale,
                                   (offset * across).sum(1, keepdim=True) / c.offset_scale,
                                   length / c.offset_scale, before[:, 2:3], after[:, 2:3],
                                   (last * along).sum(1, keepdim=True) / c.step_scale,
-                                  (last * across).sum(1, keepdim=True) / c.step_scale, shape], dim=1)
+                                  (last * across).sum(1, keepdim=True) / c.step_scale, fingers, shape], dim=1)
             answer = self.step(features)
             last = (answer[:, :1] * along + answer[:, 1:2] * across) * c.step_scale + answer[:, 2:3] * last
             position = position + last

@@ -19,8 +19,9 @@ class Predictor(Protocol):
     ``context_states`` (N or 1, context frames, S), the robot's state at each context frame,
     is given only where the robot reports it; a model that does not read states ignores it,
     and one written without the argument still plans where no states are reported.
-    ``tool_points`` (N, context frames + T, 3), the commanded tool's footprints, likewise: given
-    where the camera is calibrated, used by a model that reads them."""
+    ``tool_points`` (N, context frames + T, 4), the commanded tool's footprints (row, col,
+    lowness, heading), likewise: given where the camera is calibrated, used by a model that
+    reads them."""
 
     def predict(self, context_frames: Tensor, context_actions: Tensor, future_actions: Tensor,
                 pixel_maps: Tensor | None = None, context_states: Tensor | None = None,

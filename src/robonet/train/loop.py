@@ -30,6 +30,7 @@ from robonet.train import checkpoint, distributed
 from robonet.train.checkpoint import LAST
 from robonet.train.config import TrainConfig
 from robonet.train.datasets import datasets
+from robonet.train.divergence import finite_loss
 from robonet.train.inverse_task import InverseTask
 from robonet.train.tasks import Start, Task
 from robonet.train.video_task import VideoTask
@@ -149,9 +150,7 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
     for batch in loader:
         schedule_step = step if budget is None else _budget_step(time.time() - began, budget, cfg.schedule_k)
         loss, scalars = task.loss(net, batch, world.device, step * world.size + world.rank, schedule_step)
-        loss_item = loss.item()
-        if not math.isfinite(loss_item):
-            raise RoboNetError(f"training diverged at step {step}: loss {loss_item}")
+        loss_item = finite_loss(loss, step)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if writer is not None and step % GRAD_EVERY == 0:

@@ -25,23 +25,27 @@ from robonet.models.object_motion import ObjectMotionModel
 from robonet.progress import progress_bar
 from robonet.train import checkpoint
 from robonet.train.checkpoint import LAST
+from robonet.train.divergence import finite_loss
 
 
 @dataclass
 class ObjectTrainConfig:
     """``steps`` of Adam on batches of ``batch_size``, the learning rate in one cycle to ``lr``
-    and down; ``val_fraction`` of the starts held out; a checkpoint every ``save_every`` steps."""
+    and down, the gradient's norm clipped to ``grad_clip``; ``val_fraction`` of the starts held
+    out; a checkpoint every ``save_every`` steps."""
 
     steps: int = 4000
     batch_size: int = 256
     lr: float = 2e-3
+    grad_clip: float = 50.0  # about 3x the median norm here (15-20): it trims the spikes, up to 140
     seed: int = 0
     val_fraction: float = 0.1
     save_every: int = 500
 
     def __post_init__(self) -> None:
-        if self.steps < 1 or self.batch_size < 1 or self.lr <= 0 or not 0 < self.val_fraction < 1:
-            raise ConfigError("steps and batch_size must be positive, lr > 0, and 0 < val_fraction < 1")
+        if (self.steps < 1 or self.batch_size < 1 or self.lr <= 0 or self.grad_clip <= 0
+                or not 0 < self.val_fraction < 1):
+            raise ConfigError("steps and batch_size must be positive, lr > 0, grad_clip > 0, and 0 < val_fraction < 1")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -115,13 +119,15 @@ def train_object_model(samples: MotionSamples, out: str | Path, config: ObjectMo
         index = torch.randint(0, len(start), (train.batch_size,), generator=generator)
         predicted = model(start[index], footprints[index], glimpse[index])
         loss = (predicted - track[index]).square().sum(-1).mean()
+        value = finite_loss(loss, step)
         optimizer.zero_grad()
         loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), train.grad_clip)
         optimizer.step()
         scheduler.step()
         step += 1
         bar.update(1)
-        bar.set_postfix(loss=f"{loss.item():.3f}")
+        bar.set_postfix(loss=f"{value:.3f}")
         if step % train.save_every == 0 or step == end:
             seconds = time.perf_counter() - began
             save()
