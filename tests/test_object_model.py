@@ -224,6 +224,24 @@ def test_the_planner_plans_with_an_object_model_from_simulator_samples(tmp_path)
         scene.close()
 
 
+def test_every_sample_file_is_its_own_start_whatever_groups_its_collection_gave(tmp_path):
+    """Two collections number their starts from 0 alike, and a folder collected again with more
+    starts per robot numbers them anew: loaded together, no two files share a group, so the
+    validation split never holds out half a start."""
+    from dataclasses import replace
+
+    from robonet.data.object_samples import load_folders
+
+    for folder, names in (("a", ("motion_panda_00000", "motion_sawyer_00000")), ("b", ("motion_panda_00000",))):
+        (tmp_path / folder).mkdir()
+        for name in names:
+            part = _pushes(4, len(name))
+            replace(part, group=np.zeros(4, np.int64)).save(tmp_path / folder / f"{name}.npz")
+    samples = load_folders([str(tmp_path / "a"), str(tmp_path / "b")])
+    assert len(samples) == 12
+    assert [int((samples.group == g).sum()) for g in np.unique(samples.group)] == [4, 4, 4]
+
+
 def test_a_diverging_run_stops_before_it_saves_nan_weights(tmp_path):
     samples = _pushes(256, 2)
     train = ObjectTrainConfig(steps=50, batch_size=64, lr=1e30, save_every=10)

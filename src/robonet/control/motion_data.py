@@ -29,7 +29,7 @@ from robonet.control.policies.base import Choice, Observation, Policy
 from robonet.control.policies.push import PixelPlanner, PushPolicySpec
 from robonet.control.push_config import LEARNED, MOTION_DATA_SEED, push_planner
 from robonet.control.tasks.push import PushScene, PushTask
-from robonet.data.object_samples import MotionSamples
+from robonet.data.object_samples import MotionSamples, load_files
 from robonet.errors import ConfigError
 from robonet.models.configs import ObjectMotionConfig
 from robonet.models.object_motion import object_glimpse
@@ -143,4 +143,4 @@ def collect_motion_samples(out_dir: str | os.PathLike, robots: Sequence[str], n_
             for k, robot in enumerate(robots) for i in range(n_per_robot)]
     paths = list(map_progress(_collect, jobs, workers=workers, desc="object starts" if spec is None else "episodes",
                               unit="start" if spec is None else "episode", progress=progress, min_items=2))
-    return MotionSamples.concat([MotionSamples.load(p) for p in paths])
+    return load_files([Path(p) for p in paths])

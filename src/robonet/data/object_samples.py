@@ -22,7 +22,6 @@ from robonet.errors import RoboNetError
 
 STILL_PX = 0.5  # the object's end point moved less than this: a push that did not happen
 PATTERN = "motion_*.npz"  # a folder's sample files, one per start (or episode)
-FOLDER_GROUPS = 10**6  # group numbers per folder in load_folders: more starts than any collection makes
 
 # name: (dtype, rank); every array has one row per sample.
 _ARRAYS = {"start": (np.float32, 2), "footprints": (np.float32, 3), "glimpse": (np.uint8, 4),
@@ -99,16 +98,21 @@ def sample_files(folder: str | os.PathLike) -> list[Path]:
     return sorted(Path(folder).glob(PATTERN))
 
 
+def load_files(paths: list[Path]) -> MotionSamples:
+    """The sample files ``paths`` as one set, each file its own group: a file holds one start
+    (or one episode), and the groups its collection numbered it with need not be apart from
+    another collection's, or from the same folder's collected again with more starts."""
+    parts = [MotionSamples.load(p) for p in paths]
+    return MotionSamples.concat([replace(part, group=np.full(len(part), k, np.int64)) for k, part in enumerate(parts)])
+
+
 def load_folders(folders: list[str]) -> MotionSamples:
-    """Every sample file of ``folders`` as one set. Each folder numbers its starts from 0, so
-    each folder's groups are set apart: no two folders' starts become one group."""
-    files = [(p, k) for k, folder in enumerate(folders) for p in sample_files(folder)]
+    """Every sample file of ``folders`` as one set (:func:`load_files`)."""
+    files = [p for folder in folders for p in sample_files(folder)]
     if not files:
         raise SamplesError(f"no {PATTERN} samples in {', '.join(map(str, folders))} "
                            "(robonet object collect makes them)")
-    parts = [MotionSamples.load(p) for p, _ in files]
-    return MotionSamples.concat([part if k == 0 else replace(part, group=part.group + k * FOLDER_GROUPS)
-                                 for part, (_, k) in zip(parts, files, strict=True)])
+    return load_files(files)
 
 
 def _read(archive: zipfile.ZipFile, name: str) -> np.ndarray:
