@@ -182,7 +182,8 @@ def main() -> None:
         write_results("planning", timing_summary, {"timing": timing, "timing_command": timing_command},
                       "## Replanning time\n\n" + timing_table)
         return
-    out = Path(tempfile.gettempdir()) / "robonet-bench-control"
+    # A fresh folder: one shared across runs handed the last run's baseline GIFs to a run that reuses baselines.
+    out = Path(tempfile.mkdtemp(prefix="robonet-bench-control-"))
     cfg = ControlBenchConfig(robots=args.robots, per_robot=args.tasks, steps=args.steps,
                              ckpt=args.ckpt, disagreement=args.disagreement, gate_sharpness=args.gate_sharpness,
                              last_weight=args.last_weight,
@@ -215,6 +216,7 @@ def main() -> None:
             gif = out / "gifs" / f"{policy}_{robot}-00.gif"
             if gif.exists():  # a reused baseline keeps the GIF of the run it came from
                 shutil.copyfile(gif, gifs / gif.name)
+    shutil.rmtree(out, ignore_errors=True)
 
     policies = report["policies"]
     key = lambda policy: policy.replace("-", "_")  # noqa: E731

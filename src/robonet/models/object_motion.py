@@ -51,8 +51,8 @@ class ObjectMotionModel(nn.Module):
     had to learn the same contact once for every direction, and 600 steps did not teach it
     even a world whose pushes are a known rule (tests/test_object_model.py). A gripper is not
     round: which way its fingers lie against the step (the heading's angle to it, as cos and
-    sin of once and twice that angle) took the pushed objects' validation error from 4.1 to
-    3.4 px (docs/models.md, round 22).
+    sin of once and twice that angle) took the pushed objects' validation error from 4.2 to
+    3.5 px (docs/models.md, round 22).
     The last layer starts at zero, so the untrained model leaves the object where it is."""
 
     def __init__(self, config: ObjectMotionConfig | None = None):
