@@ -42,6 +42,6 @@ def register(benches: argparse._SubParsersAction) -> None:
     p.add_argument("--oracle-step", type=float, default=PUSH_STEP,
                    help="the oracle planner's largest step in x and y, metres")
     p.add_argument("--learned-step", type=float, default=None,
-                   help="the learned planner's largest step in x and y, metres (default: the one an object "
-                        f"model records, else {PUSH_STEP})")
+                   help="the learned planner's largest step in x and y, metres; unset, the one an object "
+                        f"model records, else {PUSH_STEP}")
     p.set_defaults(func=_run)
