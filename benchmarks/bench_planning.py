@@ -143,7 +143,7 @@ def main() -> None:
     except ConfigError as e:
         raise SystemExit(f"--disagreement/--gate-sharpness/--last-weight: {e}") from None
     try:
-        args.learned_step = planner_step(args.ckpt, args.learned_step, PUSH_STEP)
+        args.learned_step = planner_step(args.ckpt, args.learned_step)
     except RoboNetError as e:
         raise SystemExit(f"--ckpt: {e}") from None
     try:
@@ -182,14 +182,11 @@ def main() -> None:
         write_results("planning", timing_summary, {"timing": timing, "timing_command": timing_command},
                       "## Replanning time\n\n" + timing_table)
         return
-    # A fresh folder: one shared across runs handed the last run's baseline GIFs to a run that reuses baselines.
-    out = Path(tempfile.mkdtemp(prefix="robonet-bench-control-"))
     cfg = ControlBenchConfig(robots=args.robots, per_robot=args.tasks, steps=args.steps,
                              ckpt=args.ckpt, disagreement=args.disagreement, gate_sharpness=args.gate_sharpness,
                              last_weight=args.last_weight,
                              oracle=oracle_planner, learned=learned_planner,
-                             camera=camera_of(args.ckpt, args.camera), policies=policies_run,
-                             out=str(out))
+                             camera=camera_of(args.ckpt, args.camera), policies=policies_run)
     previous = json.loads(baselines.read_text())["detail"]["control"] if baselines else None
     if previous is not None:
         # More tasks than the baselines ran is allowed: the seeded tasks' first ones are theirs.
@@ -199,6 +196,9 @@ def main() -> None:
         if mismatch:
             raise SystemExit(f"--reuse-baselines: {baselines.name} differs in {', '.join(mismatch)}; run them all")
         cfg = dataclasses.replace(cfg, policies=learned)
+    # A fresh folder: one shared across runs handed the last run's baseline GIFs to a run that reuses baselines.
+    out = Path(tempfile.mkdtemp(prefix="robonet-bench-control-"))
+    cfg = dataclasses.replace(cfg, out=str(out))
     began = time.time()
     report = run_control_benchmark(cfg)
     control_minutes = (time.time() - began) / 60

@@ -49,7 +49,7 @@ def _open_loop(task, predictor, act) -> tuple[np.ndarray, np.ndarray, np.ndarray
             return pixel_rc(scene.matrix, scene.robot.data.xpos[tracked])
 
         (first, second), (still,), states = scene.start()
-        start, command = pixels(), scene.robot.commanded_pose[:4].copy()
+        start, command = pixels(), scene.robot.commanded_pose
         actions, true, hidden = [], [], []
         for action in act(scene, [first, second], [still], list(states)):
             actions.append(action)

@@ -24,11 +24,12 @@ class CommandedFootprints:
         self.scene, self.context = scene, context
 
     def __call__(self, executed: Sequence[np.ndarray], sequences: np.ndarray) -> torch.Tensor:
-        return self.from_command(self.scene.robot.commanded_pose[:4], executed, sequences)
+        return self.from_command(self.scene.robot.commanded_pose, executed, sequences)
 
     def from_command(self, now: np.ndarray, executed: Sequence[np.ndarray], sequences: np.ndarray) -> torch.Tensor:
-        """The same from the command ``now`` (4,) (x, y, z, yaw) the ``executed`` actions led to:
-        the robot's own, or an earlier one for a replay of actions already taken."""
+        """The same from the command ``now`` (x, y, z, yaw, and any more that are ignored) the
+        ``executed`` actions led to: the robot's own, or an earlier one for a replay of actions
+        already taken."""
         robot = self.scene.robot
         low, high = robot.bounds.low[:4], robot.bounds.high[:4]
         now = np.asarray(now, np.float64)[:4]

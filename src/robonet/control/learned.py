@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
+from robonet.control.push_config import PUSH_STEP
 from robonet.errors import ConfigError
 from robonet.models.exceptions import ModelError
 from robonet.models.object_motion import ObjectMotionModel, object_glimpse
@@ -152,10 +153,10 @@ def checkpoint_list(ckpts: str | os.PathLike) -> list[str]:
     return [c for c in str(ckpts).split(",") if c]
 
 
-def planner_step(ckpt: str | None, given: float | None, default: float) -> float:
+def planner_step(ckpt: str | None, given: float | None, default: float = PUSH_STEP) -> float:
     """The learned planner's largest step in x and y: ``given``, else the one the checkpoint's
     object model records (``ObjectMotionConfig.planner_step``; an ensemble's must agree), else
-    ``default`` (a video model records none)."""
+    ``default``, the benchmark's (a video model records none)."""
     from robonet.models.loading import kind, model_config, read_state
 
     if given is not None or not ckpt:

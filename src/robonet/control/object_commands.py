@@ -33,7 +33,7 @@ def _collect(args: argparse.Namespace) -> int:
         raise ConfigError(f"--per-robot must be at least 1, got {args.per_robot}")
     if args.steps < 1:
         raise ConfigError(f"--steps must be at least 1, got {args.steps}")
-    step = planner_step(args.ckpt, args.planner_step, PUSH_STEP)  # with --ckpt, the step its model records
+    step = planner_step(args.ckpt, args.planner_step)  # with --ckpt, the step its model records
     samples = collect_motion_samples(args.out, args.robots, args.per_robot, push_planner(step=step),
                                      seed=args.seed, camera=args.camera, workers=args.workers, ckpt=args.ckpt,
                                      policy=args.policy, steps=args.steps)

@@ -18,7 +18,7 @@ def _run(args: argparse.Namespace) -> int:
     from robonet.control.learned import planner_step
     from robonet.control.push_benchmark import format_report, run_control_benchmark
 
-    steps = {"oracle": args.oracle_step, "learned": planner_step(args.ckpt, args.learned_step, PUSH_STEP)}
+    steps = {"oracle": args.oracle_step, "learned": planner_step(args.ckpt, args.learned_step)}
     planners = {name: push_planner(getattr(args, f"{name}_samples"), args.horizon, args.iterations, args.seed,
                                    steps[name])
                 for name in _PLANNERS}
