@@ -97,6 +97,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ckpt", default=str(DEFAULT_CKPT),
                         help="video model for the learned planner; several, comma-separated, plan as an ensemble")
+    parser.add_argument("--each", action="store_true",
+                        help="with several comma-separated --ckpt (models trained alike but for the seed), run the "
+                             "learned planner once with each instead of as their ensemble: the success is their "
+                             "mean, beside its spread between the models (learned_success_sd)")
     parser.add_argument("--gate-sharpness", type=float, default=1.0,
                         help="a factor on the models' contact-gate logits (above 1: each gate nearer 0 or 1)")
     parser.add_argument("--disagreement", type=float, default=0.0,
@@ -104,6 +108,9 @@ def main() -> None:
                              "deviations of their costs")
     parser.add_argument("--last-weight", type=float, default=LAST_WEIGHT,
                         help="the learned planner's cost: the weight of a plan's last step (each earlier one weighs 1)")
+    parser.add_argument("--push-weight", type=float, default=0.0,
+                        help="both planners' cost (oracle and learned): this many times how far, in pixels, a plan "
+                             "leaves the tool from the point behind the object away from its goal")
     parser.add_argument("--learned-policies", type=comma_list, default=",".join(LEARNED),
                         help=f"which learned planners to run, of {', '.join(LEARNED)}")
     parser.add_argument("--configs", default="tiny,base,large")
@@ -139,9 +146,12 @@ def main() -> None:
             raise SystemExit(f"{ckpt}: no video model; run benchmarks/bench_train.py first or pass --ckpt")
     try:  # the learned planner's own checks, before any episode runs
         PushPolicySpec("learned", ckpt=args.ckpt, disagreement=args.disagreement, gate_sharpness=args.gate_sharpness,
-                       last_weight=args.last_weight)
+                       last_weight=args.last_weight, push_weight=args.push_weight)
     except ConfigError as e:
-        raise SystemExit(f"--disagreement/--gate-sharpness/--last-weight: {e}") from None
+        raise SystemExit(f"--disagreement/--gate-sharpness/--last-weight/--push-weight: {e}") from None
+    models = checkpoint_list(args.ckpt) if args.each else [args.ckpt]
+    if args.each and (len(models) < 2 or args.disagreement):
+        raise SystemExit("--each: needs several comma-separated --ckpt, and plans with each alone (no --disagreement)")
     try:
         args.learned_step = planner_step(args.ckpt, args.learned_step)
     except RoboNetError as e:
@@ -184,36 +194,44 @@ def main() -> None:
         return
     cfg = ControlBenchConfig(robots=args.robots, per_robot=args.tasks, steps=args.steps,
                              ckpt=args.ckpt, disagreement=args.disagreement, gate_sharpness=args.gate_sharpness,
-                             last_weight=args.last_weight,
+                             last_weight=args.last_weight, push_weight=args.push_weight,
                              oracle=oracle_planner, learned=learned_planner,
                              camera=camera_of(args.ckpt, args.camera), policies=policies_run)
     previous = json.loads(baselines.read_text())["detail"]["control"] if baselines else None
     if previous is not None:
         # More tasks than the baselines ran is allowed: the seeded tasks' first ones are theirs.
-        same = ("robots", "seed", "steps", "oracle", "goal_distance", "radius", "camera")
-        mismatch = [k for k in same if json.loads(json.dumps(dataclasses.asdict(cfg)[k])) != previous["config"][k]]
+        same = ("robots", "seed", "steps", "oracle", "goal_distance", "radius", "camera", "push_weight")
+        defaults = dataclasses.asdict(ControlBenchConfig())  # what a baseline run before a field existed had
+        mismatch = [k for k in same if json.loads(json.dumps(dataclasses.asdict(cfg)[k]))
+                    != previous["config"].get(k, defaults[k])]
         mismatch += ["per_robot (fewer)"] if cfg.per_robot < previous["config"]["per_robot"] else []
         if mismatch:
             raise SystemExit(f"--reuse-baselines: {baselines.name} differs in {', '.join(mismatch)}; run them all")
         cfg = dataclasses.replace(cfg, policies=learned)
     # A fresh folder: one shared across runs handed the last run's baseline GIFs to a run that reuses baselines.
     out = Path(tempfile.mkdtemp(prefix="robonet-bench-control-"))
-    cfg = dataclasses.replace(cfg, out=str(out))
     began = time.time()
-    report = run_control_benchmark(cfg)
+    # With --each, the baselines run with the first model only: they do not depend on it.
+    runs = [run_control_benchmark(dataclasses.replace(cfg, ckpt=ckpt, out=str(out / str(k)),
+                                                      policies=cfg.policies if k == 0 else learned))
+            for k, ckpt in enumerate(models)]
     control_minutes = (time.time() - began) / 60
-    if previous is not None:
-        results = {p: episodes_of(previous, p) for p in ("random", "oracle")}
-        results.update({p: episodes_of(report, p) for p in learned})
+    report = runs[0]
+    if previous is not None or len(runs) > 1:
+        results = {p: episodes_of(previous or runs[0], p) for p in ("random", "oracle")}
+        results.update({p: [e for run in runs for e in episodes_of(run, p)] for p in learned})
         cfg = dataclasses.replace(cfg, policies=policies_run)
         report = build_report(cfg, results)
+    if len(runs) > 1:
+        report["per_model"] = {ckpt: {p: run["policies"][p] for p in learned} for ckpt, run in zip(models, runs,
+                                                                                                   strict=True)}
     print(format_report(report))
 
     gifs = DOCS / suffixed("control")
     gifs.mkdir(parents=True, exist_ok=True)
     for robot in cfg.robots:
         for policy in cfg.policies:
-            gif = out / "gifs" / f"{policy}_{robot}-00.gif"
+            gif = out / "0" / "gifs" / f"{policy}_{robot}-00.gif"
             if gif.exists():  # a reused baseline keeps the GIF of the run it came from
                 shutil.copyfile(gif, gifs / gif.name)
     shutil.rmtree(out, ignore_errors=True)
@@ -226,6 +244,11 @@ def main() -> None:
                **{f"{key(p)}_{name}": count for p in learned for name, count in outcomes(report, p).items()},
                **{f"{key(p)}_tasks": policies[p]["tasks"] for p in learned},
                "oracle_tasks": policies["oracle"]["tasks"], "control_minutes": control_minutes}
+    if len(runs) > 1:
+        for p in learned:
+            each = [run["policies"][p]["success"] for run in runs]
+            summary[f"{key(p)}_success_sd"] = float(np.std(each, ddof=1))
+            summary[f"{key(p)}_models"] = len(each)
     def row(policy: str, robot: str, s: dict) -> list:
         distance = f"{s['final_distance_cm']:.1f} ± {s['final_distance_se_cm']:.1f}"
         return [policy, robot, s["tasks"], f"{s['success']:.0%}", distance, s["replan_seconds"]]
@@ -251,7 +274,8 @@ def main() -> None:
              f"{cfg.radius * 100:.0f} cm after {cfg.steps} actions; the tool starts 8 cm beside the object, low "
              f"over the table. Planners: CEM over (dx, dy, dz), horizon {args.horizon}, 3 iterations, "
              f"{args.oracle_samples} samples for the oracle (physics rollouts, nothing rendered) and "
-             f"{args.learned_samples} for the learned model ({args.ckpt}"
+             f"{args.learned_samples} for the learned model ("
+             + (f"each of {len(models)} alone, their episodes pooled: {args.ckpt}" if len(models) > 1 else args.ckpt)
              + (f"; steps of at most {args.learned_step * 100:g} cm in x and y, against the oracle's "
                 f"{args.oracle_step * 100:g}" if args.learned_step != args.oracle_step else
                 f"; both with steps of at most {args.learned_step * 100:g} cm in x and y"
@@ -259,6 +283,8 @@ def main() -> None:
              + (f"; a plan costs the models' mean plus {args.disagreement:g} standard deviations"
                 if args.disagreement else "")
              + (f"; contact-gate logits times {args.gate_sharpness:g}" if args.gate_sharpness != 1 else "")
+             + (f"; both planners' cost adds {args.push_weight:g} times the tool's distance from the push point"
+                if args.push_weight else "")
              + "), replanning every step, the designated "
              "pixel carried by predictor propagation (learned) or re-read each step where the simulator puts the "
              f"object, as a perfect point tracker would (learned-tracked). The control part took "
@@ -269,6 +295,9 @@ def main() -> None:
              + (f"; the learned planner ran {cfg.per_robot} tasks per robot, the baselines the first "
                 f"{previous['config']['per_robot']} of them, and learned_over_oracle divides the two rates"
                 if previous is not None and cfg.per_robot > previous["config"]["per_robot"] else "")
+             + "".join(f". {p} with each model alone: "
+                       + ", ".join(f"{report['per_model'][m][p]['success']:.0%}" for m in models)
+                       + " (the first model's GIFs)" for p in learned if len(models) > 1)
              + f". GIFs (goal green, object blue, the agent's belief red, plan yellow): {gif_list}")
     write_results("planning", summary, {"timing": timing, "timing_command": timing_command, "control": report},
                   table, notes)

@@ -17,6 +17,7 @@ if importlib.util.find_spec("robosuite") is None:  # its model files, not its co
 from robonet.cli import main  # noqa: E402
 from robonet.control.episode import run_episode  # noqa: E402
 from robonet.control.execute import step_autograsp  # noqa: E402
+from robonet.control.footprints import CommandedFootprints  # noqa: E402
 from robonet.control.learned import LearnedPredictor  # noqa: E402
 from robonet.control.oracle import SimOracle  # noqa: E402
 from robonet.control.policies.base import Observation  # noqa: E402
@@ -89,6 +90,40 @@ def test_oracle_mpc_pushes_the_object_closer_than_random(tmp_path):
     assert oracle.final_distance < oracle.initial_distance - 0.04
     assert oracle.final_distance < random.final_distance - 0.03
     assert (tmp_path / "oracle.gif").stat().st_size > 0
+
+
+def test_the_push_point_weight_weighs_every_planner_on_a_real_scene():
+    """Both planners read the tool's footprints for the push-point cost: where no plan reaches
+    the object, the oracle's first choice on a real scene ends nearer the push point than
+    without it. The weight is refused where nothing plans."""
+    from robonet.control.push_config import ControlBenchConfig
+
+    specs = ControlBenchConfig(policies=("random", "oracle", "learned"), ckpt="x.pt", push_weight=1.0).specs()
+    assert [s.push_weight for s in specs] == [0.0, 1.0, 1.0]
+    with pytest.raises(ConfigError, match="only a planner uses it"):
+        ControlBenchConfig(policies=("random",), push_weight=1.0).specs()
+    with pytest.raises(ConfigError, match=">= 0"):
+        ControlBenchConfig(push_weight=-1.0).specs()
+    with pytest.raises(ConfigError, match="push_weight"):
+        PushPolicySpec("random", push_weight=1.0)
+
+    from robonet.planning import push_point_cost
+
+    def first_plan_distance(weight: float) -> float:
+        scene = PushScene(EASY)
+        try:
+            # Short steps, so that no plan reaches the object 8 cm away and the distance alone is flat.
+            agent = PushPolicySpec("oracle", push_planner(samples=12, horizon=3, iterations=2, step=0.015),
+                                   push_weight=weight).build(scene)
+            frames, actions, states = scene.start()
+            choice = agent.act(Observation(frames, actions, 1, scene, scene.rng, states))
+            points = CommandedFootprints(scene, 1)(actions, choice.plan[None])
+            track = point_maps(torch.from_numpy(choice.track[None]).float(), scene.plan_size)
+            return float(push_point_cost(track, agent.mpc.goals, points))
+        finally:
+            scene.close()
+
+    assert first_plan_distance(1.0) < first_plan_distance(0.0)
 
 
 def test_learned_planner_carries_the_pixel_by_predicted_transport():

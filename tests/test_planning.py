@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 import pytest
 import torch
 
+from robonet.errors import ConfigError
 from robonet.models import build, warp
 from robonet.planning import (
     PixelMPC,
@@ -17,6 +19,7 @@ from robonet.planning import (
     expected_pixels,
     pixel_distance_cost,
     point_maps,
+    push_point_cost,
 )
 
 
@@ -118,3 +121,53 @@ def test_pixel_mpc_drives_the_designated_pixel_to_its_goal():
     rng = np.random.default_rng(0)
     random_pixel = start[0] + model.scale * torch.from_numpy(rng.uniform(-1, 1, (6, 2)).sum(0)).float().flip(0)
     assert final < 1.5 < float(torch.linalg.norm(random_pixel - goal[0]))
+
+
+def test_push_point_cost_is_the_tools_distance_from_behind_each_object():
+    maps = point_maps(torch.tensor([[[[10.0, 10.0], [30.0, 40.0]]]]), (48, 64))  # (N=1, T=1, M=2, H, W)
+    goals = torch.tensor([[10.0, 20.0], [30.0, 30.0]])  # the first object's goal to its right, the second's left
+    behind_first = torch.tensor([[[0.0, 0.0], [10.0, 7.0]]])  # 3 px left of the first: pushing it right
+    first = maps[:, :, :1]
+    torch.testing.assert_close(push_point_cost(first, goals[:1], behind_first), torch.tensor([0.0]))
+    goal_side = torch.tensor([[[0.0, 0.0], [10.0, 13.0]]])  # between the object and its goal
+    torch.testing.assert_close(push_point_cost(first, goals[:1], goal_side), torch.tensor([6.0]))
+    # Summed over the objects: from (10, 7) the second's push point (30, 43) is 20 rows and 36 columns away.
+    torch.testing.assert_close(push_point_cost(maps, goals, behind_first), torch.tensor([float(np.hypot(20, 36))]))
+
+
+class StillObject:
+    """A world where the object never moves: every plan costs the same distance to its goal."""
+
+    def predict(self, context_frames, context_actions, future_actions, pixel_maps=None, tool_points=None):
+        n, t, _ = future_actions.shape
+        return _Shifted(None, pixel_maps[:, None].expand(n, t, -1, -1, -1))
+
+
+def footprints(now: torch.Tensor, sequences: np.ndarray) -> torch.Tensor:
+    """The tool's (row, col) now and after each step, moving 2 px per unit of action (drow, dcol)."""
+    steps = torch.from_numpy(sequences).float() * 2
+    return torch.cat([now.expand(len(steps), 1, 2), now + steps.cumsum(1)], 1)
+
+
+def test_a_push_point_cost_brings_the_tool_behind_an_object_no_plan_moves():
+    """Where no sampled plan reaches the object, the distance cost is flat and the planner
+    drifts; with a push-point weight it brings the tool to the object's far side from its goal."""
+    size, goal = (48, 64), torch.tensor([[24.0, 50.0]])
+    maps = point_maps(torch.tensor([[24.0, 30.0]]), size)
+    target = torch.tensor([24.0, 27.0])  # 3 px behind the object, away from the goal
+
+    def run(push_weight: float) -> float:
+        config = PlannerConfig(samples=60, horizon=3, iterations=3, std=(0.5, 0.5), low=(-1, -1), high=(1, 1),
+                               seed=0)
+        controller = PixelMPC(StillObject(), goal, config, push_weight=push_weight)
+        tool = torch.tensor([24.0, 40.0])  # on the goal's side of the object
+        for _ in range(10):
+            decision = controller.act(torch.zeros(1, 3, *size), torch.zeros(0, 2), maps,
+                                      tool_points=partial(footprints, tool.clone()))
+            tool += 2 * torch.from_numpy(decision.action[:2]).float()
+        return float((tool - target).norm())
+
+    assert run(1.0) < 2.0 < run(0.0)
+    with pytest.raises(ConfigError, match="footprints"):
+        PixelMPC(StillObject(), goal, PlannerConfig(samples=4, horizon=2, iterations=1, std=(0.5, 0.5)),
+                 push_weight=1.0).act(torch.zeros(1, 3, *size), torch.zeros(0, 2), maps)

@@ -66,6 +66,9 @@ class ControlBenchConfig:
         "a factor on the learned models' contact-gate logits: above 1 pushes each gate towards 0 or 1"))
     last_weight: float = field(default=LAST_WEIGHT, metadata=option(
         "the learned planners' cost: the weight of the plan's last step against 1 for each earlier one"))
+    push_weight: float = field(default=0.0, metadata=option(
+        "every planner's cost (oracle and learned): this many times how far, in pixels, the plan leaves the tool "
+        "from the point behind the object away from its goal; 0: the object's distance alone"))
     oracle: PlannerConfig = field(default_factory=push_planner)
     learned: PlannerConfig = field(default_factory=push_planner)
     precision: str = field(default="auto", metadata=option("the learned model's precision", choices=PRECISIONS))
@@ -81,6 +84,10 @@ class ControlBenchConfig:
 
         if not self.policies:
             raise ConfigError("no policies to run")
+        if self.push_weight < 0:
+            raise ConfigError(f"--push-weight must be >= 0, got {self.push_weight}")
+        if self.push_weight and set(self.policies) <= {"random"}:
+            raise ConfigError("--push-weight: only a planner uses it (oracle or learned), and none is run")
         if not set(self.policies) & set(LEARNED):
             given = [f"--{flag}" for flag, value, default in (("disagreement", self.disagreement, 0.0),
                                                              ("gate-sharpness", self.gate_sharpness, 1.0),
@@ -96,7 +103,8 @@ class ControlBenchConfig:
         return [PushPolicySpec(p, planner(p), self.ckpt if p in LEARNED else None, self.precision,
                                self.disagreement if p in LEARNED else 0.0,
                                self.gate_sharpness if p in LEARNED else 1.0,
-                               self.last_weight if p in LEARNED else LAST_WEIGHT)
+                               self.last_weight if p in LEARNED else LAST_WEIGHT,
+                               0.0 if p == "random" else self.push_weight)
                 for p in self.policies]
 
     def tasks(self) -> list[PushTask]:

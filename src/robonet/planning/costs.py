@@ -9,7 +9,10 @@ from torch import Tensor
 from robonet.models.pixel_maps import expected_pixels, point_maps
 from robonet.planning.optimizer import LAST_WEIGHT
 
-__all__ = ["disagreement_cost", "expected_pixels", "goal_image_cost", "pixel_distance_cost", "point_maps"]
+__all__ = ["disagreement_cost", "expected_pixels", "goal_image_cost", "pixel_distance_cost", "point_maps",
+           "push_point_cost"]
+
+PUSH_BEHIND = 3.0  # pixels at 48x64, about 3 cm: an object's radius (1.5-3.5 cm) and a finger's beside it
 
 
 def pixel_distance_cost(maps: Tensor, goals: Tensor, last_weight: float = LAST_WEIGHT) -> Tensor:
@@ -45,6 +48,24 @@ def disagreement_cost(member_maps: Tensor, goals: Tensor, weight: float, last_we
     """
     costs = torch.stack([pixel_distance_cost(maps, goals, last_weight) for maps in member_maps])
     return costs.mean(0) + weight * costs.std(0, correction=0)
+
+
+def push_point_cost(maps: Tensor, goals: Tensor, footprints: Tensor, behind: float = PUSH_BEHIND) -> Tensor:
+    """How far (pixels) the tool ends from where it could push each designated pixel on: the
+    point ``behind`` pixels beyond the pixel's predicted last position, on the side away from
+    its goal. ``maps`` (N, T, M, H, W), ``goals`` (M, 2), ``footprints`` (N, S, >= 2) the
+    commanded tool's (row, col, ...) whose last row is where the plan leaves it. Returns (N,),
+    summed over the M pixels.
+
+    The distance cost cannot tell apart plans that leave the object where it is: a tool on the
+    goal's side of the object, or one whose plan ends before contact, sees every sample cost
+    the same. This term prefers those that end ready to push, and it keeps the tool behind an
+    object it has pushed. It reads only what the planner has: the designated and goal pixels
+    and the commanded footprints."""
+    final = expected_pixels(maps[:, -1])  # (N, M, 2)
+    away = final - goals.to(final.dtype)[None]
+    target = final + behind * away / away.norm(dim=-1, keepdim=True).clamp_min(1e-6)
+    return (footprints[:, None, -1, :2].to(final.dtype) - target).norm(dim=-1).sum(1)
 
 
 def goal_image_cost(frames: Tensor, goal: Tensor, last_weight: float = LAST_WEIGHT) -> Tensor:

@@ -14,7 +14,7 @@ import torch
 from torch import Tensor
 
 from robonet.errors import ConfigError
-from robonet.planning.costs import disagreement_cost, expected_pixels, pixel_distance_cost
+from robonet.planning.costs import PUSH_BEHIND, disagreement_cost, expected_pixels, pixel_distance_cost, push_point_cost
 from robonet.planning.interface import Predictor
 from robonet.planning.optimizer import LAST_WEIGHT, PlannerConfig, PlanResult, SamplingPlanner
 
@@ -32,12 +32,16 @@ class PixelMPC:
 
     Under an ensemble with ``disagreement`` > 0 a plan costs its models' mean plus that many
     standard deviations of their costs (:func:`disagreement_cost`); otherwise the cost of
-    the (averaged) maps."""
+    the (averaged) maps. With ``push_weight`` > 0 a plan also costs that many times how far
+    its tool ends from the point ``push_behind`` pixels behind each object, away from its goal
+    (:func:`push_point_cost`; it needs the tool's footprints)."""
 
     def __init__(self, model: Predictor, goals: Tensor, config: PlannerConfig | None = None,
-                 last_weight: float = LAST_WEIGHT, disagreement: float = 0.0):
-        if disagreement < 0:
-            raise ConfigError(f"disagreement must be >= 0, got {disagreement}")
+                 last_weight: float = LAST_WEIGHT, disagreement: float = 0.0, push_weight: float = 0.0,
+                 push_behind: float = PUSH_BEHIND):
+        if disagreement < 0 or push_weight < 0:
+            raise ConfigError(f"disagreement and push_weight must be >= 0, got {disagreement} and {push_weight}")
+        self.push_weight, self.push_behind = push_weight, push_behind
         self.model = model
         self.goals = goals.float()
         self.planner = SamplingPlanner(config)
@@ -61,14 +65,22 @@ class PixelMPC:
             return self.model.predict(context_frames[None], context_actions[None].float(),
                                       torch.from_numpy(sequences).float(), pixel_maps=maps[None], **extra)
 
-    def cost_of(self, prediction) -> np.ndarray:
-        """The planner's cost (N,) of a prediction: what the optimiser minimises."""
+    def cost_of(self, prediction, footprints: Tensor | None = None) -> np.ndarray:
+        """The planner's cost (N,) of a prediction: what the optimiser minimises. ``footprints``
+        (N, S, >= 2): the commanded tool's along each sequence, for a push-point cost."""
         if not self.disagreement:
-            return pixel_distance_cost(prediction.maps, self.goals, self.last_weight).numpy()
-        members = getattr(prediction, "member_maps", None)
-        if members is None:
-            raise ConfigError("a disagreement cost needs an ensemble: several models, each with its own maps")
-        return disagreement_cost(members, self.goals, self.disagreement, self.last_weight).numpy()
+            cost = pixel_distance_cost(prediction.maps, self.goals, self.last_weight)
+        else:
+            members = getattr(prediction, "member_maps", None)
+            if members is None:
+                raise ConfigError("a disagreement cost needs an ensemble: several models, each with its own maps")
+            cost = disagreement_cost(members, self.goals, self.disagreement, self.last_weight)
+        if self.push_weight:
+            if footprints is None:
+                raise ConfigError("a push-point cost needs the tool's footprints")
+            cost = cost + self.push_weight * push_point_cost(prediction.maps, self.goals, footprints,
+                                                             self.push_behind)
+        return cost.numpy()
 
     @torch.no_grad()
     def act(self, context_frames: Tensor, context_actions: Tensor, maps: Tensor,
@@ -82,8 +94,9 @@ class PixelMPC:
         if executed < 1:
             raise ConfigError(f"executed must be >= 1, got {executed}")
         context = (context_frames, context_actions, maps, context_states, tool_points)
-        plan = self.planner.plan(lambda sequences: self.cost_of(self.rollout(sequences, *context)),
-                                 mean=self._warm)
+        footprints = tool_points if self.push_weight and tool_points is not None else lambda _: None
+        plan = self.planner.plan(lambda sequences: self.cost_of(self.rollout(sequences, *context),
+                                                                footprints(sequences)), mean=self._warm)
         # Warm start: the rest of this plan, shifted by the executed steps, seeds the next one.
         self._warm = np.concatenate([plan.mean[executed:], np.zeros_like(plan.mean[:executed])])
         best = self.rollout(plan.actions[None], *context)

@@ -55,9 +55,10 @@ class PixelPlanner(Policy):
 
     def __init__(self, scene: PushScene, predictor, config: PlannerConfig, context: int, tracked: bool = False,
                  name: str = "planner", disagreement: float = 0.0, footprints: CommandedFootprints | None = None,
-                 last_weight: float = LAST_WEIGHT):
+                 last_weight: float = LAST_WEIGHT, push_weight: float = 0.0):
         goals = torch.from_numpy(scene.goal_pixel()).float()
-        self.mpc = PixelMPC(predictor, goals, config, last_weight=last_weight, disagreement=disagreement)
+        self.mpc = PixelMPC(predictor, goals, config, last_weight=last_weight, disagreement=disagreement,
+                            push_weight=push_weight)
         self.maps = _observed(scene)
         self.context_frames, self.tracked, self.name = context, tracked, name
         self.footprints = footprints
@@ -112,6 +113,7 @@ class PushPolicySpec:
     disagreement: float = 0.0  # an ensemble's cost: the models' mean plus this many standard deviations
     gate_sharpness: float = 1.0  # a factor on the models' contact-gate logits (ContactGate.sharpness)
     last_weight: float = LAST_WEIGHT  # the cost's weight of a plan's last step (each earlier one weighs 1)
+    push_weight: float = 0.0  # the cost's weight of the tool's distance from the push point (push_point_cost)
 
     def __post_init__(self) -> None:
         if self.policy not in POLICIES:
@@ -128,13 +130,18 @@ class PushPolicySpec:
             raise ConfigError(f"the {self.policy} policy has no contact gate to sharpen")
         if self.last_weight <= 0:
             raise ConfigError(f"last_weight must be positive, got {self.last_weight}")
+        if self.push_weight < 0 or (self.push_weight and self.policy == "random"):
+            raise ConfigError(f"push_weight must be >= 0 and weighs a planner's cost, got {self.push_weight} "
+                              f"for the {self.policy} policy")
 
     def build(self, scene: PushScene) -> Policy:
         if self.policy == "random":
             return RandomPusher(scene)
         if self.policy == "oracle":
             oracle = SimOracle(scene.robot, [scene.body], scene.matrix, scene.plan_size)
-            return PixelPlanner(scene, oracle, self.planner, context=1, name=self.policy)
+            return PixelPlanner(scene, oracle, self.planner, context=1, name=self.policy,
+                                push_weight=self.push_weight,
+                                footprints=CommandedFootprints(scene, 1) if self.push_weight else None)
         predictor = _predictor(self.ckpt, self.precision, self.gate_sharpness)
         if predictor.image_size != scene.plan_size:
             raise ValueError(f"{self.ckpt}: the model predicts {predictor.image_size} frames, "
@@ -142,6 +149,7 @@ class PushPolicySpec:
         return PixelPlanner(scene, predictor, self.planner, context=predictor.context_frames,
                             tracked=self.policy == "learned-tracked", name=self.policy,
                             disagreement=self.disagreement, last_weight=self.last_weight,
-                            # Computed for every sampled sequence: only for a model that reads them.
+                            push_weight=self.push_weight,
+                            # Computed for every sampled sequence: only for a model or a cost that reads them.
                             footprints=CommandedFootprints(scene, predictor.context_frames)
-                            if predictor.reads_tool_points else None)
+                            if predictor.reads_tool_points or self.push_weight else None)
