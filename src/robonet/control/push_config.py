@@ -84,8 +84,7 @@ class ControlBenchConfig:
 
         if not self.policies:
             raise ConfigError("no policies to run")
-        if self.push_weight < 0:
-            raise ConfigError(f"--push-weight must be >= 0, got {self.push_weight}")
+        # A negative weight is refused by each planner's PushPolicySpec.
         if self.push_weight and set(self.policies) <= {"random"}:
             raise ConfigError("--push-weight: only a planner uses it (oracle or learned), and none is run")
         if not set(self.policies) & set(LEARNED):

@@ -57,17 +57,29 @@ class PixelMPC:
                 tool_points: Callable[[np.ndarray], Tensor] | None = None):
         """The predictor's prediction of action ``sequences`` (N, T, A) from a context (the
         arguments of :meth:`act`)."""
+        return self._predict(sequences, context_frames, context_actions, maps, context_states,
+                             None if tool_points is None else tool_points(sequences))
+
+    def _score(self, sequences: np.ndarray, context_frames: Tensor, context_actions: Tensor, maps: Tensor,
+               context_states: Tensor | None, tool_points: Callable[[np.ndarray], Tensor] | None) -> np.ndarray:
+        """The cost of ``sequences``; their footprints are computed once, for the model and the cost alike."""
+        points = None if tool_points is None else tool_points(sequences)
+        return self.cost_of(self._predict(sequences, context_frames, context_actions, maps, context_states, points),
+                            points)
+
+    def _predict(self, sequences: np.ndarray, context_frames: Tensor, context_actions: Tensor, maps: Tensor,
+                 context_states: Tensor | None, points: Tensor | None):
         # Only what is given is passed, so a predictor written without it still plans.
         extra = {} if context_states is None else {"context_states": context_states[None].float()}
-        if tool_points is not None:
-            extra["tool_points"] = tool_points(sequences)
+        if points is not None:
+            extra["tool_points"] = points
         with torch.no_grad():
             return self.model.predict(context_frames[None], context_actions[None].float(),
                                       torch.from_numpy(sequences).float(), pixel_maps=maps[None], **extra)
 
     def cost_of(self, prediction, footprints: Tensor | None = None) -> np.ndarray:
         """The planner's cost (N,) of a prediction: what the optimiser minimises. ``footprints``
-        (N, S, >= 2): the commanded tool's along each sequence, for a push-point cost."""
+        (N, S, >= 2): the commanded tool's along each sequence, which a push-point cost reads."""
         if not self.disagreement:
             cost = pixel_distance_cost(prediction.maps, self.goals, self.last_weight)
         else:
@@ -94,9 +106,7 @@ class PixelMPC:
         if executed < 1:
             raise ConfigError(f"executed must be >= 1, got {executed}")
         context = (context_frames, context_actions, maps, context_states, tool_points)
-        footprints = tool_points if self.push_weight and tool_points is not None else lambda _: None
-        plan = self.planner.plan(lambda sequences: self.cost_of(self.rollout(sequences, *context),
-                                                                footprints(sequences)), mean=self._warm)
+        plan = self.planner.plan(lambda sequences: self._score(sequences, *context), mean=self._warm)
         # Warm start: the rest of this plan, shifted by the executed steps, seeds the next one.
         self._warm = np.concatenate([plan.mean[executed:], np.zeros_like(plan.mean[:executed])])
         best = self.rollout(plan.actions[None], *context)
