@@ -171,3 +171,63 @@ def test_a_push_point_cost_brings_the_tool_behind_an_object_no_plan_moves():
     with pytest.raises(ConfigError, match="footprints"):
         PixelMPC(StillObject(), goal, PlannerConfig(samples=4, horizon=2, iterations=1, std=(0.5, 0.5)),
                  push_weight=1.0).act(torch.zeros(1, 3, *size), torch.zeros(0, 2), maps)
+
+
+def test_shifted_maps_move_their_expected_pixel_by_each_offset_and_keep_their_mass():
+    from robonet.planning.jitter import jitter_offsets, shift_maps
+
+    offsets = jitter_offsets(1.5)
+    assert offsets.shape == (5, 2) and offsets[0].abs().max() == 0
+    torch.testing.assert_close(offsets.mean(0), torch.zeros(2), atol=1e-6, rtol=0)
+    torch.testing.assert_close(offsets[1:].norm(dim=-1), torch.full((4,), 1.5))
+    start = torch.tensor([[[10.3, 20.6], [30.0, 40.2]]])  # (1, M=2, 2)
+    shifted = shift_maps(point_maps(start, (48, 64)), offsets)  # (1, M * 5, H, W)
+    assert shifted.shape == (1, 10, 48, 64)
+    torch.testing.assert_close(shifted.sum(dim=(-2, -1)), torch.ones(1, 10))
+    expected = (start[0, :, None] + offsets[None]).reshape(1, 10, 2)
+    torch.testing.assert_close(expected_pixels(shifted), expected, atol=1e-4, rtol=0)
+    with pytest.raises(ConfigError, match="positive radius"):
+        jitter_offsets(0.0)
+
+
+class KnifeEdge:
+    """A world where a plan's last tool position decides the push: ending within 0.3 px of the
+    point 2.5 px left of the object throws it 10 px right; ending within 1.4 px of the object
+    moves it 4 px right. The tool ends at (row, col) = 10 * the plan's summed action."""
+
+    def predict(self, context_frames, context_actions, future_actions, pixel_maps=None, tool_points=None):
+        n, t, _ = future_actions.shape
+        start = expected_pixels(pixel_maps[0])  # (M, 2)
+        tool = 10 * future_actions[:, :, :2].sum(1)  # (N, 2)
+        gap = tool[:, None] - start[None]  # (N, M, 2)
+        knife = (gap - torch.tensor([0.0, -2.5])).norm(dim=-1) < 0.3
+        broad = gap.norm(dim=-1) < 1.4
+        move = torch.where(knife, 10.0, torch.where(broad, 4.0, 0.0))
+        end = start[None] + torch.stack([torch.zeros_like(move), move], -1)
+        return _Shifted(None, point_maps(end[:, None].expand(n, t, -1, -1), pixel_maps.shape[-2:]))
+
+
+def test_a_jittered_cost_prefers_the_push_that_works_wherever_the_object_is():
+    """A plan that throws the object only if it is exactly where it is believed to be ranks
+    first on the belief alone, and below a push that works a pixel either way once the cost is
+    averaged over the object placed round its belief."""
+    from robonet.planning.jitter import JitteredPredictor
+
+    size, belief, goal = (48, 64), torch.tensor([[24.0, 30.0]]), torch.tensor([[24.0, 44.0]])
+    maps = point_maps(belief, size)
+    sequences = np.zeros((2, 2, 2))
+    sequences[0, 0] = [2.4, 2.75]  # ends at (24, 27.5): the knife edge
+    sequences[1, 0] = [2.4, 3.0]  # ends on the object itself: the broad push
+    config = PlannerConfig(samples=4, horizon=2, iterations=1, std=(0.5, 0.5))
+
+    def costs(model) -> tuple[np.ndarray, torch.Tensor]:
+        mpc = PixelMPC(model, goal, config)
+        out = mpc.rollout(sequences, torch.zeros(1, 3, *size), torch.zeros(0, 2), maps)
+        return mpc.cost_of(out), expected_pixels(out.maps[:, -1, 0])
+
+    (plain, _), (jittered, ends) = costs(KnifeEdge()), costs(JitteredPredictor(KnifeEdge(), 1.0))
+    assert plain[0] < plain[1]  # 4 px from the goal, against 10
+    assert jittered[1] < jittered[0]
+    # The mixture's mean end: the knife throws only the object at the belief (10 px / 5 placements),
+    # the broad push moves it 4 px wherever it is.
+    torch.testing.assert_close(ends, belief + torch.tensor([[0.0, 2.0], [0.0, 4.0]]), atol=1e-4, rtol=0)
