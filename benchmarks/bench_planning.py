@@ -111,9 +111,6 @@ def main() -> None:
     parser.add_argument("--push-weight", type=float, default=0.0,
                         help="both planners' cost (oracle and learned): this many times how far, in pixels, a plan "
                              "leaves the tool from the point behind the object away from its goal")
-    parser.add_argument("--jitter", type=float, default=0.0,
-                        help="the learned planner's cost: averaged over the object's pixel placed at its belief and "
-                             "at 4 points this many pixels round it")
     parser.add_argument("--learned-policies", type=comma_list, default=",".join(LEARNED),
                         help=f"which learned planners to run, of {', '.join(LEARNED)}")
     parser.add_argument("--configs", default="tiny,base,large")
@@ -149,9 +146,9 @@ def main() -> None:
             raise SystemExit(f"{ckpt}: no video model; run benchmarks/bench_train.py first or pass --ckpt")
     try:  # the learned planner's own checks, before any episode runs
         PushPolicySpec("learned", ckpt=args.ckpt, disagreement=args.disagreement, gate_sharpness=args.gate_sharpness,
-                       last_weight=args.last_weight, push_weight=args.push_weight, jitter=args.jitter)
+                       last_weight=args.last_weight, push_weight=args.push_weight)
     except ConfigError as e:
-        raise SystemExit(f"--disagreement/--gate-sharpness/--last-weight/--push-weight/--jitter: {e}") from None
+        raise SystemExit(f"--disagreement/--gate-sharpness/--last-weight/--push-weight: {e}") from None
     models = checkpoint_list(args.ckpt) if args.each else [args.ckpt]
     if args.each and (len(models) < 2 or args.disagreement):
         raise SystemExit("--each: needs several comma-separated --ckpt, and plans with each alone (no --disagreement)")
@@ -197,7 +194,7 @@ def main() -> None:
         return
     cfg = ControlBenchConfig(robots=args.robots, per_robot=args.tasks, steps=args.steps,
                              ckpt=args.ckpt, disagreement=args.disagreement, gate_sharpness=args.gate_sharpness,
-                             last_weight=args.last_weight, push_weight=args.push_weight, jitter=args.jitter,
+                             last_weight=args.last_weight, push_weight=args.push_weight,
                              oracle=oracle_planner, learned=learned_planner,
                              camera=camera_of(args.ckpt, args.camera), policies=policies_run)
     previous = json.loads(baselines.read_text())["detail"]["control"] if baselines else None
@@ -288,8 +285,6 @@ def main() -> None:
              + (f"; contact-gate logits times {args.gate_sharpness:g}" if args.gate_sharpness != 1 else "")
              + (f"; both planners' cost adds {args.push_weight:g} times the tool's distance from the push point"
                 if args.push_weight else "")
-             + (f"; the learned cost is averaged over the object's pixel at its belief and 4 points "
-                f"{args.jitter:g} px round it" if args.jitter else "")
              + "), replanning every step, the designated "
              "pixel carried by predictor propagation (learned) or re-read each step where the simulator puts the "
              f"object, as a perfect point tracker would (learned-tracked). The control part took "

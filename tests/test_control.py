@@ -106,15 +106,6 @@ def test_the_push_point_weight_weighs_every_planner_on_a_real_scene():
         ControlBenchConfig(push_weight=-1.0).specs()
     with pytest.raises(ConfigError, match="push_weight"):
         PushPolicySpec("random", push_weight=1.0)
-    # The jitter is the learned planners' alone: the oracle knows where the object is.
-    specs = ControlBenchConfig(policies=("random", "oracle", "learned"), ckpt="x.pt", jitter=1.0).specs()
-    assert [s.jitter for s in specs] == [0.0, 0.0, 1.0]
-    with pytest.raises(ConfigError, match="--jitter: only a learned planner"):
-        ControlBenchConfig(policies=("random", "oracle"), jitter=1.0).specs()
-    with pytest.raises(ConfigError, match="jitter"):
-        PushPolicySpec("oracle", jitter=1.0)
-    with pytest.raises(ConfigError, match="jitter must be >= 0"):
-        PushPolicySpec("learned", ckpt="x.pt", jitter=-1.0)
 
     from robonet.planning import push_point_cost
 

@@ -217,21 +217,6 @@ def test_the_planner_plans_with_an_object_model_from_simulator_samples(tmp_path)
         assert policy.mpc.cost_of(out).shape == (5,)
         choice = policy.act(obs)
         assert choice.action.shape == (4,) and np.isfinite(choice.action).all()
-        # Jittered: a sequence costs the mean of its costs with the object at its belief and round it.
-        from robonet.planning import expected_pixels, point_maps
-        from robonet.planning.jitter import jitter_offsets
-
-        plain = PushPolicySpec("learned", planner, ckpt).build(scene)
-        jittered = PushPolicySpec("learned", planner, ckpt, jitter=1.5).build(scene)
-        frames_, actions_, maps, states_, points = plain.context(obs)
-        belief = expected_pixels(maps)
-        each = [plain.mpc.cost_of(plain.mpc.rollout(sequences, frames_, actions_,
-                                                    point_maps(belief + offset, scene.plan_size), states_, points))
-                for offset in jitter_offsets(1.5)]
-        mixed = jittered.mpc.rollout(sequences, *jittered.context(obs))
-        assert mixed.maps.shape == (5, 3, 1, *scene.plan_size)
-        np.testing.assert_allclose(jittered.mpc.cost_of(mixed), np.mean(each, axis=0), rtol=1e-4)
-        assert np.ptp(np.stack(each), axis=0).max() > 0  # the placements do differ
         short = PushPolicySpec("learned", push_planner(samples=6, horizon=3, iterations=2, step=0.01), ckpt)
         plan = short.build(scene).act(obs).plan
         assert np.abs(plan[:, :2]).max() <= 0.01 + 1e-9 and np.abs(plan[:, 2]).max() > 0.01  # x, y only

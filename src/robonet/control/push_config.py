@@ -69,9 +69,6 @@ class ControlBenchConfig:
     push_weight: float = field(default=0.0, metadata=option(
         "every planner's cost (oracle and learned): this many times how far, in pixels, the plan leaves the tool "
         "from the point behind the object away from its goal; 0: the object's distance alone"))
-    jitter: float = field(default=0.0, metadata=option(
-        "the learned planners' cost: averaged over the object's pixel placed at the belief and at 4 points this "
-        "many pixels round it (robonet.planning.jitter); 0: the belief alone"))
     oracle: PlannerConfig = field(default_factory=push_planner)
     learned: PlannerConfig = field(default_factory=push_planner)
     precision: str = field(default="auto", metadata=option("the learned model's precision", choices=PRECISIONS))
@@ -93,8 +90,7 @@ class ControlBenchConfig:
         if not set(self.policies) & set(LEARNED):
             given = [f"--{flag}" for flag, value, default in (("disagreement", self.disagreement, 0.0),
                                                              ("gate-sharpness", self.gate_sharpness, 1.0),
-                                                             ("last-weight", self.last_weight, LAST_WEIGHT),
-                                                             ("jitter", self.jitter, 0.0))
+                                                             ("last-weight", self.last_weight, LAST_WEIGHT))
                      if value != default]
             if given:
                 raise ConfigError(f"{' and '.join(given)}: only a learned planner uses "
@@ -107,8 +103,7 @@ class ControlBenchConfig:
                                self.disagreement if p in LEARNED else 0.0,
                                self.gate_sharpness if p in LEARNED else 1.0,
                                self.last_weight if p in LEARNED else LAST_WEIGHT,
-                               0.0 if p == "random" else self.push_weight,
-                               self.jitter if p in LEARNED else 0.0)
+                               0.0 if p == "random" else self.push_weight)
                 for p in self.policies]
 
     def tasks(self) -> list[PushTask]:

@@ -23,7 +23,6 @@ from robonet.control.push_config import LEARNED, POLICIES
 from robonet.control.tasks.push import PushScene
 from robonet.errors import ConfigError
 from robonet.planning import PixelMPC, PlannerConfig, expected_pixels, point_maps
-from robonet.planning.jitter import JitteredPredictor
 from robonet.planning.optimizer import LAST_WEIGHT
 
 
@@ -115,7 +114,6 @@ class PushPolicySpec:
     gate_sharpness: float = 1.0  # a factor on the models' contact-gate logits (ContactGate.sharpness)
     last_weight: float = LAST_WEIGHT  # the cost's weight of a plan's last step (each earlier one weighs 1)
     push_weight: float = 0.0  # the cost's weight of the tool's distance from the push point (push_point_cost)
-    jitter: float = 0.0  # a learned plan's cost: averaged over the object placed this many pixels round its belief
 
     def __post_init__(self) -> None:
         if self.policy not in POLICIES:
@@ -135,9 +133,6 @@ class PushPolicySpec:
         if self.push_weight < 0 or (self.push_weight and self.policy == "random"):
             raise ConfigError(f"push_weight must be >= 0 and weighs a planner's cost, got {self.push_weight} "
                               f"for the {self.policy} policy")
-        if self.jitter < 0 or (self.jitter and self.policy not in LEARNED):
-            raise ConfigError(f"jitter must be >= 0 and is a learned planner's (the oracle knows where the object "
-                              f"is), got {self.jitter} for the {self.policy} policy")
 
     def build(self, scene: PushScene) -> Policy:
         if self.policy == "random":
@@ -151,8 +146,6 @@ class PushPolicySpec:
         if predictor.image_size != scene.plan_size:
             raise ValueError(f"{self.ckpt}: the model predicts {predictor.image_size} frames, "
                              f"the task plans at {scene.plan_size}")
-        if self.jitter:
-            predictor = JitteredPredictor(predictor, self.jitter)
         return PixelPlanner(scene, predictor, self.planner, context=predictor.context_frames,
                             tracked=self.policy == "learned-tracked", name=self.policy,
                             disagreement=self.disagreement, last_weight=self.last_weight,
