@@ -23,6 +23,7 @@ POLICIES = ("random", "oracle", "learned", "learned-tracked")
 # The learned planners, one carrying the designated pixel by its own predictions (the
 # original's "predictor propagation"), one re-reading it from a tracker every step.
 LEARNED = ("learned", "learned-tracked")
+PLANNERS = ("oracle", *LEARNED)  # every policy that plans, and so has a cost
 
 
 PUSH_STEP = 0.06  # metres: the planners' largest step in x and y, RoboNet's exploration deltas
@@ -84,26 +85,25 @@ class ControlBenchConfig:
 
         if not self.policies:
             raise ConfigError("no policies to run")
-        # A negative weight is refused by each planner's PushPolicySpec.
-        if self.push_weight and set(self.policies) <= {"random"}:
-            raise ConfigError("--push-weight: only a planner uses it (oracle or learned), and none is run")
-        if not set(self.policies) & set(LEARNED):
-            given = [f"--{flag}" for flag, value, default in (("disagreement", self.disagreement, 0.0),
-                                                             ("gate-sharpness", self.gate_sharpness, 1.0),
-                                                             ("last-weight", self.last_weight, LAST_WEIGHT))
-                     if value != default]
-            if given:
-                raise ConfigError(f"{' and '.join(given)}: only a learned planner uses "
-                                  f"{'it' if len(given) == 1 else 'them'}, and none is run")
+        # Each cost option, the policies that read it, and what it is for the others. A value out of
+        # range is refused by the PushPolicySpec of each policy that reads it.
+        options = (("disagreement", self.disagreement, 0.0, LEARNED),
+                   ("gate_sharpness", self.gate_sharpness, 1.0, LEARNED),
+                   ("last_weight", self.last_weight, LAST_WEIGHT, LEARNED),
+                   ("push_weight", self.push_weight, 0.0, PLANNERS))
+        for users, who, note in ((LEARNED, "a learned planner", ""), (PLANNERS, "a planner", " (oracle or learned)")):
+            given = [f"--{name.replace('_', '-')}" for name, value, default, read_by in options
+                     if read_by == users and value != default]
+            if given and not set(self.policies) & set(users):
+                raise ConfigError(f"{' and '.join(given)}: only {who} uses {'it' if len(given) == 1 else 'them'}"
+                                  f"{note}, and none is run")
 
         def planner(policy: str) -> PlannerConfig:  # random actions plan nothing; PushPolicySpec rejects unknowns
             return self.oracle if policy == "oracle" else self.learned if policy in LEARNED else PlannerConfig()
 
         return [PushPolicySpec(p, planner(p), self.ckpt if p in LEARNED else None, self.precision,
-                               self.disagreement if p in LEARNED else 0.0,
-                               self.gate_sharpness if p in LEARNED else 1.0,
-                               self.last_weight if p in LEARNED else LAST_WEIGHT,
-                               0.0 if p == "random" else self.push_weight)
+                               **{name: value if p in read_by else default
+                                  for name, value, default, read_by in options})
                 for p in self.policies]
 
     def tasks(self) -> list[PushTask]:
