@@ -111,6 +111,8 @@ def main() -> None:
     parser.add_argument("--push-weight", type=float, default=0.0,
                         help="both planners' cost (oracle and learned): this many times how far, in pixels, a plan "
                              "leaves the tool from the point behind the object away from its goal")
+    parser.add_argument("--push-path-weight", type=float, default=0.0,
+                        help="both planners' cost: this many times the same distance's mean over the plan's steps")
     parser.add_argument("--learned-policies", type=comma_list, default=",".join(LEARNED),
                         help=f"which learned planners to run, of {', '.join(LEARNED)}")
     parser.add_argument("--configs", default="tiny,base,large")
@@ -146,9 +148,11 @@ def main() -> None:
             raise SystemExit(f"{ckpt}: no video model; run benchmarks/bench_train.py first or pass --ckpt")
     try:  # the learned planner's own checks, before any episode runs
         PushPolicySpec("learned", ckpt=args.ckpt, disagreement=args.disagreement, gate_sharpness=args.gate_sharpness,
-                       last_weight=args.last_weight, push_weight=args.push_weight)
+                       last_weight=args.last_weight, push_weight=args.push_weight,
+                       push_path_weight=args.push_path_weight)
     except ConfigError as e:
-        raise SystemExit(f"--disagreement/--gate-sharpness/--last-weight/--push-weight: {e}") from None
+        raise SystemExit(f"--disagreement/--gate-sharpness/--last-weight/--push-weight/--push-path-weight: {e}") \
+            from None
     models = checkpoint_list(args.ckpt) if args.each else [args.ckpt]
     if args.each and (len(models) < 2 or args.disagreement):
         raise SystemExit("--each: needs several comma-separated --ckpt, and plans with each alone (no --disagreement)")
@@ -195,12 +199,13 @@ def main() -> None:
     cfg = ControlBenchConfig(robots=args.robots, per_robot=args.tasks, steps=args.steps,
                              ckpt=args.ckpt, disagreement=args.disagreement, gate_sharpness=args.gate_sharpness,
                              last_weight=args.last_weight, push_weight=args.push_weight,
-                             oracle=oracle_planner, learned=learned_planner,
+                             push_path_weight=args.push_path_weight, oracle=oracle_planner, learned=learned_planner,
                              camera=camera_of(args.ckpt, args.camera), policies=policies_run)
     previous = json.loads(baselines.read_text())["detail"]["control"] if baselines else None
     if previous is not None:
         # More tasks than the baselines ran is allowed: the seeded tasks' first ones are theirs.
-        same = ("robots", "seed", "steps", "oracle", "goal_distance", "radius", "camera", "push_weight")
+        same = ("robots", "seed", "steps", "oracle", "goal_distance", "radius", "camera", "push_weight",
+                "push_path_weight")
         defaults = dataclasses.asdict(ControlBenchConfig())  # what a baseline run before a field existed had
         mismatch = [k for k in same if json.loads(json.dumps(dataclasses.asdict(cfg)[k]))
                     != previous["config"].get(k, defaults[k])]
@@ -285,6 +290,8 @@ def main() -> None:
              + (f"; contact-gate logits times {args.gate_sharpness:g}" if args.gate_sharpness != 1 else "")
              + (f"; both planners' cost adds {args.push_weight:g} times the tool's distance from the push point"
                 if args.push_weight else "")
+             + (f"; both planners' cost adds {args.push_path_weight:g} times that distance's mean over the plan's steps"
+                if args.push_path_weight else "")
              + "), replanning every step, the designated "
              "pixel carried by predictor propagation (learned) or re-read each step where the simulator puts the "
              f"object, as a perfect point tracker would (learned-tracked). The control part took "

@@ -92,38 +92,42 @@ def test_oracle_mpc_pushes_the_object_closer_than_random(tmp_path):
     assert (tmp_path / "oracle.gif").stat().st_size > 0
 
 
-def test_the_push_point_weight_weighs_every_planner_on_a_real_scene():
-    """Both planners read the tool's footprints for the push-point cost: where no plan reaches
-    the object, the oracle's first choice on a real scene ends nearer the push point than
-    without it. The weight is refused where nothing plans."""
+@pytest.mark.parametrize("weight", ["push_weight", "push_path_weight"])
+def test_the_push_point_weights_weigh_every_planner_on_a_real_scene(weight):
+    """Both planners read the tool's footprints for the push-point costs: where no plan reaches
+    the object, the oracle's first choice on a real scene ends nearer the push point (with the
+    push weight), or keeps nearer it over the plan's steps (with the path weight), than without.
+    The weights are refused where nothing plans."""
     from robonet.control.push_config import ControlBenchConfig
 
-    specs = ControlBenchConfig(policies=("random", "oracle", "learned"), ckpt="x.pt", push_weight=1.0).specs()
-    assert [s.push_weight for s in specs] == [0.0, 1.0, 1.0]
-    with pytest.raises(ConfigError, match="only a planner uses it"):
-        ControlBenchConfig(policies=("random",), push_weight=1.0).specs()
+    specs = ControlBenchConfig(policies=("random", "oracle", "learned"), ckpt="x.pt", **{weight: 1.0}).specs()
+    assert [getattr(s, weight) for s in specs] == [0.0, 1.0, 1.0]
+    flag = "--" + weight.replace("_", "-")
+    with pytest.raises(ConfigError, match=f"{flag}: only a planner uses it"):
+        ControlBenchConfig(policies=("random",), **{weight: 1.0}).specs()
     with pytest.raises(ConfigError, match=">= 0"):
-        ControlBenchConfig(push_weight=-1.0).specs()
-    with pytest.raises(ConfigError, match="push_weight"):
-        PushPolicySpec("random", push_weight=1.0)
+        ControlBenchConfig(**{weight: -1.0}).specs()
+    with pytest.raises(ConfigError, match=weight):
+        PushPolicySpec("random", **{weight: 1.0})
 
-    from robonet.planning import push_point_cost
+    from robonet.planning import push_point_distances
 
-    def first_plan_distance(weight: float) -> float:
+    def first_plan_distances(value: float) -> torch.Tensor:
         scene = PushScene(EASY)
         try:
             # Short steps, so that no plan reaches the object 8 cm away and the distance alone is flat.
             agent = PushPolicySpec("oracle", push_planner(samples=12, horizon=3, iterations=2, step=0.015),
-                                   push_weight=weight).build(scene)
+                                   **{weight: value}).build(scene)
             frames, actions, states = scene.start()
             choice = agent.act(Observation(frames, actions, 1, scene, scene.rng, states))
             points = CommandedFootprints(scene, 1)(actions, choice.plan[None])
             track = point_maps(torch.from_numpy(choice.track[None]).float(), scene.plan_size)
-            return float(push_point_cost(track, agent.mpc.goals, points))
+            return push_point_distances(track, agent.mpc.goals, points)[0]
         finally:
             scene.close()
 
-    assert first_plan_distance(1.0) < first_plan_distance(0.0)
+    measure = (lambda d: float(d[-1])) if weight == "push_weight" else (lambda d: float(d.mean()))
+    assert measure(first_plan_distances(1.0)) < measure(first_plan_distances(0.0))
 
 
 def test_learned_planner_carries_the_pixel_by_predicted_transport():

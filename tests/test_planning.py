@@ -20,6 +20,7 @@ from robonet.planning import (
     pixel_distance_cost,
     point_maps,
     push_point_cost,
+    push_point_distances,
 )
 
 
@@ -133,6 +134,16 @@ def test_push_point_cost_is_the_tools_distance_from_behind_each_object():
     torch.testing.assert_close(push_point_cost(first, goals[:1], goal_side), torch.tensor([6.0]))
     # Summed over the objects: from (10, 7) the second's push point (30, 43) is 20 rows and 36 columns away.
     torch.testing.assert_close(push_point_cost(maps, goals, behind_first), torch.tensor([float(np.hypot(20, 36))]))
+
+
+def test_push_point_distances_follow_the_object_step_by_step():
+    # The object goes right towards its goal at (10, 30): (10, 10), then (10, 14).
+    maps = point_maps(torch.tensor([[[[10.0, 10.0]], [[10.0, 14.0]]]]), (48, 64))  # (N=1, T=2, M=1, H, W)
+    goals = torch.tensor([[10.0, 30.0]])
+    # A context row, then the tool 3 px behind the object after the first step and 4 px above its second push point.
+    tool = torch.tensor([[[0.0, 0.0], [10.0, 7.0], [6.0, 11.0]]])
+    torch.testing.assert_close(push_point_distances(maps, goals, tool), torch.tensor([[0.0, 4.0]]))
+    torch.testing.assert_close(push_point_cost(maps, goals, tool), torch.tensor([4.0]))
 
 
 class StillObject:

@@ -70,6 +70,9 @@ class ControlBenchConfig:
     push_weight: float = field(default=0.0, metadata=option(
         "every planner's cost (oracle and learned): this many times how far, in pixels, the plan leaves the tool "
         "from the point behind the object away from its goal; 0: the object's distance alone"))
+    push_path_weight: float = field(default=0.0, metadata=option(
+        "every planner's cost (oracle and learned): this many times the same distance's mean over the plan's "
+        "steps, which keeps the tool behind the object on the line to its goal while it pushes"))
     oracle: PlannerConfig = field(default_factory=push_planner)
     learned: PlannerConfig = field(default_factory=push_planner)
     precision: str = field(default="auto", metadata=option("the learned model's precision", choices=PRECISIONS))
@@ -90,7 +93,8 @@ class ControlBenchConfig:
         options = (("disagreement", self.disagreement, 0.0, LEARNED),
                    ("gate_sharpness", self.gate_sharpness, 1.0, LEARNED),
                    ("last_weight", self.last_weight, LAST_WEIGHT, LEARNED),
-                   ("push_weight", self.push_weight, 0.0, PLANNERS))
+                   ("push_weight", self.push_weight, 0.0, PLANNERS),
+                   ("push_path_weight", self.push_path_weight, 0.0, PLANNERS))
         for users, who, note in ((LEARNED, "a learned planner", ""), (PLANNERS, "a planner", " (oracle or learned)")):
             given = [f"--{name.replace('_', '-')}" for name, value, default, read_by in options
                      if read_by == users and value != default]

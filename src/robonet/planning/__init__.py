@@ -9,6 +9,7 @@ from robonet.lazy import lazy_exports
 _EXPORTS = {
     "disagreement_cost": "costs", "expected_pixels": "costs", "goal_image_cost": "costs",
     "pixel_distance_cost": "costs", "point_maps": "costs", "push_point_cost": "costs",
+    "push_point_distances": "costs",
     "Decision": "mpc", "PixelMPC": "mpc",
     "correlated_noise": "noise",
     "PlannerConfig": "optimizer", "PlanResult": "optimizer", "SamplingPlanner": "optimizer",

@@ -10,7 +10,8 @@ from robonet.models.pixel_maps import expected_pixels, point_maps
 from robonet.planning.optimizer import LAST_WEIGHT
 
 __all__ = ["disagreement_cost", "expected_pixels", "goal_image_cost", "pixel_distance_cost", "point_maps",
-           "push_point_cost"]
+           "push_point_cost",
+           "push_point_distances"]
 
 PUSH_BEHIND = 3.0  # pixels at 48x64, about 3 cm: an object's radius (1.5-3.5 cm) and a finger's beside it
 
@@ -50,22 +51,29 @@ def disagreement_cost(member_maps: Tensor, goals: Tensor, weight: float, last_we
     return costs.mean(0) + weight * costs.std(0, correction=0)
 
 
+def push_point_distances(maps: Tensor, goals: Tensor, footprints: Tensor, behind: float = PUSH_BEHIND) -> Tensor:
+    """How far (pixels) the tool is, after each step of a plan, from where it could push each
+    designated pixel on: the point ``behind`` pixels beyond the pixel's predicted position at
+    that step, on the side away from its goal. ``maps`` (N, T, M, H, W), ``goals`` (M, 2),
+    ``footprints`` (N, S >= T, >= 2) the commanded tool's (row, col, ...), whose last T rows
+    are where each step leaves it. Returns (N, T), summed over the M pixels."""
+    t = maps.shape[1]
+    track = expected_pixels(maps)  # (N, T, M, 2)
+    away = track - goals.to(track.dtype)
+    target = track + behind * away / away.norm(dim=-1, keepdim=True).clamp_min(1e-6)
+    return (footprints[:, -t:, None, :2].to(track.dtype) - target).norm(dim=-1).sum(-1)
+
+
 def push_point_cost(maps: Tensor, goals: Tensor, footprints: Tensor, behind: float = PUSH_BEHIND) -> Tensor:
     """How far (pixels) the tool ends from where it could push each designated pixel on: the
-    point ``behind`` pixels beyond the pixel's predicted last position, on the side away from
-    its goal. ``maps`` (N, T, M, H, W), ``goals`` (M, 2), ``footprints`` (N, S, >= 2) the
-    commanded tool's (row, col, ...) whose last row is where the plan leaves it. Returns (N,),
-    summed over the M pixels.
+    :func:`push_point_distances` of a plan's last step. Returns (N,).
 
     The distance cost cannot tell apart plans that leave the object where it is: a tool on the
     goal's side of the object, or one whose plan ends before contact, sees every sample cost
     the same. This term prefers those that end ready to push, and it keeps the tool behind an
     object it has pushed. It reads only what the planner has: the designated and goal pixels
     and the commanded footprints."""
-    final = expected_pixels(maps[:, -1])  # (N, M, 2)
-    away = final - goals.to(final.dtype)[None]
-    target = final + behind * away / away.norm(dim=-1, keepdim=True).clamp_min(1e-6)
-    return (footprints[:, None, -1, :2].to(final.dtype) - target).norm(dim=-1).sum(1)
+    return push_point_distances(maps[:, -1:], goals, footprints, behind)[:, 0]
 
 
 def goal_image_cost(frames: Tensor, goal: Tensor, last_weight: float = LAST_WEIGHT) -> Tensor:

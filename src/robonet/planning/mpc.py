@@ -14,7 +14,13 @@ import torch
 from torch import Tensor
 
 from robonet.errors import ConfigError
-from robonet.planning.costs import PUSH_BEHIND, disagreement_cost, expected_pixels, pixel_distance_cost, push_point_cost
+from robonet.planning.costs import (
+    PUSH_BEHIND,
+    disagreement_cost,
+    expected_pixels,
+    pixel_distance_cost,
+    push_point_distances,
+)
 from robonet.planning.interface import Predictor
 from robonet.planning.optimizer import LAST_WEIGHT, PlannerConfig, PlanResult, SamplingPlanner
 
@@ -34,14 +40,20 @@ class PixelMPC:
     standard deviations of their costs (:func:`disagreement_cost`); otherwise the cost of
     the (averaged) maps. With ``push_weight`` > 0 a plan also costs that many times how far
     its tool ends from the point ``push_behind`` pixels behind each object, away from its goal
-    (:func:`push_point_cost`; it needs the tool's footprints)."""
+    (:func:`~robonet.planning.costs.push_point_cost`; it needs the tool's footprints). With
+    ``push_path_weight`` > 0 it costs that many times the same distance's mean over the plan's
+    steps (:func:`~robonet.planning.costs.push_point_distances`): the push point alone lets a
+    plan reach it by pushing the object off-centre on the way, and the learned planner's
+    failed pushes sent objects nearly as far across the line to their goals as along it.
+    Charged at every step, the tool is kept on that line behind the object while it pushes."""
 
     def __init__(self, model: Predictor, goals: Tensor, config: PlannerConfig | None = None,
                  last_weight: float = LAST_WEIGHT, disagreement: float = 0.0, push_weight: float = 0.0,
-                 push_behind: float = PUSH_BEHIND):
-        if disagreement < 0 or push_weight < 0:
-            raise ConfigError(f"disagreement and push_weight must be >= 0, got {disagreement} and {push_weight}")
-        self.push_weight, self.push_behind = push_weight, push_behind
+                 push_behind: float = PUSH_BEHIND, push_path_weight: float = 0.0):
+        if min(disagreement, push_weight, push_path_weight) < 0:
+            raise ConfigError(f"disagreement, push_weight and push_path_weight must be >= 0, got {disagreement}, "
+                              f"{push_weight} and {push_path_weight}")
+        self.push_weight, self.push_behind, self.push_path_weight = push_weight, push_behind, push_path_weight
         self.model = model
         self.goals = goals.float()
         self.planner = SamplingPlanner(config)
@@ -87,11 +99,11 @@ class PixelMPC:
             if members is None:
                 raise ConfigError("a disagreement cost needs an ensemble: several models, each with its own maps")
             cost = disagreement_cost(members, self.goals, self.disagreement, self.last_weight)
-        if self.push_weight:
+        if self.push_weight or self.push_path_weight:
             if footprints is None:
                 raise ConfigError("a push-point cost needs the tool's footprints")
-            cost = cost + self.push_weight * push_point_cost(prediction.maps, self.goals, footprints,
-                                                             self.push_behind)
+            behind = push_point_distances(prediction.maps, self.goals, footprints, self.push_behind)  # (N, T)
+            cost = cost + self.push_weight * behind[:, -1] + self.push_path_weight * behind.mean(1)
         return cost.numpy()
 
     @torch.no_grad()

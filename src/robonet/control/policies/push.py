@@ -55,10 +55,10 @@ class PixelPlanner(Policy):
 
     def __init__(self, scene: PushScene, predictor, config: PlannerConfig, context: int, tracked: bool = False,
                  name: str = "planner", disagreement: float = 0.0, footprints: CommandedFootprints | None = None,
-                 last_weight: float = LAST_WEIGHT, push_weight: float = 0.0):
+                 last_weight: float = LAST_WEIGHT, push_weight: float = 0.0, push_path_weight: float = 0.0):
         goals = torch.from_numpy(scene.goal_pixel()).float()
         self.mpc = PixelMPC(predictor, goals, config, last_weight=last_weight, disagreement=disagreement,
-                            push_weight=push_weight)
+                            push_weight=push_weight, push_path_weight=push_path_weight)
         self.maps = _observed(scene)
         self.context_frames, self.tracked, self.name = context, tracked, name
         self.footprints = footprints
@@ -114,6 +114,7 @@ class PushPolicySpec:
     gate_sharpness: float = 1.0  # a factor on the models' contact-gate logits (ContactGate.sharpness)
     last_weight: float = LAST_WEIGHT  # the cost's weight of a plan's last step (each earlier one weighs 1)
     push_weight: float = 0.0  # the cost's weight of the tool's distance from the push point (push_point_cost)
+    push_path_weight: float = 0.0  # ... of that distance's mean over the plan's steps (PixelMPC)
 
     def __post_init__(self) -> None:
         if self.policy not in POLICIES:
@@ -130,9 +131,11 @@ class PushPolicySpec:
             raise ConfigError(f"the {self.policy} policy has no contact gate to sharpen")
         if self.last_weight <= 0:
             raise ConfigError(f"last_weight must be positive, got {self.last_weight}")
-        if self.push_weight < 0 or (self.push_weight and self.policy == "random"):
-            raise ConfigError(f"push_weight must be >= 0 and weighs a planner's cost, got {self.push_weight} "
-                              f"for the {self.policy} policy")
+        for name in ("push_weight", "push_path_weight"):
+            value = getattr(self, name)
+            if value < 0 or (value and self.policy == "random"):
+                raise ConfigError(f"{name} must be >= 0 and weighs a planner's cost, got {value} "
+                                  f"for the {self.policy} policy")
 
     def build(self, scene: PushScene) -> Policy:
         if self.policy == "random":
@@ -140,8 +143,8 @@ class PushPolicySpec:
         if self.policy == "oracle":
             oracle = SimOracle(scene.robot, [scene.body], scene.matrix, scene.plan_size)
             return PixelPlanner(scene, oracle, self.planner, context=1, name=self.policy,
-                                push_weight=self.push_weight,
-                                footprints=CommandedFootprints(scene, 1) if self.push_weight else None)
+                                push_weight=self.push_weight, push_path_weight=self.push_path_weight,
+                                footprints=CommandedFootprints(scene, 1) if self._pushes else None)
         predictor = _predictor(self.ckpt, self.precision, self.gate_sharpness)
         if predictor.image_size != scene.plan_size:
             raise ValueError(f"{self.ckpt}: the model predicts {predictor.image_size} frames, "
@@ -149,7 +152,12 @@ class PushPolicySpec:
         return PixelPlanner(scene, predictor, self.planner, context=predictor.context_frames,
                             tracked=self.policy == "learned-tracked", name=self.policy,
                             disagreement=self.disagreement, last_weight=self.last_weight,
-                            push_weight=self.push_weight,
+                            push_weight=self.push_weight, push_path_weight=self.push_path_weight,
                             # Computed for every sampled sequence: only for a model or a cost that reads them.
                             footprints=CommandedFootprints(scene, predictor.context_frames)
-                            if predictor.reads_tool_points or self.push_weight else None)
+                            if predictor.reads_tool_points or self._pushes else None)
+
+    @property
+    def _pushes(self) -> bool:
+        """Whether the cost charges for the tool's distance from the push point (it reads footprints)."""
+        return bool(self.push_weight or self.push_path_weight)
