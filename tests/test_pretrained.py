@@ -1,5 +1,6 @@
-"""The video model that ships in the package: found by name, described by its card, and it
-carries designated pixels where a real simulated push takes them."""
+"""The models that ship in the package: found by name, described by their cards; the video
+model carries designated pixels where a real simulated push takes them, and the object
+model's planner pushes objects towards their goals."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ pytest.importorskip("robonet.sim.env")  # sets MUJOCO_GL before MuJoCo loads
 
 from robonet.control.execute import step_autograsp  # noqa: E402
 from robonet.control.tasks.push import PushScene, PushTask  # noqa: E402
-from robonet.models import ModelError, VideoPredictor  # noqa: E402
+from robonet.models import ModelError, ObjectMotionModel, VideoPredictor  # noqa: E402
 from robonet.models.pixel_maps import expected_pixels, point_maps  # noqa: E402
 from robonet.models.shipped import card, pretrained, pretrained_names, pretrained_path  # noqa: E402
 from robonet.projection import pixel_rc  # noqa: E402
@@ -26,6 +27,30 @@ def test_push_base_ships_small_with_its_card():
     assert info["command"].startswith("python benchmarks/bench_train.py") and info["cameras"] and info["robots"]
     model = pretrained(NAME)
     assert isinstance(model, VideoPredictor) and not model.training
+
+
+def test_push_object_ships_small_with_its_card():
+    info = card("push-object")
+    assert pretrained_path("push-object").stat().st_size < 2e6
+    assert "benchmarks/bench_object_seeds.py" in info["command"] and len(info["commands"]) == 4
+    assert info["cameras"] == ["workspace-top"] and info["planner"]["push_path_weight"] > 0
+    assert 0 < info["scores"]["learned_success"] <= info["scores"]["oracle_success"]
+    model = pretrained("push-object")
+    assert isinstance(model, ObjectMotionModel) and not model.training
+
+
+def test_the_demos_object_model_pushes_objects_towards_their_goals(tmp_path):
+    """The demo's last stage on two seeded tasks per robot (real scenes, the card's planner):
+    objects end nearer their goals than they began, one of them within the success radius."""
+    from robonet.demo import push_objects
+
+    report = push_objects(tmp_path, seed=0, per_robot=2)
+    episodes = report["episodes"]["learned"]
+    assert len(episodes) == 6 and len(list((tmp_path / "gifs").glob("learned_*.gif"))) == 6
+    initial = np.mean([e["initial_distance"] for e in episodes])
+    final = np.mean([e["final_distance"] for e in episodes])
+    assert final < initial - 0.02, (initial, final)
+    assert any(e["success"] for e in episodes)
 
 
 def test_an_unknown_name_lists_the_shipped_ones():

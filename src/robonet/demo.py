@@ -2,8 +2,10 @@
 
 Collects trajectories in the simulated lab (six robots), catalogs them, saves a GIF of one,
 trains the ``tiny`` video model briefly, evaluates it against copy-last-frame, and ends
-with one pushing task planned (designated-pixel visual MPC) with the video model that ships
-in the package, ``robonet.models.pretrained("push-base")``.
+with one pushing task planned (designated-pixel visual MPC) twice: with the video model that
+ships in the package, ``robonet.models.pretrained("push-base")``, then 30 such tasks with the
+object model that ships beside it, ``"push-object"``, which predicts the object's motion in
+place of the video model's pixel transport (docs/models.md, rounds 20-25).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from robonet.media import save_frames
 from robonet.sim.names import ROBOT_NAMES
 
 PUSH_MODEL = "push-base"
+OBJECT_MODEL = "push-object"
 
 
 def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> None:
@@ -36,16 +39,16 @@ def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> No
     data = out / "data"
     if data.exists():
         shutil.rmtree(data)
-    print(f"[1/5] collecting {n_per_robot} trajectories per robot ({', '.join(ROBOT_NAMES)}) into {data}")
+    print(f"[1/6] collecting {n_per_robot} trajectories per robot ({', '.join(ROBOT_NAMES)}) into {data}")
     paths = collect_dataset(data, robots=ROBOT_NAMES, n_per_robot=n_per_robot, seed=seed, workers=2, cams=1,
                             image_size=(96, 128), steps=30, progress=True)
-    print("[2/5] building the catalog")
+    print("[2/6] building the catalog")
     cat = Catalog.build(data)
     print_summary(cat)
     with TrajectoryFile(paths[0]) as f:
         gif = save_frames(f.frames(0), out / "trajectory.gif")
     print(f"wrote {gif}")
-    print(f"[3/5] training the tiny video model for {train_steps} steps")
+    print(f"[3/6] training the tiny video model for {train_steps} steps")
     run = out / "run"
     if run.exists():
         shutil.rmtree(run)
@@ -57,15 +60,16 @@ def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> No
     held_out = next((name for name in ("test", "val") if len(split(cat, seed=seed)[name])), None)
     if held_out is None:
         raise RoboNetError(f"{data}: no held-out trajectory among {len(cat)}; collect more (--n-per-robot)")
-    print(f"[4/5] evaluating on the held-out {held_out} split")
+    print(f"[4/6] evaluating on the held-out {held_out} split")
     result = evaluate(ckpt, split=held_out, out=out)
     print(format_table(result))
     print(f"wrote {out / f'eval_{held_out}.gif'} (ground truth | prediction) and {out / f'eval_{held_out}.json'}")
-    # A few hundred steps of tiny cannot push: the planner uses the model that ships, trained by
-    # benchmarks/bench_train.py (its card says on what), and the camera that model was trained with.
+    # A few hundred steps of tiny cannot push: the planner uses the models that ship, trained by
+    # benchmarks/bench_train.py and bench_object_seeds.py (their cards say on what), each on the
+    # camera it was trained with.
     info = card(PUSH_MODEL)
     camera = card_camera(info)
-    print(f"[5/5] pushing an object to a goal by planning with the shipped {PUSH_MODEL!r} video model "
+    print(f"[5/6] pushing an object to a goal by planning with the shipped {PUSH_MODEL!r} video model "
           f"(trained on {', '.join(info.get('robots', []))}{f', camera {camera}' if camera else ''})")
     task = PushTask("panda", 0, seed, camera=camera)
     planner = push_planner(samples=100, horizon=8, iterations=2, seed=seed)
@@ -75,8 +79,36 @@ def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> No
           f"{result.final_distance * 100:.1f} cm at the end (success within {task.radius * 100:.0f} cm: "
           f"{'yes' if result.success else 'no'}); {result.replan_seconds:.2f} s per replanning step")
     print(f"wrote {result.gif} (goal green, object blue, the model's belief red, its plan yellow)")
-    print("how often the shipped model's planner succeeds over 30 seeded tasks, against the simulator "
-          "oracle and random actions: docs/benchmarks/planning.md")
+    print("how often it succeeds over 30 seeded tasks, against the simulator oracle and random actions: "
+          "docs/benchmarks/planning.md")
+    push_objects(out / "push_object", seed)
+
+
+def push_objects(out: Path, seed: int, per_robot: int = 10) -> dict:
+    """The benchmark's seeded pushing tasks (``per_robot`` for each robot) planned with the
+    shipped object model, whose planner is cheap enough for all 30: the planner and cost its
+    card's row was measured with."""
+    from robonet.control.learned import planner_step
+    from robonet.control.push_benchmark import format_report, run_control_benchmark
+    from robonet.control.push_config import ControlBenchConfig, push_planner
+    from robonet.models.shipped import card, card_camera, pretrained_path
+
+    info, path = card(OBJECT_MODEL), str(pretrained_path(OBJECT_MODEL))
+    weights, scores = info.get("planner", {}), info.get("scores", {})
+    cfg = ControlBenchConfig(per_robot=per_robot, seed=seed, policies=("learned",), ckpt=path,
+                             learned=push_planner(step=planner_step(path, None)), camera=card_camera(info),
+                             push_weight=weights.get("push_weight", 0.0),
+                             push_path_weight=weights.get("push_path_weight", 0.0), out=str(out))
+    print(f"[6/6] the same kind of task, {per_robot} per robot, planned with the shipped {OBJECT_MODEL!r} object "
+          f"model: it predicts the object's motion in place of the video model's pixel transport (camera {cfg.camera})")
+    report = run_control_benchmark(cfg)
+    print(format_report(report))
+    if scores:
+        print(f"its card's row: {scores['learned_success']:.0%} of {scores['learned_tasks']} tasks over "
+              f"{scores['learned_models']} models trained alike, the simulator oracle {scores['oracle_success']:.0%} "
+              f"of {scores['oracle_tasks']} with the same planner and cost (docs/models.md, round 25)")
+    print(f"wrote {out / 'gifs'} (one GIF per task) and {out / 'control.json'}")
+    return report
 
 
 def _demo(args: argparse.Namespace) -> int:
