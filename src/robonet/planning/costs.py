@@ -10,8 +10,7 @@ from robonet.models.pixel_maps import expected_pixels, point_maps
 from robonet.planning.optimizer import LAST_WEIGHT
 
 __all__ = ["disagreement_cost", "expected_pixels", "goal_image_cost", "pixel_distance_cost", "point_maps",
-           "push_point_cost",
-           "push_point_distances"]
+           "push_point_cost", "push_point_distances"]
 
 PUSH_BEHIND = 3.0  # pixels at 48x64, about 3 cm: an object's radius (1.5-3.5 cm) and a finger's beside it
 
