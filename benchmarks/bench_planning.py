@@ -248,6 +248,9 @@ def main() -> None:
                **{f"{key(p)}_over_oracle": policies[p]["success"] / oracle for p in learned},
                **{f"{key(p)}_{name}": count for p in learned for name, count in outcomes(report, p).items()},
                **{f"{key(p)}_tasks": policies[p]["tasks"] for p in learned},
+               # replan_seconds is the timing table's (a video model at the original budget, maybe reused):
+               # this row's own planner, median over its episodes, is beside it.
+               **{f"{key(p)}_replan_seconds": policies[p]["replan_seconds"] for p in learned},
                "oracle_tasks": policies["oracle"]["tasks"], "control_minutes": control_minutes}
     if len(runs) > 1:
         for p in learned:
