@@ -33,8 +33,8 @@ from common import RESULTS, ROOT, suffixed
 CAMERA = "workspace-top"
 
 
-def commands(args: argparse.Namespace) -> tuple[list[list[str]], list[str]]:
-    """The data and training commands, then the planning one."""
+def commands(args: argparse.Namespace) -> tuple[list[list[str]], list[list[str]], list[str]]:
+    """The data commands, the training commands (one per seed) and the planning one."""
     work = Path(args.work)
     robonet = [str(Path(sys.executable).with_name("robonet"))]
     data = [robonet + ["object", "collect", "--out", str(work / "motion"), "--per-robot", "240", "--camera", CAMERA],
@@ -48,7 +48,7 @@ def commands(args: argparse.Namespace) -> tuple[list[list[str]], list[str]]:
             "--push-path-weight", f"{args.push_path_weight:g}", "--ckpt", ckpts]
     plan += ["--each"] if args.seeds > 1 else []
     plan += ["--reuse-baselines", args.reuse_baselines] if args.reuse_baselines else []
-    return data + train, plan
+    return data, train, plan
 
 
 def shown(command: list[str], work: str) -> str:
@@ -71,16 +71,17 @@ def main() -> None:
     args = parser.parse_args()
     if args.seeds < 1 or args.tasks < 1:
         raise SystemExit(f"--seeds and --tasks must be at least 1, got {args.seeds} and {args.tasks}")
-    steps, plan = commands(args)
-    for command in [*steps, plan]:
+    data, train, plan = commands(args)
+    for command in [*data, *train, plan]:
         print(f"$ {shlex.join(command)}", flush=True)
         if subprocess.run(command).returncode:
             raise SystemExit(f"failed: {shlex.join(command)}")
     if args.ship:
-        ship(args, steps, plan)
+        ship(args, [*data, train[0], plan])
 
 
-def ship(args: argparse.Namespace, steps: list[list[str]], plan: list[str]) -> None:
+def ship(args: argparse.Namespace, made: list[list[str]]) -> None:
+    """Seed 0's model into the package; ``made``: the commands that made it and its row."""
     from robonet.models.shipped import weights_dir, write_pretrained
 
     results = json.loads((RESULTS / f"{suffixed('planning')}.json").read_text())
@@ -89,14 +90,11 @@ def ship(args: argparse.Namespace, steps: list[list[str]], plan: list[str]) -> N
     row = ("learned_success", "learned_over_oracle", "learned_success_sd", "learned_models", "learned_tasks",
            "oracle_success", "oracle_tasks")  # the summary's timing is the video model's: left out
     suffix = os.environ.get("ROBONET_RESULTS_SUFFIX", "").strip()
-    reuse = ["--reuse-baselines", args.reuse_baselines] if args.reuse_baselines else []
-    this = ["python", "benchmarks/bench_object_seeds.py", "--work", "WORK", "--seeds", str(args.seeds), "--tasks",
-            str(args.tasks), "--push-weight", f"{args.push_weight:g}", "--push-path-weight",
-            f"{args.push_path_weight:g}", *reuse, "--ship", args.ship]
+    this = shown([sys.executable, str(Path(__file__).resolve()), *sys.argv[1:]], args.work)
     info = {"name": args.ship, "kind": "object",
-            "command": (f"ROBONET_RESULTS_SUFFIX={suffix} " if suffix else "") + shlex.join(this),
+            "command": (f"ROBONET_RESULTS_SUFFIX={suffix} " if suffix else "") + this,
             "robots": ["sawyer", "panda", "widowx"], "cameras": [CAMERA],
-            "commands": [shown(c, args.work) for c in steps[:3]] + [shown(plan, args.work)],
+            "commands": [shown(c, args.work) for c in made],
             "planner": {"push_weight": args.push_weight, "push_path_weight": args.push_path_weight},
             "scores": {**{k: results["summary"][k] for k in row if k in results["summary"]},
                        **{f"this_model_{k}": own[k] for k in ("success", "final_distance_cm", "replan_seconds")

@@ -204,8 +204,8 @@ def main() -> None:
     previous = json.loads(baselines.read_text())["detail"]["control"] if baselines else None
     if previous is not None:
         # More tasks than the baselines ran is allowed: the seeded tasks' first ones are theirs.
-        same = ("robots", "seed", "steps", "oracle", "goal_distance", "radius", "camera", "push_weight",
-                "push_path_weight")
+        same = ("robots", "seed", "steps", "oracle", "goal_distance", "radius", "camera",
+                *(name for name, _, _, read_by in cfg.cost_options() if "oracle" in read_by))
         defaults = dataclasses.asdict(ControlBenchConfig())  # what a baseline run before a field existed had
         mismatch = [k for k in same if json.loads(json.dumps(dataclasses.asdict(cfg)[k]))
                     != previous["config"].get(k, defaults[k])]

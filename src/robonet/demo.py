@@ -94,11 +94,10 @@ def push_objects(out: Path, seed: int, per_robot: int = 10) -> dict:
     from robonet.models.shipped import card, card_camera, pretrained_path
 
     info, path = card(OBJECT_MODEL), str(pretrained_path(OBJECT_MODEL))
-    weights, scores = info.get("planner", {}), info.get("scores", {})
+    scores = info.get("scores", {})
     cfg = ControlBenchConfig(per_robot=per_robot, seed=seed, policies=("learned",), ckpt=path,
                              learned=push_planner(step=planner_step(path, None)), camera=card_camera(info),
-                             push_weight=weights.get("push_weight", 0.0),
-                             push_path_weight=weights.get("push_path_weight", 0.0), out=str(out))
+                             out=str(out), **info.get("planner", {}))  # the card's cost weights, by field name
     print(f"[6/6] the same kind of task, {per_robot} per robot, planned with the shipped {OBJECT_MODEL!r} object "
           f"model: it predicts the object's motion in place of the video model's pixel transport (camera {cfg.camera})")
     report = run_control_benchmark(cfg)

@@ -88,13 +88,8 @@ class ControlBenchConfig:
 
         if not self.policies:
             raise ConfigError("no policies to run")
-        # Each cost option, the policies that read it, and what it is for the others. A value out of
-        # range is refused by the PushPolicySpec of each policy that reads it.
-        options = (("disagreement", self.disagreement, 0.0, LEARNED),
-                   ("gate_sharpness", self.gate_sharpness, 1.0, LEARNED),
-                   ("last_weight", self.last_weight, LAST_WEIGHT, LEARNED),
-                   ("push_weight", self.push_weight, 0.0, PLANNERS),
-                   ("push_path_weight", self.push_path_weight, 0.0, PLANNERS))
+        # A value out of range is refused by the PushPolicySpec of each policy that reads it.
+        options = self.cost_options()
         for users, who, note in ((LEARNED, "a learned planner", ""), (PLANNERS, "a planner", " (oracle or learned)")):
             given = [f"--{name.replace('_', '-')}" for name, value, default, read_by in options
                      if read_by == users and value != default]
@@ -109,6 +104,15 @@ class ControlBenchConfig:
                                **{name: value if p in read_by else default
                                   for name, value, default, read_by in options})
                 for p in self.policies]
+
+    def cost_options(self) -> tuple[tuple[str, object, object, tuple[str, ...]], ...]:
+        """Each planner cost option: its field's name, its value here, what it is for the policies
+        that do not read it, and the policies that do."""
+        return (("disagreement", self.disagreement, 0.0, LEARNED),
+                ("gate_sharpness", self.gate_sharpness, 1.0, LEARNED),
+                ("last_weight", self.last_weight, LAST_WEIGHT, LEARNED),
+                ("push_weight", self.push_weight, 0.0, PLANNERS),
+                ("push_path_weight", self.push_path_weight, 0.0, PLANNERS))
 
     def tasks(self) -> list[PushTask]:
         from robonet.control.tasks.push import push_tasks

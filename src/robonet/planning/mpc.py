@@ -102,7 +102,9 @@ class PixelMPC:
         if self.push_weight or self.push_path_weight:
             if footprints is None:
                 raise ConfigError("a push-point cost needs the tool's footprints")
-            behind = push_point_distances(prediction.maps, self.goals, footprints, self.push_behind)  # (N, T)
+            # Without the path weight only the last step counts: the others are not computed.
+            maps = prediction.maps if self.push_path_weight else prediction.maps[:, -1:]
+            behind = push_point_distances(maps, self.goals, footprints, self.push_behind)  # (N, T or 1)
             cost = cost + self.push_weight * behind[:, -1] + self.push_path_weight * behind.mean(1)
         return cost.numpy()
 
