@@ -11,7 +11,7 @@ import pytest
 
 from robonet.cli import main
 from robonet.experiments.report import bootstrap_difference, summarize, verdict, write_report
-from robonet.experiments.runner import Workspace, run_experiments
+from robonet.experiments.runner import Workspace, read_json, run_experiments
 from robonet.experiments.spec import Cell, Comparison, Data, Evaluation, Experiment, Training
 from robonet.experiments.suite import EXPERIMENTS
 
@@ -25,6 +25,21 @@ def mini() -> Experiment:
     seen = (Evaluation("kuka", "seen", CAMS, tasks=2),)
     return Experiment("mini", "Mini", "Does it run?", (Cell("tuned", tuned, seen), Cell("alone", alone, seen)),
                       (Comparison("mini_gain", "tuned", "alone", paper=0.3),), paper={"tuned": "40%"}, seeds=(0,))
+
+
+def mini_push() -> Experiment:
+    """Pushing at tiny counts: starts of two robots, one fine-tuned on, the oracle on one task."""
+    def starts(robot: str, n: int) -> Data:
+        return Data((robot,), n, ("workspace-top",), 4000, "push", 0.015)
+
+    base = Training("pre", starts("sawyer", 2), 40, batch_size=64)
+    tuned = Training("tuned", starts("widowx", 2), 20, init=base, lr=5e-4, batch_size=64)
+    alone = Training("alone", starts("widowx", 2), 40, batch_size=64)
+    seen = (Evaluation("widowx", "seen", ("workspace-top",), tasks=2, task="push", baseline_tasks=1,
+                       push_weight=1.0, push_path_weight=3.0),)
+    return Experiment("mini-push", "Mini push", "Does it push?",
+                      (Cell("tuned", tuned, seen), Cell("alone", alone, seen)),
+                      (Comparison("mini_push_gain", "tuned", "alone", paper=0.3),), seeds=(0,))
 
 
 @pytest.fixture(scope="module")
@@ -82,8 +97,42 @@ def test_a_finished_run_recomputes_nothing_and_an_interrupted_one_resumes(finish
 
 
 @pytest.mark.slow
+def test_pushing_cells_collect_starts_train_object_models_and_push(tmp_path: Path) -> None:
+    """The same runner on pushing: real starts labelled in the simulator, object models trained
+    and fine-tuned, the learned planner, the oracle and random actions on real pushing tasks."""
+    import torch
+
+    ws, exp = Workspace(tmp_path), mini_push()
+    run_experiments(ws, [exp], workers=2, progress=False)
+    tuned, alone = (c.training for c in exp.cells)
+    pool = ws.pool(alone.data)
+    assert pool.name == "push-workspace-top-step0.015-seed4000"
+    assert sorted(p.name for p in pool.glob("*.npz")) == [
+        "motion_sawyer_00000.npz", "motion_sawyer_00001.npz", "motion_widowx_00000.npz", "motion_widowx_00001.npz"]
+    assert ws.data(tuned.data) == ws.data(alone.data)  # one selection serves both
+    assert os.path.samefile(ws.data(alone.data) / "motion_widowx_00000.npz", pool / "motion_widowx_00000.npz")
+    state = torch.load(ws.run(tuned, 0) / "last.pt", weights_only=False)
+    assert state["model_kind"] == "object" and state["step"] == 20
+    assert state["model_config"]["planner_step"] == 0.015  # the step its planner pushes at
+    evaluation = exp.cells[0].evaluations[0]
+    episodes = read_json(ws.evaluation(tuned, 0, evaluation))["episodes"]
+    assert [e["policy"] for e in episodes] == ["learned"] * 2 and {e["robot"] for e in episodes} == {"widowx"}
+    oracle = read_json(ws.baseline("oracle", evaluation.baseline))["episodes"]
+    assert len(oracle) == 1 and oracle[0]["task"] == episodes[0]["task"]  # the baselines' tasks come first
+    assert oracle[0]["final_distance"] < oracle[0]["initial_distance"]  # the simulator as the model pushes
+    summary, detail = summarize(ws, [exp])
+    rows = {r["cell"]: r for r in detail["mini-push"]["rows"]}
+    assert summary["mini_push_gain"] == pytest.approx(rows["tuned"]["success"] - rows["alone"]["success"])
+    assert rows["tuned"]["oracle"]["success"] == float(oracle[0]["success"])
+
+    stamps = {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*.json")}
+    run_experiments(ws, [exp], workers=2, progress=False)  # finished: nothing is recomputed
+    assert {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*.json")} == stamps
+
+
+@pytest.mark.slow
 def test_the_report_puts_figures_beside_the_papers_and_draws_them(finished: Workspace, tmp_path: Path) -> None:
-    text = write_report(finished, tmp_path, [mini()])
+    text = write_report(finished, tmp_path, [mini()])["experiments.md"]
     assert (tmp_path / "experiments.md").read_text() == text
     assert "| tuned |" in text and "40%" in text and "`mini_gain`" in text
     png = tmp_path / "experiments" / "mini.png"
@@ -95,7 +144,7 @@ def test_a_cell_not_run_gives_no_figure(tmp_path: Path) -> None:
     summary, detail = summarize(ws, [mini()])
     assert summary == {}
     assert all(not r["complete"] for r in detail["mini"]["rows"])
-    assert "not run yet" in write_report(ws, tmp_path / "docs", [mini()])
+    assert "not run yet" in write_report(ws, tmp_path / "docs", [mini()])["experiments.md"]
     assert not (tmp_path / "docs" / "experiments").exists()  # no chart of nothing
 
 
@@ -115,12 +164,16 @@ def test_bootstrap_errors_count_seeds_and_tasks() -> None:
 
 
 def test_the_suite_maps_the_papers_experiments() -> None:
-    assert list(EXPERIMENTS) == ["views", "kuka", "franka", "baxter"]
-    keys = {c.key for e in EXPERIMENTS.values() for c in e.comparisons}
+    assert list(EXPERIMENTS) == ["views", "kuka", "franka", "baxter", "kuka-push", "franka-push", "baxter-push"]
+    keys = [c.key for e in EXPERIMENTS.values() for c in e.comparisons]
+    assert len(keys) == len(set(keys))  # the two tasks' figures never share a key
     assert {"views_heldout_gain_cm", "kuka_finetune_minus_scratch", "franka_finetune_minus_scratch",
-            "baxter_all_minus_single"} <= keys
+            "baxter_all_minus_single", "kuka_push_finetune_minus_scratch", "franka_push_finetune_minus_scratch",
+            "baxter_push_all_minus_single"} <= set(keys)
+    assert {e.task for e in EXPERIMENTS.values()} == {"reach", "push"}
     for exp in EXPERIMENTS.values():
-        assert len(exp.seeds) >= 2 and all(e.tasks >= 10 for c in exp.cells for e in c.evaluations)
+        assert len(exp.seeds) >= 2 and all(e.tasks >= 10 and e.baseline.tasks >= 10
+                                           for c in exp.cells for e in c.evaluations)
         for cell in exp.cells:
             target = cell.evaluations[0].robot
             # Pretraining never sees the robot it is evaluated on; fine-tuning sees only it.
@@ -128,6 +181,40 @@ def test_the_suite_maps_the_papers_experiments() -> None:
                 assert target not in cell.training.init.data.robots and cell.training.data.robots == (target,)
     kuka = EXPERIMENTS["kuka"]
     assert kuka.cells[0].training.data == kuka.cells[1].training.data  # fine-tuned and scratch: the same trajectories
+
+
+def test_pushing_cells_plan_with_the_shipped_object_models_step_and_cost() -> None:
+    """The pushing experiments' planner is the one the shipped model's card was scored with."""
+    from robonet.models.configs import ObjectMotionConfig
+    from robonet.models.loading import read_state
+    from robonet.models.shipped import card, pretrained_path
+
+    planner, recorded = card("push-object")["planner"], read_state(pretrained_path("push-object"))
+    for exp in (e for e in EXPERIMENTS.values() if e.task == "push"):
+        for cell in exp.cells:
+            for e in cell.evaluations:
+                assert {"push_weight": e.push_weight, "push_path_weight": e.push_path_weight} == planner
+            assert all(t.data.step == recorded["model_config"]["planner_step"] for t in cell.training.runs())
+    assert ObjectMotionConfig().planner_step == recorded["model_config"]["planner_step"]
+
+
+def test_specs_refuse_what_cannot_run() -> None:
+    from robonet.errors import ConfigError
+
+    reach = Evaluation("kuka", "seen", CAMS)
+    push = Data(("kuka",), 2, ("workspace-top",), 4000, "push", 0.015)
+    with pytest.raises(ConfigError, match="trained on push data, scored on reach"):
+        Cell("c", Training("t", push, 10), (reach,))
+    with pytest.raises(ConfigError, match="fine-tuned on push data from a reach run"):
+        Training("t", push, 10, init=Training("r", Data(("kuka",), 2, CAMS), 10))
+    with pytest.raises(ConfigError, match="unknown task 'grasp'"):
+        Data(("kuka",), 2, task="grasp")
+    with pytest.raises(ConfigError, match="one camera"):
+        Data(("kuka",), 2, CAMS, task="push", step=0.015)
+    with pytest.raises(ConfigError, match="baseline_tasks"):
+        Evaluation("kuka", "seen", ("workspace-top",), tasks=5, task="push", baseline_tasks=6)
+    with pytest.raises(ConfigError, match="not reaching"):
+        Evaluation("kuka", "seen", CAMS, push_weight=1.0)
 
 
 def test_experiment_commands_refuse_bad_input_in_one_line(tmp_path: Path, capsys) -> None:
@@ -142,5 +229,14 @@ def test_experiment_commands_refuse_bad_input_in_one_line(tmp_path: Path, capsys
     out = capsys.readouterr().out
     assert "kuka:" in out and "trained 0/2 seeds" in out
     assert main(["experiment", "report", "--root", str(tmp_path), "--docs", str(tmp_path / "docs")]) == 0
-    assert capsys.readouterr().out.count("not finished yet") == 4
+    assert capsys.readouterr().out.count("not finished yet") == 7
     assert (tmp_path / "docs" / "experiments.md").read_text().count("not run yet") == 19  # every cell and view
+    assert (tmp_path / "docs" / "experiments-push.md").read_text().count("not run yet") == 11
+    # A report of pushing experiments leaves the reaching report as it is: each holds one task.
+    (tmp_path / "docs" / "experiments.md").unlink()
+    assert main(["experiment", "report", "kuka-push", "--root", str(tmp_path), "--docs", str(tmp_path / "docs")]) == 0
+    out = capsys.readouterr().out
+    assert "Pushing: the same for the Franka" in out and "Viewpoints" not in out  # its task's report, whole
+    assert not (tmp_path / "docs" / "experiments.md").exists()
+    assert main(["experiment", "report", "grasp", "--root", str(tmp_path), "--docs", str(tmp_path / "docs")]) == 2
+    assert "unknown experiment grasp" in capsys.readouterr().err

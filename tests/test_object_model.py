@@ -100,6 +100,16 @@ def test_object_model_learns_which_sweeps_push_and_resumes(tmp_path):
     for a, b in zip(resumed.state_dict().values(), model.state_dict().values(), strict=True):
         torch.testing.assert_close(a, b)
 
+    # Fine-tuning starts from the pretrained weights: on 200 samples of the same world, 60 steps
+    # from them stay near its error where 60 steps from scratch have not learned the pushes.
+    few, short = _pushes(200, 7), ObjectTrainConfig(steps=60, batch_size=64, lr=1e-3, save_every=60)
+    _, tuned = train_object_model(few, tmp_path / "tuned", config, short, init_from=tmp_path / "run" / "last.pt")
+    _, alone = train_object_model(few, tmp_path / "alone", config, short)
+    assert tuned["pushed_error_px"] < 0.5 * alone["pushed_error_px"], (tuned, alone)
+    with pytest.raises(ConfigError, match="fine-tuning keeps the architecture"):
+        train_object_model(few, tmp_path / "narrow", config.replace(hidden=32), short,
+                           init_from=tmp_path / "run" / "last.pt")
+
 
 def test_samples_round_trip_and_refuse_a_bad_file(tmp_path):
     samples = _pushes(8, 1)
@@ -131,6 +141,24 @@ def test_samples_round_trip_and_refuse_a_bad_file(tmp_path):
         archive.writestr("glimpse.npy", member.getvalue() + b"\0" * 64)
     with pytest.raises(RoboNetError, match="huge.npz.*claims"):
         MotionSamples.load(tmp_path / "huge.npz")
+
+
+def test_a_sweep_that_throws_the_object_out_of_the_simulation_is_left_out_and_named():
+    """At kuka's start 77 of the training seed one of the oracle's 180 sampled sequences sends
+    the object 235 px away and then to NaN: that sample is dropped with a warning naming the
+    task, the other 179 are kept, and the start's samples save and load (the collection goes on)."""
+    from robonet.control.motion_data import start_samples
+    from robonet.control.push_config import MOTION_DATA_SEED, push_planner
+    from robonet.control.tasks.push import PushScene, PushTask
+
+    task = PushTask("kuka", 77, MOTION_DATA_SEED, camera="workspace-top")
+    scene = PushScene(task)
+    try:
+        with pytest.warns(UserWarning, match=f"{task.name}: 1 of 180 sampled sequences threw the object out"):
+            samples = start_samples(scene, push_planner(step=0.015), 0, ObjectMotionConfig().glimpse)
+    finally:
+        scene.close()
+    assert len(samples) == 179 and np.isfinite(samples.track).all()
 
 
 def test_the_planner_plans_with_an_object_model_from_simulator_samples(tmp_path):

@@ -13,6 +13,7 @@ sequences it believes best, which a model trained only on first decisions never 
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,7 +41,15 @@ from robonet.planning import PlannerConfig
 def _samples(scene: PushScene, obs: Observation, sequences: np.ndarray, track: np.ndarray, group: int,
              glimpse: int) -> MotionSamples:
     """``sequences`` (N, T, A) tried from ``scene``'s state now and ``track`` (N, T, 2) where the
-    simulator took the object under each, as samples of ``group``."""
+    simulator took the object under each, as samples of ``group``. A sequence whose track is not
+    finite (a sweep that threw the object out of the simulation: at kuka's start 77 of seed 4000
+    one went 235 px away, then NaN) is left out with a warning naming the task: it says nothing
+    about pushing, and one such sample would stop the whole collection."""
+    finite = np.isfinite(track).all(axis=(1, 2))
+    if not finite.all():
+        warnings.warn(f"{scene.task.name}: {int((~finite).sum())} of {len(track)} sampled sequences threw the "
+                      "object out of the simulation (its track is not finite); left out of the samples", stacklevel=2)
+        sequences, track = sequences[finite], track[finite]
     n = len(sequences)
     footprints = CommandedFootprints(scene, 1)(obs.actions, sequences).numpy()
     start = scene.object_pixel()[:1].astype(np.float32)

@@ -54,7 +54,7 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from robonet.experiments.report import write_report
+    from robonet.experiments.report import reported_with, write_report
     from robonet.experiments.runner import Workspace, run_experiments
 
     experiments = chosen(args.names)
@@ -62,26 +62,27 @@ def _run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--workers must be at least 1, got {args.workers}")
     ws = Workspace(Path(args.root))
     run_experiments(ws, experiments, parse_seeds(args.seeds), args.workers)
-    _show(write_report(ws, Path(args.docs)), Path(args.docs))
+    _show(write_report(ws, Path(args.docs), reported_with(experiments)), Path(args.docs))
     return 0
 
 
 def _report(args: argparse.Namespace) -> int:
-    from robonet.experiments.report import write_report
+    from robonet.experiments.report import reported_with, write_report
     from robonet.experiments.runner import Workspace
 
     root = Path(args.root)
+    experiments = chosen(args.names)
     if not root.is_dir():  # a mistyped root would otherwise overwrite the report with "not run yet"
         raise ConfigError(f"{root}: no experiments here (robonet experiment run --root {root} makes them)")
-    _show(write_report(Workspace(root), Path(args.docs)), Path(args.docs))
+    _show(write_report(Workspace(root), Path(args.docs), reported_with(experiments)), Path(args.docs))
     return 0
 
 
-def _show(report: str, docs: Path) -> None:
-    """The report's verdicts; the tables are in the file."""
-    verdicts = report.split("## What holds in the lab", 1)[1].split("\n## ", 1)[0].strip()
-    print(verdicts)
-    print(f"wrote {docs / 'experiments.md'} (tables, charts in {docs / 'experiments'})")
+def _show(reports: dict[str, str], docs: Path) -> None:
+    """Each report's verdicts; the tables are in the files."""
+    for name, text in reports.items():
+        print(text.split("## What holds in the lab", 1)[1].split("\n## ", 1)[0].strip())
+        print(f"wrote {docs / name} (tables, charts in {docs / 'experiments'})")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -92,8 +93,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                              ("report", _report, "write the report from what is done")):
         q = verbs.add_parser(name, help=text)
         q.add_argument("--root", default=DEFAULT_ROOT, help="where data, runs and results are kept")
+        if name != "list":
+            q.add_argument("names", nargs="*", metavar="NAME",
+                           help=f"experiments to {name} (default: all; a report holds every experiment of its task)")
         if name == "run":
-            q.add_argument("names", nargs="*", metavar="NAME", help="experiments to run (default: all)")
             q.add_argument("--workers", type=int, default=2, help="processes (collection, training, episodes)")
             q.add_argument("--seeds", default=None, help="comma-separated seeds instead of each experiment's")
         if name != "list":

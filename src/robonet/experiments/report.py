@@ -9,11 +9,15 @@ import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from robonet.experiments.runner import Workspace, read_json
 from robonet.experiments.spec import Cell, Comparison, Evaluation, Experiment
+
+if TYPE_CHECKING:
+    from robonet.experiments.suite import Recipe
 
 BOOTSTRAP = 4000
 METRICS = ("success", "final_distance_cm")
@@ -125,8 +129,8 @@ def summarize(ws: Workspace, experiments: Sequence[Experiment]) -> tuple[dict, d
                         row[metric], row[f"{metric}_se"] = bootstrap_mean(values)
                         row[f"{metric}_per_seed"] = values.mean(axis=1).tolist()
                     row["tasks_per_seed"] = int(r.success.shape[1])
-                row["random"] = baseline(ws, "random", r.evaluation)
-                row["oracle"] = baseline(ws, "oracle", r.evaluation)
+                row["random"] = baseline(ws, "random", r.evaluation.baseline)
+                row["oracle"] = baseline(ws, "oracle", r.evaluation.baseline)
                 rows.append(row)
         comparisons = [c for c in (compare(results, c) for c in exp.comparisons) if c is not None]
         for c in comparisons:
@@ -218,32 +222,61 @@ def markdown(experiments: Sequence[Experiment], detail: dict, charts: dict[str, 
     return "\n".join(out)
 
 
-def header() -> str:
+REPORTS = {"reach": "experiments.md", "push": "experiments-push.md"}  # one report per task, in docs/
+RESULTS = {"reach": "experiments", "push": "experiments_push"}  # benchmarks/results/NAME.json
+
+
+def _scaled(r: Recipe, samples: str, source: str) -> str:
+    fewest = (f" (and {r.fewest}, beyond the paper's rows, with the pretrained model given no target data at all)"
+              if r.fewest else "; beyond the paper's rows, the pretrained model given no target data at all")
+    lr = f"at lr {r.lr:g}" if r.lr else "at the model's default learning rate"
+    return (f"Pretraining: {r.pretrain_per_robot} {samples} of each other robot (the paper: RoboNet's roughly "
+            f"160,000 trajectories of 7 robots); target data: {r.few} {samples} for the paper's 400 and {r.many} "
+            f"for its 1,800{fewest}. Each run trains {r.steps} steps of batch {r.batch_size} {lr} from scratch, or "
+            f"fine-tunes {r.finetune_steps} steps at lr {r.finetune_lr:g} after a {r.steps}-step pretraining. "
+            f"{source}")
+
+
+def header(task: str = "reach") -> str:
     from robonet.experiments import suite
 
+    if task == "push":
+        r = suite.PUSH
+        measured = (
+            "Designated-pixel pushing with the object model (`robonet object`, issue 12's pushing planner): "
+            f"`robonet bench push`'s seeded tasks, camera `{r.cameras[0]}`, 48x64 planning frames, 15 steps, the "
+            "object 12 cm from its goal, success within 5 cm. The learned planner is the shipped `push-object`'s: "
+            f"CEM 60 x 3, horizon 8, steps of {r.step * 100:g} cm, its cost the object's distance plus push weight "
+            f"{r.push_weight:g} and path weight {r.push_path_weight:g}; the oracle plans in the simulator with the "
+            f"same cost (at the benchmark's 6 cm step) on the first {r.baseline_tasks} tasks of each robot, random "
+            f"actions on as many. {r.eval_tasks} tasks per cell and seed. The object model predicts the designated "
+            "pixel's motion under the commanded tool path, not frames: the paper's visual foresight predicted "
+            "video, so the columns compare a claim's direction, not its numbers.")
+        scaled = _scaled(r, "pushing starts", "A start is the oracle planner's first decision at a task of the "
+                         f"training seed ({suite.MOTION_DATA_SEED}, apart from the benchmark's): its 180 sampled "
+                         "sequences, each labelled by the simulator.")
+        title = "# The paper's experiments in the simulated lab: pushing"
+    else:
+        measured = (
+            "Goal-image reaching with the inverse model (`robonet bench reach`'s tasks and controller), in the "
+            "plain reaching lab, 48x64 frames, 15 steps, success within 5 cm of the goal. The paper's figures are "
+            "visual foresight on real robots (pushing and grasping); the pushing cells are in "
+            f"[{REPORTS['push']}]({REPORTS['push']}), with the object model in place of a video model, so the "
+            "columns compare a claim's direction, not its numbers.")
+        scaled = _scaled(suite.REACH, "trajectories", f"Viewpoints: {suite.VIEW_TRAJECTORIES} sawyer trajectories. "
+                         "Trajectories: 30 steps of RoboNet's exploration, filmed by every camera of their "
+                         "selection.")
+        title = "# The paper's experiments in the simulated lab"
     return "\n".join([
-        "# The paper's experiments in the simulated lab",
+        title,
         "",
         "Written by `robonet experiment report` (and `robonet experiment run`, "
         "`benchmarks/bench_experiments.py`) from what the runner has finished; a cell not yet run says so "
         "and gives no figure. Do not edit by hand: rerun the report.",
         "",
-        "**What is measured.** Goal-image reaching with the inverse model (`robonet bench reach`'s tasks and "
-        "controller), in the plain reaching lab, 48x64 frames, 15 steps, success within 5 cm of the goal. "
-        "The paper's figures are visual foresight on real robots (pushing and grasping); the lab's pushing cells "
-        "wait on a video model that pushes (issue 12), so the columns compare a claim's direction, not its "
-        "numbers.",
+        f"**What is measured.** {measured}",
         "",
-        "**Scaled for a 2-core CPU.** Pretraining: "
-        f"{suite.PRETRAIN_PER_ROBOT} trajectories of each other robot (the paper: RoboNet's roughly 160,000 "
-        f"trajectories of 7 robots); target data: {suite.FEW} trajectories for the paper's 400 and {suite.MANY} "
-        f"for its 1,800 (and {suite.FEWEST}, beyond the paper's rows, with the pretrained model given no target "
-        "data at all); "
-        f"viewpoints: {suite.VIEW_TRAJECTORIES} sawyer trajectories. Each run trains {suite.STEPS} steps of "
-        f"batch 32 at lr {suite.LR:g} from scratch, or fine-tunes {suite.FINETUNE_STEPS} steps at lr "
-        f"{suite.FINETUNE_LR:g} after a {suite.STEPS}-step pretraining. Trajectories: 30 steps of RoboNet's "
-        "exploration, filmed by every "
-        "camera of their selection.",
+        f"**Scaled for a 2-core CPU.** {scaled}",
         "",
         "**Error bars** are bootstrap standard errors over seeds and tasks (two levels, paired between the cells "
         "of a comparison: the same tasks). A verdict says whether the lab's difference has the paper's sign at "
@@ -252,23 +285,43 @@ def header() -> str:
     ])
 
 
+def tasks_of(experiments: Sequence[Experiment]) -> list[str]:
+    """The tasks of ``experiments``, in the order of :data:`REPORTS`."""
+    return [t for t in REPORTS if any(e.task == t for e in experiments)]
+
+
+def reported_with(experiments: Sequence[Experiment]) -> list[Experiment]:
+    """Every experiment of the suite that shares a report with one of ``experiments``: a
+    report holds every experiment of its task, run or not."""
+    from robonet.experiments.suite import EXPERIMENTS
+
+    tasks = tasks_of(experiments)
+    return [e for e in EXPERIMENTS.values() if e.task in tasks]
+
+
 def write_report(ws: Workspace, docs: Path, experiments: Sequence[Experiment] | None = None,
-                 detail: dict | None = None) -> str:
-    """docs/experiments.md and docs/experiments/NAME.png from what is done (``detail``: what
-    :func:`summarize` gave for ``experiments``, if the caller has it); returns the markdown."""
+                 detail: dict | None = None) -> dict[str, str]:
+    """From what is done, one report per task of ``experiments`` (default: the whole suite),
+    docs/experiments.md for reaching and docs/experiments-push.md for pushing, with their
+    charts docs/experiments/NAME.png (``detail``: what :func:`summarize` gave for
+    ``experiments``, if the caller has it). Returns each report's markdown by file name."""
     from robonet.atomic import atomic_path
     from robonet.experiments.suite import EXPERIMENTS
 
     experiments = list(EXPERIMENTS.values()) if experiments is None else list(experiments)
     if detail is None:
         _, detail = summarize(ws, experiments)
-    charts = {}
-    for exp in experiments:
-        path = chart(exp, detail[exp.name]["rows"], docs / "experiments" / f"{exp.name}.png")
-        if path is not None:
-            charts[exp.name] = f"experiments/{exp.name}.png"
-    text = header() + markdown(experiments, detail, charts)
     docs.mkdir(parents=True, exist_ok=True)
-    with atomic_path(docs / "experiments.md", ".md") as tmp:
-        Path(tmp).write_text(text)
-    return text
+    written = {}
+    for task in tasks_of(experiments):
+        mine = [e for e in experiments if e.task == task]
+        charts = {}
+        for exp in mine:
+            path = chart(exp, detail[exp.name]["rows"], docs / "experiments" / f"{exp.name}.png")
+            if path is not None:
+                charts[exp.name] = f"experiments/{exp.name}.png"
+        text = header(task) + markdown(mine, detail, charts)
+        with atomic_path(docs / REPORTS[task], ".md") as tmp:
+            Path(tmp).write_text(text)
+        written[REPORTS[task]] = text
+    return written

@@ -79,12 +79,14 @@ def evaluate(model: ObjectMotionModel, samples: MotionSamples) -> dict[str, floa
 
 
 def train_object_model(samples: MotionSamples, out: str | Path, config: ObjectMotionConfig | None = None,
-                       train: ObjectTrainConfig | None = None,
-                       stop_at: int | None = None) -> tuple[ObjectMotionModel, dict[str, float]]:
+                       train: ObjectTrainConfig | None = None, stop_at: int | None = None,
+                       init_from: str | Path | None = None,
+                       progress: bool = True) -> tuple[ObjectMotionModel, dict[str, float]]:
     """Train on ``samples`` (a held-out share of starts validates) and save ``out``/last.pt, a
     checkpoint :func:`robonet.models.loading.load_model` reads; a run stopped midway (or at
-    ``stop_at``) resumes from it where the uninterrupted run would be. Returns the model and
-    its validation metrics."""
+    ``stop_at``) resumes from it where the uninterrupted run would be. With ``init_from`` (an
+    object-model checkpoint of the same config) a new run starts from its weights: fine-tuning,
+    with a fresh optimiser and schedule. Returns the model and its validation metrics."""
     config, train = config or ObjectMotionConfig(), train or ObjectTrainConfig()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -93,6 +95,12 @@ def train_object_model(samples: MotionSamples, out: str | Path, config: ObjectMo
         raise ConfigError("every start was held out for validation: collect more starts")
     torch.manual_seed(train.seed)
     model = ObjectMotionModel(config)
+    if init_from is not None and not (out / LAST).exists():
+        start_state = checkpoint.load(init_from)
+        if start_state["model_config"] != asdict(config):
+            raise ConfigError(f"{init_from}: an object model of other settings than this run's; "
+                              "fine-tuning keeps the architecture")
+        model.load_state_dict(start_state["model"])
     optimizer = torch.optim.Adam(model.parameters(), lr=train.lr)
     scheduler = torch.optim.lr_scheduler.OneCycleLR(optimizer, train.lr, total_steps=train.steps)
     generator = torch.Generator().manual_seed(train.seed)  # the batches: their stream resumes with the run
@@ -112,7 +120,7 @@ def train_object_model(samples: MotionSamples, out: str | Path, config: ObjectMo
         checkpoint.save(out / LAST, model, train, step, optimizer, scheduler,
                         extra={"seconds": seconds, "batches_rng": generator.get_state()})
 
-    bar = progress_bar(total=train.steps, initial=step, desc="object model", unit="step")
+    bar = progress_bar(total=train.steps, initial=step, desc="object model", unit="step", disable=not progress)
     began = time.perf_counter() - seconds
     end = train.steps if stop_at is None else min(stop_at, train.steps)
     while step < end:
