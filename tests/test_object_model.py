@@ -143,22 +143,31 @@ def test_samples_round_trip_and_refuse_a_bad_file(tmp_path):
         MotionSamples.load(tmp_path / "huge.npz")
 
 
-def test_a_sweep_that_throws_the_object_out_of_the_simulation_is_left_out_and_named():
-    """At kuka's start 77 of the training seed one of the oracle's 180 sampled sequences sends
-    the object 235 px away and then to NaN: that sample is dropped with a warning naming the
-    task, the other 179 are kept, and the start's samples save and load (the collection goes on)."""
-    from robonet.control.motion_data import start_samples
+def test_a_sweep_that_throws_the_object_out_of_the_frame_is_left_out_and_named():
+    """At kuka's start 77 of the training seed some of the oracle's 180 sampled sequences fling
+    the object out of view (one to 235 px and then NaN): those samples are dropped with a
+    warning naming the task, the others kept, every kept track inside the frame."""
+    from robonet.control.candidates import first_decision
+    from robonet.control.motion_data import start_samples, thrown
     from robonet.control.push_config import MOTION_DATA_SEED, push_planner
     from robonet.control.tasks.push import PushScene, PushTask
 
-    task = PushTask("kuka", 77, MOTION_DATA_SEED, camera="workspace-top")
+    task, planner = PushTask("kuka", 77, MOTION_DATA_SEED, camera="workspace-top"), push_planner(step=0.015)
     scene = PushScene(task)
     try:
-        with pytest.warns(UserWarning, match=f"{task.name}: 1 of 180 sampled sequences threw the object out"):
-            samples = start_samples(scene, push_planner(step=0.015), 0, ObjectMotionConfig().glimpse)
+        truth = first_decision(scene, planner)[1].pixels[:, :, 0]
     finally:
         scene.close()
-    assert len(samples) == 179 and np.isfinite(samples.track).all()
+    out = thrown(truth, (48, 64))
+    assert not np.isfinite(truth[out]).all() and 0 < out.sum() < 90  # a NaN among them, most kept
+    scene = PushScene(task)
+    try:
+        with pytest.warns(UserWarning, match=f"{task.name}: {out.sum()} of 180 sampled sequences threw the object"):
+            samples = start_samples(scene, planner, 0, ObjectMotionConfig().glimpse)
+    finally:
+        scene.close()
+    assert len(samples) == 180 - out.sum() and not thrown(samples.track, (48, 64)).any()
+    np.testing.assert_array_equal(samples.track, truth[~out].astype(np.float32))
 
 
 def test_the_planner_plans_with_an_object_model_from_simulator_samples(tmp_path):

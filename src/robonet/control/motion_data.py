@@ -38,18 +38,28 @@ from robonet.parallel import map_progress, threads_per_worker
 from robonet.planning import PlannerConfig
 
 
+def thrown(track: np.ndarray, plan_size: tuple[int, int]) -> np.ndarray:
+    """Which of the tracks (N, T, 2) leave the planning frame (``plan_size``, pixels) or are not
+    finite: a sweep that threw the object out of view, where its pixel has no answer."""
+    h, w = plan_size
+    with np.errstate(invalid="ignore"):
+        inside = (track[..., 0] >= 0) & (track[..., 0] <= h - 1) & (track[..., 1] >= 0) & (track[..., 1] <= w - 1)
+    return ~inside.all(axis=1)
+
+
 def _samples(scene: PushScene, obs: Observation, sequences: np.ndarray, track: np.ndarray, group: int,
              glimpse: int) -> MotionSamples:
     """``sequences`` (N, T, A) tried from ``scene``'s state now and ``track`` (N, T, 2) where the
-    simulator took the object under each, as samples of ``group``. A sequence whose track is not
-    finite (a sweep that threw the object out of the simulation: at kuka's start 77 of seed 4000
-    one went 235 px away, then NaN) is left out with a warning naming the task: it says nothing
-    about pushing, and one such sample would stop the whole collection."""
-    finite = np.isfinite(track).all(axis=(1, 2))
-    if not finite.all():
-        warnings.warn(f"{scene.task.name}: {int((~finite).sum())} of {len(track)} sampled sequences threw the "
-                      "object out of the simulation (its track is not finite); left out of the samples", stacklevel=2)
-        sequences, track = sequences[finite], track[finite]
+    simulator took the object under each, as samples of ``group``. A sequence that threw the
+    object out of the frame (:func:`thrown`) is left out with a warning naming the task: its
+    pixel has no answer, and one such sample stops a training run (kuka's and ur5e's low sweeps
+    fling the object in about a tenth of their sampled sequences, to thousands of pixels or NaN,
+    where the other robots' do in at most one in 8,000)."""
+    out = thrown(track, scene.plan_size)
+    if out.any():
+        warnings.warn(f"{scene.task.name}: {int(out.sum())} of {len(track)} sampled sequences threw the object out "
+                      "of the frame; left out of the samples", stacklevel=2)
+        sequences, track = sequences[~out], track[~out]
     n = len(sequences)
     footprints = CommandedFootprints(scene, 1)(obs.actions, sequences).numpy()
     start = scene.object_pixel()[:1].astype(np.float32)

@@ -3,10 +3,11 @@
 Layout (names carry a digest of the spec they hold, so a changed budget or count is a new
 piece, never a stale one reused):
 
-- ``pools/<cameras>-seed<k>/``: exploration trajectories, collected per robot up to the
-  largest count any cell asks for (a larger count later extends the pool);
+- ``pools/<cameras>-seed<k>/``: exploration trajectories (``pools/push-<camera>-step<m>-seed<k>/``:
+  pushing starts), collected per robot up to the largest count any cell asks for (a larger
+  count later extends the pool);
 - ``data/<digest>/``: one cell's selection, hard links into its pool, with its catalog and
-  frame cache;
+  frame cache (reaching);
 - ``runs/<name>-<digest>-seed<k>/``: a training run; interrupted, it resumes from its last
   checkpoint; ``done.json`` marks it complete;
 - ``evals/<run>-<evaluation>.json`` and ``baselines/<policy>-<evaluation>.json``: episode
