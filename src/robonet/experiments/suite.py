@@ -75,9 +75,12 @@ class Recipe:
 REACH = Recipe("reach", pretrain_per_robot=150, few=50, many=200, fewest=10, steps=5000, finetune_steps=2000,
                lr=3e-4, finetune_lr=1e-4, batch_size=32, cameras=TRAIN_CAMERAS, eval_tasks=40)
 # Pushing: each start is the oracle's first decision at the planner's 1.5 cm step, 180 labelled
-# sequences (about 8 s of a core). The object model's own training budget (robonet object train);
-# the planner's cost is the shipped push-object model's card (tests/test_experiments.py checks it),
-# and the oracle, a minute of a core per episode, runs the first 10 tasks of each robot.
+# sequences (about 8 s of a core). The object model's own training recipe (robonet object train).
+# Not yet run to the end: on kuka's and ur5e's starts, whose sweeps fling objects (28 px at the
+# 99th percentile where the other robots' move them 7), runs diverged at lr 2e-3 and at 1e-3
+# (docs/models.md, round 26). The planner's cost is the shipped push-object model's
+# card (tests/test_experiments.py checks it); the oracle, a minute of a core per episode, runs the
+# first 10 tasks of each robot.
 PUSH = Recipe("push", pretrain_per_robot=120, few=30, many=120, fewest=None, steps=4000, finetune_steps=1600,
               lr=None, finetune_lr=5e-4, batch_size=256, cameras=("workspace-top",), eval_tasks=50,
               baseline_tasks=10, step=0.015, push_weight=1.0, push_path_weight=3.0, prefix="push-")
