@@ -30,7 +30,7 @@ from robonet.control.policies.base import Choice, Observation, Policy
 from robonet.control.policies.push import PixelPlanner, PushPolicySpec
 from robonet.control.push_config import LEARNED, MOTION_DATA_SEED, push_planner
 from robonet.control.tasks.push import PushScene, PushTask
-from robonet.data.object_samples import MotionSamples, load_files
+from robonet.data.object_samples import MotionSamples, load_files, start_file
 from robonet.errors import ConfigError
 from robonet.models.configs import ObjectMotionConfig
 from robonet.models.object_motion import object_glimpse
@@ -41,9 +41,8 @@ from robonet.planning import PlannerConfig
 def thrown(track: np.ndarray, plan_size: tuple[int, int]) -> np.ndarray:
     """Which of the tracks (N, T, 2) leave the planning frame (``plan_size``, pixels) or are not
     finite: a sweep that threw the object out of view, where its pixel has no answer."""
-    h, w = plan_size
-    with np.errstate(invalid="ignore"):
-        inside = (track[..., 0] >= 0) & (track[..., 0] <= h - 1) & (track[..., 1] >= 0) & (track[..., 1] <= w - 1)
+    h, w = plan_size  # a NaN compares False, so it is outside
+    inside = (track[..., 0] >= 0) & (track[..., 0] <= h - 1) & (track[..., 1] >= 0) & (track[..., 1] <= w - 1)
     return ~inside.all(axis=1)
 
 
@@ -157,7 +156,7 @@ def collect_motion_samples(out_dir: str | os.PathLike, robots: Sequence[str], n_
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     threads = threads_per_worker(workers)
-    jobs = [_Job(PushTask(robot, i, seed, camera=camera), str(out / f"motion_{robot}_{i:05d}.npz"),
+    jobs = [_Job(PushTask(robot, i, seed, camera=camera), str(out / start_file(robot, i)),
                  k * n_per_robot + i, planner, glimpse, threads, spec, steps)
             for k, robot in enumerate(robots) for i in range(n_per_robot)]
     paths = list(map_progress(_collect, jobs, workers=workers, desc="object starts" if spec is None else "episodes",

@@ -23,6 +23,11 @@ from robonet.errors import RoboNetError
 STILL_PX = 0.5  # the object's end point moved less than this: a push that did not happen
 PATTERN = "motion_*.npz"  # a folder's sample files, one per start (or episode)
 
+
+def start_file(robot: str, index: int) -> str:
+    """The file name a collection gives ``robot``'s ``index``-th start (it matches :data:`PATTERN`)."""
+    return f"motion_{robot}_{index:05d}.npz"
+
 # name: (dtype, rank); every array has one row per sample.
 _ARRAYS = {"start": (np.float32, 2), "footprints": (np.float32, 3), "glimpse": (np.uint8, 4),
            "track": (np.float32, 3), "group": (np.int64, 1)}

@@ -48,9 +48,7 @@ class Workspace:
     root: Path
 
     def pool(self, data: Data) -> Path:
-        if data.task == "push":
-            return self.root / "pools" / f"push-{data.cameras[0]}-step{data.step:g}-seed{data.seed}"
-        return self.root / "pools" / f"{'+'.join(data.cameras)}-seed{data.seed}"
+        return self.root / "pools" / _KINDS[data.task].pool_name(data)
 
     def data(self, data: Data) -> Path:
         return self.root / "data" / f"{'+'.join(data.robots)}-{data.per_robot}-{digest(data)}"
@@ -70,25 +68,6 @@ class Workspace:
 
 # --- data ---------------------------------------------------------------------------------
 
-def _collect_pool(pool: Path, data: Data, robot: str, workers: int, progress: bool) -> None:
-    if data.task == "push":
-        from robonet.control.motion_data import collect_motion_samples
-        from robonet.control.push_config import push_planner
-
-        collect_motion_samples(pool, [robot], data.per_robot, push_planner(step=data.step), seed=data.seed,
-                               camera=data.cameras[0], workers=workers, progress=progress)
-    else:
-        from robonet.control.reach_data import collect_training_data
-
-        collect_training_data(pool, [robot], data.per_robot, data.cameras, seed=data.seed, workers=workers,
-                              progress=progress)
-
-
-def _pool_file(data: Data, robot: str, i: int) -> str:
-    """The name :func:`_collect_pool` gives a robot's ``i``-th trajectory or start."""
-    return f"motion_{robot}_{i:05d}.npz" if data.task == "push" else f"sim_{robot}_traj{i:05d}.hdf5"
-
-
 def prepare_data(ws: Workspace, selections: Iterable[Data], workers: int, progress: bool = True) -> None:
     """Collect what the pools lack, then link each selection (and catalogue and cache the
     reaching ones: the object model reads its sample files as they are)."""
@@ -100,23 +79,19 @@ def prepare_data(ws: Workspace, selections: Iterable[Data], workers: int, progre
             if key not in wanted or wanted[key].per_robot < data.per_robot:
                 wanted[key] = data
     for (pool, robot), data in sorted(wanted.items()):
-        _collect_pool(pool, data, robot, workers, progress)
+        _KINDS[data.task].collect(pool, data, robot, workers, progress)
     for data in selections:
         target = ws.data(data)
         if (target / "ready.json").exists():
             continue
         target.mkdir(parents=True, exist_ok=True)
+        kind = _KINDS[data.task]
         for robot in data.robots:
             for i in range(data.per_robot):
-                name = _pool_file(data, robot, i)
+                name = kind.file(robot, i)
                 if not (target / name).exists():
                     os.link(ws.pool(data) / name, target / name)
-        if data.task == "reach":
-            from robonet.catalog import Catalog
-            from robonet.data import FrameCache
-
-            FrameCache.build(Catalog.build(target, workers=workers, progress=progress), (48, 64), workers=workers,
-                             progress=progress)
+        kind.selected(target, workers, progress)
         _write_json(target / "ready.json", {"trajectories": len(data.robots) * data.per_robot})
 
 
@@ -132,33 +107,14 @@ class _TrainJob:
     threads: int
 
 
-def _train_object_model(job: _TrainJob) -> Path:
-    from robonet.data.object_samples import load_folders
-    from robonet.models.configs import ObjectMotionConfig
-    from robonet.train.checkpoint import LAST
-    from robonet.train.object_motion import ObjectTrainConfig, train_object_model
-
-    t = job.training
-    train = ObjectTrainConfig(steps=t.steps, batch_size=t.batch_size, seed=job.seed,
-                              **({} if t.lr is None else {"lr": t.lr}))
-    train_object_model(load_folders([job.data]), job.out, ObjectMotionConfig(planner_step=t.data.step), train,
-                       init_from=job.init, progress=False)
-    return Path(job.out) / LAST
-
-
 def _train(job: _TrainJob) -> dict:
     import torch
 
-    from robonet.train import TrainConfig, checkpoint, train
+    from robonet.train import checkpoint
 
     torch.set_num_threads(job.threads)
     t = job.training
-    if t.data.task == "push":
-        path = _train_object_model(job)
-    else:
-        cfg = TrainConfig(data=job.data, out=job.out, model="inverse", steps=t.steps, batch_size=t.batch_size,
-                          lr=t.lr, val_every=1000, checkpoint_every=500, gif_every=10**9, cache=True, seed=job.seed)
-        path = train(cfg, init_from=job.init, resume=True)
+    path = _KINDS[t.data.task].train(job)
     # The checkpoint counts training seconds across every process that resumed it.
     seconds = float(checkpoint.load(path)["extra"]["seconds"])
     done = {"checkpoint": path.name, "steps": t.steps, "seconds": seconds, "threads": job.threads,
@@ -196,48 +152,11 @@ class _EvalJob:
     out: str
 
 
-def _reach_episodes(job: _EvalJob) -> list:
-    from robonet.control.policies.reach import InverseController, RandomReacher, StraightReacher
-    from robonet.control.reach_benchmark import run_reach_episodes
-    from robonet.control.tasks.reach import ReachConfig, make_tasks
-    from robonet.models.loading import load_model
-    from robonet.sim.env import RobotCache
-
-    e, config = job.evaluation, ReachConfig()
-    if job.policy == "model":
-        policy = InverseController(load_model(job.checkpoint)[0], config)
-    else:
-        policy = RandomReacher(config) if job.policy == "random" else StraightReacher(config)
-    cache = RobotCache()
-    try:
-        return run_reach_episodes(cache, make_tasks([e.robot], e.tasks, e.cameras, e.seed), policy, config,
-                                  progress=False)
-    finally:
-        cache.close()
-
-
-def _push_episodes(job: _EvalJob) -> list:
-    """The pushing benchmark's episodes: the learned planner plans with the object model at the
-    step it records, the oracle at the benchmark's; both pay the evaluation's cost."""
-    from robonet.control.learned import planner_step
-    from robonet.control.policies.push import PushPolicySpec
-    from robonet.control.push_benchmark import push_episode
-    from robonet.control.push_config import push_planner
-    from robonet.control.tasks.push import push_tasks
-
-    e = job.evaluation
-    plans = job.policy != "random"  # random actions pay no cost
-    spec = PushPolicySpec("learned" if job.policy == "model" else job.policy,
-                          push_planner(step=planner_step(job.checkpoint, None)), job.checkpoint,
-                          push_weight=e.push_weight * plans, push_path_weight=e.push_path_weight * plans)
-    return [push_episode(task, spec) for task in push_tasks([e.robot], e.tasks, e.seed, camera=e.cameras[0])]
-
-
 def _evaluate(job: _EvalJob) -> None:
     import torch
 
     torch.set_num_threads(1)
-    episodes = (_push_episodes if job.evaluation.task == "push" else _reach_episodes)(job)
+    episodes = _KINDS[job.evaluation.task].episodes(job)
     _write_json(Path(job.out), {"evaluation": job.evaluation.__dict__, "policy": job.policy,
                                 "checkpoint": job.checkpoint, "episodes": [r.to_dict() for r in episodes]})
 
@@ -270,3 +189,126 @@ def run_experiments(ws: Workspace, experiments: Sequence[Experiment], seeds: Seq
     prepare_data(ws, [t.data for e in experiments for c in e.cells for t in c.training.runs()], workers, progress)
     train_runs(ws, [(c.training, s) for e in experiments for c in e.cells for s in seeds_of(e)], workers, progress)
     evaluate(ws, experiments, seeds, workers, progress)
+
+
+# --- the two tasks ------------------------------------------------------------------------
+# Everything the runner does differently for reaching and for pushing, one class per task:
+# the rest of the runner (caching, linking, ordering, resuming) is the same for both.
+
+class _Reach:
+    """Exploration trajectories in the reaching lab, the inverse model, reaching episodes."""
+
+    @staticmethod
+    def pool_name(data: Data) -> str:
+        return f"{'+'.join(data.cameras)}-seed{data.seed}"
+
+    @staticmethod
+    def file(robot: str, index: int) -> str:
+        from robonet.sim.collection import trajectory_file
+
+        return trajectory_file(robot, index)
+
+    @staticmethod
+    def collect(pool: Path, data: Data, robot: str, workers: int, progress: bool) -> None:
+        from robonet.control.reach_data import collect_training_data
+
+        collect_training_data(pool, [robot], data.per_robot, data.cameras, seed=data.seed, workers=workers,
+                              progress=progress)
+
+    @staticmethod
+    def selected(target: Path, workers: int, progress: bool) -> None:
+        """A selection's catalog and frame cache, which the inverse model trains from."""
+        from robonet.catalog import Catalog
+        from robonet.data import FrameCache
+
+        FrameCache.build(Catalog.build(target, workers=workers, progress=progress), (48, 64), workers=workers,
+                         progress=progress)
+
+    @staticmethod
+    def train(job: _TrainJob) -> Path:
+        from robonet.train import TrainConfig, train
+
+        t = job.training
+        cfg = TrainConfig(data=job.data, out=job.out, model="inverse", steps=t.steps, batch_size=t.batch_size,
+                          lr=t.lr, val_every=1000, checkpoint_every=500, gif_every=10**9, cache=True, seed=job.seed)
+        return train(cfg, init_from=job.init, resume=True)
+
+    @staticmethod
+    def episodes(job: _EvalJob) -> list:
+        from robonet.control.policies.reach import InverseController, RandomReacher, StraightReacher
+        from robonet.control.reach_benchmark import run_reach_episodes
+        from robonet.control.tasks.reach import ReachConfig, make_tasks
+        from robonet.models.loading import load_model
+        from robonet.sim.env import RobotCache
+
+        e, config = job.evaluation, ReachConfig()
+        if job.policy == "model":
+            policy = InverseController(load_model(job.checkpoint)[0], config)
+        else:
+            policy = RandomReacher(config) if job.policy == "random" else StraightReacher(config)
+        cache = RobotCache()
+        try:
+            return run_reach_episodes(cache, make_tasks([e.robot], e.tasks, e.cameras, e.seed), policy, config,
+                                      progress=False)
+        finally:
+            cache.close()
+
+
+class _Push:
+    """Pushing starts labelled by the simulator, the object model, the pushing benchmark's episodes."""
+
+    @staticmethod
+    def pool_name(data: Data) -> str:
+        return f"push-{data.cameras[0]}-step{data.step:g}-seed{data.seed}"
+
+    @staticmethod
+    def file(robot: str, index: int) -> str:
+        from robonet.data.object_samples import start_file
+
+        return start_file(robot, index)
+
+    @staticmethod
+    def collect(pool: Path, data: Data, robot: str, workers: int, progress: bool) -> None:
+        from robonet.control.motion_data import collect_motion_samples
+        from robonet.control.push_config import push_planner
+
+        collect_motion_samples(pool, [robot], data.per_robot, push_planner(step=data.step), seed=data.seed,
+                               camera=data.cameras[0], workers=workers, progress=progress)
+
+    @staticmethod
+    def selected(target: Path, workers: int, progress: bool) -> None:
+        """Nothing: the object model reads its sample files as they are."""
+
+    @staticmethod
+    def train(job: _TrainJob) -> Path:
+        from robonet.data.object_samples import load_folders
+        from robonet.models.configs import ObjectMotionConfig
+        from robonet.train.checkpoint import LAST
+        from robonet.train.object_motion import ObjectTrainConfig, train_object_model
+
+        t = job.training
+        train = ObjectTrainConfig(steps=t.steps, batch_size=t.batch_size, seed=job.seed,
+                                  **({} if t.lr is None else {"lr": t.lr}))
+        train_object_model(load_folders([job.data]), job.out, ObjectMotionConfig(planner_step=t.data.step), train,
+                           init_from=job.init, progress=False)
+        return Path(job.out) / LAST
+
+    @staticmethod
+    def episodes(job: _EvalJob) -> list:
+        """The learned planner plans with the object model at the step it records, the oracle at
+        the benchmark's; both pay the evaluation's cost, and random actions none."""
+        from robonet.control.learned import planner_step
+        from robonet.control.policies.push import PushPolicySpec
+        from robonet.control.push_benchmark import push_episode
+        from robonet.control.push_config import push_planner
+        from robonet.control.tasks.push import push_tasks
+
+        e = job.evaluation
+        cost = {} if job.policy == "random" else {"push_weight": e.push_weight,
+                                                  "push_path_weight": e.push_path_weight}
+        spec = PushPolicySpec("learned" if job.policy == "model" else job.policy,
+                              push_planner(step=planner_step(job.checkpoint, None)), job.checkpoint, **cost)
+        return [push_episode(task, spec) for task in push_tasks([e.robot], e.tasks, e.seed, camera=e.cameras[0])]
+
+
+_KINDS = {"reach": _Reach, "push": _Push}  # by spec.TASKS

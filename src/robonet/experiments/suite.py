@@ -129,10 +129,11 @@ def transfer(name: str, robot: str, title: str, paper: tuple[str, str, str], pap
 def viewpoints() -> Experiment:
     r = REACH
     multi = Cell(f"{len(TRAIN_CAMERAS)} views",
-                 Training("views-multi", Data(("sawyer",), VIEW_TRAJECTORIES), r.steps, lr=r.lr),
+                 Training("views-multi", r.data(("sawyer",), VIEW_TRAJECTORIES), r.steps, lr=r.lr,
+                          batch_size=r.batch_size),
                  (Evaluation("sawyer", "seen", (SINGLE_VIEW,)), Evaluation("sawyer", "heldout", HELDOUT_VIEWS)))
     single = Cell("1 view", Training("views-single", Data(("sawyer",), VIEW_TRAJECTORIES, (SINGLE_VIEW,)),
-                                     r.steps, lr=r.lr),
+                                     r.steps, lr=r.lr, batch_size=r.batch_size),
                   multi.evaluations)
     return Experiment(
         "views", "Viewpoints: many cameras against one",

@@ -47,12 +47,17 @@ class CollectConfig:
     def jobs(self, out_dir: str | os.PathLike) -> list[Job]:
         for name in self.robots:
             robot_spec(name)  # fail early on a typo
-        return [Job(name, i, str(Path(out_dir) / f"sim_{name}_traj{i:05d}.hdf5"))
+        return [Job(name, i, str(Path(out_dir) / trajectory_file(name, i)))
                 for name in self.robots for i in range(self.n_per_robot)]
 
     def rng(self, job: Job) -> np.random.Generator:
         """The trajectory's own stream: independent of worker count and order."""
         return np.random.default_rng([self.seed, zlib.crc32(job.robot.encode()), job.index])
+
+
+def trajectory_file(robot: str, index: int) -> str:
+    """The file name a collection gives ``robot``'s ``index``-th trajectory."""
+    return f"sim_{robot}_traj{index:05d}.hdf5"
 
 
 class Lab:
