@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import zipfile
 
@@ -143,21 +144,31 @@ def test_samples_round_trip_and_refuse_a_bad_file(tmp_path):
         MotionSamples.load(tmp_path / "huge.npz")
 
 
-def test_a_sweep_that_throws_the_object_out_of_the_frame_is_left_out_and_named():
-    """At kuka's start 77 of the training seed some of the oracle's 180 sampled sequences fling
-    the object out of view (one to 235 px and then NaN): those samples are dropped with a
-    warning naming the task, the others kept, every kept track inside the frame."""
+def _first_tracks(task, planner):
     from robonet.control.candidates import first_decision
+    from robonet.control.tasks.push import PushScene
+
+    scene = PushScene(task)
+    try:
+        return first_decision(scene, planner)[1].pixels[:, :, 0]
+    finally:
+        scene.close()
+
+
+def test_a_sweep_that_throws_the_object_out_of_the_frame_is_left_out_and_named(monkeypatch):
+    """With the robotiq gripper as robosuite's file has it (undamped, unlimited fingers, bouncy
+    pads), some of the oracle's 180 sampled sequences at kuka's start 77 of the training seed
+    fling the object out of view (one to 235 px and then NaN): those samples are dropped with a
+    warning naming the task, the others kept, every kept track inside the frame."""
     from robonet.control.motion_data import start_samples, thrown
     from robonet.control.push_config import MOTION_DATA_SEED, push_planner
     from robonet.control.tasks.push import PushScene, PushTask
+    from robonet.sim.grippers import GRIPPERS
 
+    monkeypatch.setitem(GRIPPERS, "robotiq140", dataclasses.replace(
+        GRIPPERS["robotiq140"], max_force=None, joint_damping=None, contact_solref=None))
     task, planner = PushTask("kuka", 77, MOTION_DATA_SEED, camera="workspace-top"), push_planner(step=0.015)
-    scene = PushScene(task)
-    try:
-        truth = first_decision(scene, planner)[1].pixels[:, :, 0]
-    finally:
-        scene.close()
+    truth = _first_tracks(task, planner)
     out = thrown(truth, (48, 64))
     assert not np.isfinite(truth[out]).all() and 0 < out.sum() < 90  # a NaN among them, most kept
     scene = PushScene(task)
@@ -168,6 +179,19 @@ def test_a_sweep_that_throws_the_object_out_of_the_frame_is_left_out_and_named()
         scene.close()
     assert len(samples) == 180 - out.sum() and not thrown(samples.track, (48, 64)).any()
     np.testing.assert_array_equal(samples.track, truth[~out].astype(np.float32))
+
+
+def test_kukas_gripper_pushes_the_object_without_throwing_it():
+    """The same start with the lab's robotiq settings: no sequence throws the object, and its
+    largest step stays within what the other robots' sweeps give (at most 8-10 px)."""
+    from robonet.control.motion_data import thrown
+    from robonet.control.push_config import MOTION_DATA_SEED, push_planner
+    from robonet.control.tasks.push import PushTask
+
+    truth = _first_tracks(PushTask("kuka", 77, MOTION_DATA_SEED, camera="workspace-top"), push_planner(step=0.015))
+    assert not thrown(truth, (48, 64)).any()
+    steps = np.linalg.norm(np.diff(truth, axis=1), axis=-1)
+    assert 0.5 < steps.max() < 10.0, steps.max()  # the object is pushed, not flung
 
 
 def test_the_planner_plans_with_an_object_model_from_simulator_samples(tmp_path):

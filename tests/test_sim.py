@@ -106,6 +106,28 @@ def test_every_gripper_closes_and_opens(name, gripper):
     assert robot.healthy()
 
 
+@pytest.mark.parametrize("name,gripper", list({g: (r, g) for r in sorted(ROBOTS)
+                                               for g in ROBOTS[r].grippers}.values()))
+def test_every_gripper_closes_within_two_control_steps_without_swinging_past_its_limits(name, gripper):
+    """As robosuite's file comes, the robotiq's fingers are undamped and unlimited: they shut in
+    6 ms and swung 79% of their travel past their limit, which flung pushed objects off the table."""
+    robot = SimRobot(SimConfig(robot=name, gripper=gripper))
+    robot.reset(np.random.default_rng(1))
+    for _ in range(3):  # up and away from the objects
+        robot.step(np.array([0.0, 0.0, 0.1, 0.0, -1.0]))
+    model, data, scene = robot.model, robot.data, robot.scene
+    data.ctrl[scene.gripper_actuators] = scene.gripper.closed_ctrl
+    low, high = model.jnt_range[model.actuator_trnid[scene.gripper_actuators, 0]].T
+    track = []
+    for _ in range(round(0.2 / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+        track.append(data.qpos[scene.gripper_qpos].copy())
+    track = np.array(track)
+    assert (np.maximum(track - high, low - track).max(axis=0) < 0.15 * (high - low)).all()
+    open_, shut = np.array(scene.gripper.open_ctrl), np.array(scene.gripper.closed_ctrl)
+    assert (np.abs(track[-1] - open_) > 0.9 * np.abs(shut - open_)).all()
+
+
 @pytest.mark.parametrize("name,gripper", [("panda", "panda"), ("sawyer", "rethink"),
                                           ("widowx", "widowx")])
 def test_a_scripted_grasp_lifts_an_object(name, gripper):

@@ -51,9 +51,9 @@ def _samples(scene: PushScene, obs: Observation, sequences: np.ndarray, track: n
     """``sequences`` (N, T, A) tried from ``scene``'s state now and ``track`` (N, T, 2) where the
     simulator took the object under each, as samples of ``group``. A sequence that threw the
     object out of the frame (:func:`thrown`) is left out with a warning naming the task: its
-    pixel has no answer, and one such sample stops a training run (kuka's and ur5e's low sweeps
-    fling the object in about a tenth of their sampled sequences, to thousands of pixels or NaN,
-    where the other robots' do in at most one in 8,000)."""
+    pixel has no answer, and one such sample stops a training run (with the robotiq gripper as
+    robosuite's file has it, kuka's and ur5e's low sweeps flung the object in about a tenth of
+    their sampled sequences, to thousands of pixels or NaN)."""
     out = thrown(track, scene.plan_size)
     if out.any():
         warnings.warn(f"{scene.task.name}: {int(out.sum())} of {len(track)} sampled sequences threw the object out "

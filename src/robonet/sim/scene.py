@@ -164,10 +164,17 @@ def _index(spec: mujoco.MjSpec, model: mujoco.MjModel, robot: RobotSpec,
     finger_dofs = model.jnt_dofadr[model.actuator_trnid[actuators, 0]]
     model.dof_damping[finger_dofs] = np.minimum(model.dof_damping[finger_dofs], 10.0)
     if gripper.max_force is not None:
+        # A range without the flag is ignored: the robotiq file leaves its actuators unlimited.
+        model.actuator_forcelimited[actuators] = 1
         model.actuator_forcerange[actuators] = (-gripper.max_force, gripper.max_force)
+    if gripper.joint_damping is not None:
+        joints = [j for j in range(model.njnt) if model.joint(j).name.startswith("g_")]
+        model.dof_damping[model.jnt_dofadr[joints]] = gripper.joint_damping
     gripper_geoms = np.array(
         [g for g in range(model.ngeom) if model.geom(g).name.startswith("g_")
          or model.body(model.geom_bodyid[g]).name.startswith("g_")], dtype=int)
+    if gripper.contact_solref is not None:
+        model.geom_solref[gripper_geoms] = gripper.contact_solref
     object_bodies = _ids(model, mujoco.mjtObj.mjOBJ_BODY, [f"obj{i}" for i in range(MAX_OBJECTS)])
     object_joints = model.body_jntadr[object_bodies]
     arm = joint_ids[driven]
