@@ -215,6 +215,10 @@ def test_specs_refuse_what_cannot_run() -> None:
         Evaluation("kuka", "seen", ("workspace-top",), tasks=5, task="push", baseline_tasks=6)
     with pytest.raises(ConfigError, match="not reaching"):
         Evaluation("kuka", "seen", CAMS, push_weight=1.0)
+    with pytest.raises(ConfigError, match="for pushing runs"):
+        Training("r", Data(("kuka",), 2, CAMS), 10, step_bound=16.0)
+    with pytest.raises(ConfigError, match="keeps the model's step bound"):
+        Training("t", push, 10, init=Training("p", push, 10), step_bound=16.0)
 
 
 def test_experiment_commands_refuse_bad_input_in_one_line(tmp_path: Path, capsys) -> None:

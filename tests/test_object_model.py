@@ -37,6 +37,37 @@ def test_untrained_model_leaves_the_object_where_it_is():
     np.testing.assert_array_equal(track[0], start.expand(2, 2))
 
 
+def test_a_bounded_step_cannot_run_away_and_the_bound_is_off_in_older_checkpoints(tmp_path):
+    """Each predicted step feeds the next: a network whose continuation gain is 3 makes each
+    step three times the last, and after 8 steps thousands of times the first. A few such samples stopped real
+    training runs with an infinite loss. With ``step_bound`` no step exceeds the bound, and a
+    small step passes almost as it is. A checkpoint saved before the bound existed loads, and
+    fine-tunes, with it off."""
+    start = torch.tensor([[20.0, 30.0]])
+    path = torch.stack([torch.tensor([20.0, 22.0 + 0.5 * t, 1.0, 0.0]) for t in range(9)])[None]
+    glimpse = torch.rand(1, 3, 9, 9)
+    steps = {}
+    for bound in (None, 16.0):
+        model = ObjectMotionModel(ObjectMotionConfig(step_bound=bound))
+        with torch.no_grad():
+            model.step[-1].bias.copy_(torch.tensor([0.25, 0.0, 3.0]))  # 0.5 px along the sweep, gain 3
+            track = model(start, path, glimpse)[0]
+        steps[bound] = torch.diff(torch.cat([start, track]), dim=0).norm(dim=1)
+    assert steps[None][-1] > 3.0 ** 7 * steps[None][0]
+    assert float(steps[16.0].max()) < 16.0 and float(steps[16.0][0]) == pytest.approx(float(steps[None][0]), rel=1e-3)
+
+    from robonet.models.loading import load_model
+
+    old = ObjectMotionModel()
+    config = dataclasses.asdict(old.config)
+    del config["step_bound"]
+    torch.save({"model_kind": "object", "model_config": config, "model": old.state_dict()}, tmp_path / "old.pt")
+    assert load_model(tmp_path / "old.pt")[0].config.step_bound is None
+    _, val = train_object_model(_pushes(64, 3), tmp_path / "tuned", ObjectMotionConfig(),
+                                ObjectTrainConfig(steps=2, batch_size=16, save_every=2), init_from=tmp_path / "old.pt")
+    assert np.isfinite(val["pushed_error_px"])
+
+
 def _pushes(n: int, seed: int, turn: float | None = None, offset: float | None = None) -> MotionSamples:
     """A world whose physics is known: the tool sweeps a straight low line; an object it passes
     within the tool's half-width of is carried to 2.5 px beyond the tool's end, along the sweep,

@@ -289,8 +289,8 @@ class _Push:
         t = job.training
         train = ObjectTrainConfig(steps=t.steps, batch_size=t.batch_size, seed=job.seed,
                                   **({} if t.lr is None else {"lr": t.lr}))
-        train_object_model(load_folders([job.data]), job.out, ObjectMotionConfig(planner_step=t.data.step), train,
-                           init_from=job.init, progress=False)
+        config = ObjectMotionConfig(planner_step=t.data.step, step_bound=t.step_bound)
+        train_object_model(load_folders([job.data]), job.out, config, train, init_from=job.init, progress=False)
         return Path(job.out) / LAST
 
     @staticmethod

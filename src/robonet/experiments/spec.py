@@ -72,10 +72,15 @@ class Training:
     init: Training | None = None
     lr: float | None = None  # None: the model's default
     batch_size: int = 32
+    step_bound: float | None = None  # "push": the object model's bound on a predicted step (pixels)
 
     def __post_init__(self) -> None:
         if self.init is not None and self.init.data.task != self.data.task:
             raise ConfigError(f"{self.name}: fine-tuned on {self.data.task} data from a {self.init.data.task} run")
+        if self.step_bound is not None and self.data.task != "push":
+            raise ConfigError(f"{self.name}: a step bound is the object model's, for pushing runs")
+        if self.init is not None and self.init.step_bound != self.step_bound:
+            raise ConfigError(f"{self.name}: fine-tuning keeps the model's step bound ({self.init.step_bound})")
 
     def runs(self) -> list[Training]:
         """This run and the runs it starts from, the earliest first."""

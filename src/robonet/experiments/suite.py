@@ -43,6 +43,7 @@ class Recipe:
     push_weight: float = 0.0
     push_path_weight: float = 0.0
     prefix: str = ""  # of run names and summary keys, so the two tasks' never meet
+    step_bound: float | None = None  # pushing: the object model's bound on a predicted step (pixels)
 
     def data(self, robots: tuple[str, ...], n: int) -> Data:
         if self.task == "push":
@@ -57,15 +58,15 @@ class Recipe:
     def pretrained(self, robots: tuple[str, ...], per_robot: int | None = None) -> Training:
         return Training(f"{self.prefix}pretrain-{'+'.join(robots)}",
                         self.data(robots, per_robot or self.pretrain_per_robot), self.steps, lr=self.lr,
-                        batch_size=self.batch_size)
+                        batch_size=self.batch_size, step_bound=self.step_bound)
 
     def finetuned(self, base: Training, robot: str, n: int) -> Training:
         return Training(f"{base.name}.finetune-{robot}-{n}", self.data((robot,), n), self.finetune_steps, init=base,
-                        lr=self.finetune_lr, batch_size=self.batch_size)
+                        lr=self.finetune_lr, batch_size=self.batch_size, step_bound=self.step_bound)
 
     def scratch(self, robot: str, n: int) -> Training:
         return Training(f"{self.prefix}scratch-{robot}-{n}", self.data((robot,), n), self.steps, lr=self.lr,
-                        batch_size=self.batch_size)
+                        batch_size=self.batch_size, step_bound=self.step_bound)
 
 
 # Reaching: 30-step exploration trajectories filmed by five cameras. At lr 1e-3 (TrainConfig's
@@ -76,14 +77,13 @@ REACH = Recipe("reach", pretrain_per_robot=150, few=50, many=200, fewest=10, ste
                lr=3e-4, finetune_lr=1e-4, batch_size=32, cameras=TRAIN_CAMERAS, eval_tasks=40)
 # Pushing: each start is the oracle's first decision at the planner's 1.5 cm step, 180 labelled
 # sequences (about 8 s of a core). The object model's own training recipe (robonet object train).
-# Not yet run to the end: on kuka's and ur5e's starts, whose sweeps fling objects (28 px at the
-# 99th percentile where the other robots' move them 7), runs diverged at lr 2e-3 and at 1e-3
-# (docs/models.md, round 26). The planner's cost is the shipped push-object model's
+# Runs diverged here while the robotiq gripper (kuka's, ur5e's) flung objects (docs/models.md,
+# rounds 26-27); with it damped, all train at the model's own lr. The planner's cost is the shipped push-object model's
 # card (tests/test_experiments.py checks it); the oracle, a minute of a core per episode, runs the
 # first 10 tasks of each robot.
 PUSH = Recipe("push", pretrain_per_robot=120, few=30, many=120, fewest=None, steps=4000, finetune_steps=1600,
               lr=None, finetune_lr=5e-4, batch_size=256, cameras=("workspace-top",), eval_tasks=50,
-              baseline_tasks=10, step=0.015, push_weight=1.0, push_path_weight=3.0, prefix="push-")
+              baseline_tasks=10, step=0.015, push_weight=1.0, push_path_weight=3.0, prefix="push-", step_bound=16.0)
 
 VIEW_TRAJECTORIES = 200
 SINGLE_VIEW = "sim103"  # the most frontal of the five training views

@@ -161,7 +161,10 @@ class ObjectMotionConfig:
     of unit size at 48x64. ``context_frames`` is 1: it reads the current frame only.
     ``planner_step`` is no part of the network: the largest step in x and y (metres) that its
     pushing planner takes unless told otherwise. Gentle pushes are the predictable ones; at
-    1.5 cm it planned best (docs/models.md, round 21).
+    1.5 cm it planned best (docs/models.md, round 21). ``step_bound`` (pixels, None: none)
+    softly bounds the object's predicted step: the step feeds back into the next one, and
+    unbounded that loop made a few samples' predictions run to infinity and stop training
+    (docs/models.md, rounds 26-27). None keeps the checkpoints trained before it as they were.
     """
 
     name: str = "object"
@@ -175,10 +178,13 @@ class ObjectMotionConfig:
     step_scale: float = 2.0
     context_frames: int = 1
     planner_step: float = 0.015
+    step_bound: float | None = None
 
     def __post_init__(self) -> None:
         if self.planner_step <= 0:
             raise ModelError(f"planner_step must be positive, got {self.planner_step}")
+        if self.step_bound is not None and self.step_bound <= 0:
+            raise ModelError(f"step_bound must be positive pixels or None, got {self.step_bound}")
         if self.glimpse < 5 or self.glimpse % 2 == 0:
             raise ModelError(f"glimpse must be odd and at least 5, got {self.glimpse}")
         if self.layers < 1 or self.hidden < 1 or self.embed < 1:

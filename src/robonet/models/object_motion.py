@@ -97,6 +97,9 @@ class ObjectMotionModel(nn.Module):
                                   (last * across).sum(1, keepdim=True) / c.step_scale, fingers, shape], dim=1)
             answer = self.step(features)
             last = (answer[:, :1] * along + answer[:, 1:2] * across) * c.step_scale + answer[:, 2:3] * last
+            if c.step_bound is not None:
+                length = last.norm(dim=1, keepdim=True).clamp_min(1e-6)
+                last = last * (c.step_bound * torch.tanh(length / c.step_bound) / length)
             position = position + last
             out.append(position)
         return torch.stack(out, dim=1)

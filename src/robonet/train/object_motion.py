@@ -21,6 +21,7 @@ import torch
 from robonet.data.object_samples import MotionSamples
 from robonet.errors import ConfigError
 from robonet.models.configs import ObjectMotionConfig
+from robonet.models.loading import model_config
 from robonet.models.object_motion import ObjectMotionModel
 from robonet.progress import progress_bar
 from robonet.train import checkpoint
@@ -97,7 +98,7 @@ def train_object_model(samples: MotionSamples, out: str | Path, config: ObjectMo
     model = ObjectMotionModel(config)
     if init_from is not None and not (out / LAST).exists():
         start_state = checkpoint.load(init_from)
-        if start_state["model_config"] != asdict(config):
+        if model_config(start_state) != config:  # a field added since reads as its default
             raise ConfigError(f"{init_from}: an object model of other settings than this run's; "
                               "fine-tuning keeps the architecture")
         model.load_state_dict(start_state["model"])
@@ -107,7 +108,7 @@ def train_object_model(samples: MotionSamples, out: str | Path, config: ObjectMo
     step, seconds = 0, 0.0
     if (out / LAST).exists():
         state = checkpoint.load(out / LAST)
-        if state["model_config"] != asdict(config) or state["train_config"] != train.to_dict():
+        if model_config(state) != config or state["train_config"] != train.to_dict():
             raise ConfigError(f"{out / LAST}: started with other settings; use a new output folder")
         model.load_state_dict(state["model"])
         optimizer.load_state_dict(state["optimizer"])
