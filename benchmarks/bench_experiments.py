@@ -13,10 +13,12 @@ has finished (and its ``_se``).
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from common import ROOT, write_results
 
+from robonet.errors import RoboNetError
 from robonet.experiments.commands import DEFAULT_ROOT, chosen, parse_seeds
 from robonet.experiments.report import REPORTS, RESULTS, reported_with, summarize, tasks_of, write_report
 from robonet.experiments.runner import Workspace, run_experiments
@@ -43,4 +45,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except RoboNetError as exc:  # a diverged run, a bad name: one line, the finished pieces kept
+        sys.exit(f"bench_experiments: {exc}")
