@@ -254,7 +254,8 @@ def header(task: str = "reach") -> str:
             "video, so the columns compare a claim's direction, not its numbers.")
         scaled = _scaled(r, "pushing starts", "A start is the oracle planner's first decision at a task of the "
                          f"training seed ({suite.MOTION_DATA_SEED}, apart from the benchmark's): its 180 sampled "
-                         "sequences, each labelled by the simulator.")
+                         "sequences, each labelled by the simulator. The model's predicted step is bounded at "
+                         f"{r.step_bound:g} px (docs/models.md, round 27).")
         title = "# The paper's experiments in the simulated lab: pushing"
     else:
         measured = (
