@@ -56,17 +56,20 @@ class Recipe:
                            push_path_weight=self.push_path_weight),)
 
     def pretrained(self, robots: tuple[str, ...], per_robot: int | None = None) -> Training:
-        return Training(f"{self.prefix}pretrain-{'+'.join(robots)}",
-                        self.data(robots, per_robot or self.pretrain_per_robot), self.steps, lr=self.lr,
-                        batch_size=self.batch_size, step_bound=self.step_bound)
+        return self._run(f"{self.prefix}pretrain-{'+'.join(robots)}",
+                         self.data(robots, per_robot or self.pretrain_per_robot))
 
     def finetuned(self, base: Training, robot: str, n: int) -> Training:
-        return Training(f"{base.name}.finetune-{robot}-{n}", self.data((robot,), n), self.finetune_steps, init=base,
-                        lr=self.finetune_lr, batch_size=self.batch_size, step_bound=self.step_bound)
+        return self._run(f"{base.name}.finetune-{robot}-{n}", self.data((robot,), n), base)
 
     def scratch(self, robot: str, n: int) -> Training:
-        return Training(f"{self.prefix}scratch-{robot}-{n}", self.data((robot,), n), self.steps, lr=self.lr,
-                        batch_size=self.batch_size, step_bound=self.step_bound)
+        return self._run(f"{self.prefix}scratch-{robot}-{n}", self.data((robot,), n))
+
+    def _run(self, name: str, data: Data, init: Training | None = None) -> Training:
+        """A run of this recipe: from scratch at its budget, or fine-tuned from ``init`` at its
+        fine-tuning budget."""
+        steps, lr = (self.steps, self.lr) if init is None else (self.finetune_steps, self.finetune_lr)
+        return Training(name, data, steps, init=init, lr=lr, batch_size=self.batch_size, step_bound=self.step_bound)
 
 
 # Reaching: 30-step exploration trajectories filmed by five cameras. At lr 1e-3 (TrainConfig's
@@ -76,10 +79,11 @@ class Recipe:
 REACH = Recipe("reach", pretrain_per_robot=150, few=50, many=200, fewest=10, steps=5000, finetune_steps=2000,
                lr=3e-4, finetune_lr=1e-4, batch_size=32, cameras=TRAIN_CAMERAS, eval_tasks=40)
 # Pushing: each start is the oracle's first decision at the planner's 1.5 cm step, 180 labelled
-# sequences (about 8 s of a core). The object model's own training recipe (robonet object train).
-# Runs diverged here while the robotiq gripper (kuka's, ur5e's) flung objects (docs/models.md,
-# rounds 26-27); with it damped, all train at the model's own lr. The planner's cost is the shipped push-object model's
-# card (tests/test_experiments.py checks it); the oracle, a minute of a core per episode, runs the
+# sequences (about 8 s of a core). The object model's own training recipe (robonet object train),
+# with its predicted step bounded: runs diverged here at the model's lr, first while the robotiq
+# gripper (kuka's, ur5e's) flung objects and once more after it was damped; bounded, all 26 finish
+# (docs/models.md, rounds 26-27). The planner's cost is the shipped push-object model's card
+# (tests/test_experiments.py checks it); the oracle, a minute of a core per episode, runs the
 # first 10 tasks of each robot.
 PUSH = Recipe("push", pretrain_per_robot=120, few=30, many=120, fewest=None, steps=4000, finetune_steps=1600,
               lr=None, finetune_lr=5e-4, batch_size=256, cameras=("workspace-top",), eval_tasks=50,

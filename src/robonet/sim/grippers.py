@@ -43,13 +43,13 @@ GRIPPERS: dict[str, GripperSpec] = {
                     open_ctrl=(-0.0115, 0.0115), closed_ctrl=(0.0115, -0.0115)),
         GripperSpec("robotiq140", _robosuite("robotiq_gripper_140.xml"), "right_gripper",
                     open_ctrl=(0.0, 0.0), closed_ctrl=(0.7, -0.7),
-                    # As the file comes, the fingers are undamped springs with unlimited
-                    # force and bouncy pads (solref 0.01 s, damping ratio 0.25): they shut in 6 ms, swing
-                    # 0.5 rad past their limit and flung objects 15-19 cm a step (10% of
+                    # As the file comes, the fingers are undamped springs of unlimited force
+                    # with bouncy pads (solref 0.01 s, damping ratio 0.25): they shut in 6 ms,
+                    # swing 0.5 rad past their limit and flung objects 15-19 cm a step (10% of
                     # kuka's pushing samples, 12% of ur5e's). With these they close in 0.15 s
-                    # and no sample leaves the frame (docs/models.md, round 27).
-                    max_force=1.0, joint_damping=0.2,
-                    contact_solref=(0.02, 1.0)),  # MuJoCo's default, as the others have
+                    # and no kuka sample leaves the frame (docs/models.md, round 27). The pads
+                    # get MuJoCo's default contact, as the other grippers have.
+                    max_force=1.0, joint_damping=0.2, contact_solref=(0.02, 1.0)),
         GripperSpec("widowx", _widowx(0.03, 0.05), "gripper_base",
                     open_ctrl=(0.03, 0.03), closed_ctrl=(0.0, 0.0)),
         GripperSpec("widowx_wide", _widowx(0.045, 0.07), "gripper_base",
