@@ -1,7 +1,7 @@
 """The object model's pushing row in one command: collect, train several seeds, plan with each.
 
 Run: python benchmarks/bench_object_seeds.py --work DIR [--seeds 10] [--tasks 50] [--push-weight 1]
-     [--push-path-weight 3] [--execute best|mean] [--reuse-baselines RESULTS] [--ship NAME]
+     [--push-path-weight 3] [--reuse-baselines RESULTS] [--ship NAME]
 
 Runs the recipe of docs/models.md (rounds 22-25) as the project's own commands, each of which
 resumes, so a stopped run continues where it was and a finished step costs nothing:
@@ -30,8 +30,6 @@ from pathlib import Path
 
 from common import RESULTS, ROOT, suffixed
 
-from robonet.planning.optimizer import EXECUTE
-
 CAMERA = "workspace-top"
 
 
@@ -48,7 +46,6 @@ def commands(args: argparse.Namespace) -> tuple[list[list[str]], list[list[str]]
     plan = [sys.executable, str(ROOT / "benchmarks" / "bench_planning.py"), "--skip-timing", "--camera", CAMERA,
             "--learned-policies", "learned", "--tasks", str(args.tasks), "--push-weight", f"{args.push_weight:g}",
             "--push-path-weight", f"{args.push_path_weight:g}", "--ckpt", ckpts]
-    plan += ["--execute", args.execute] if args.execute != "best" else []
     plan += ["--each"] if args.seeds > 1 else []
     plan += ["--reuse-baselines", args.reuse_baselines] if args.reuse_baselines else []
     return data, train, plan
@@ -68,8 +65,6 @@ def main() -> None:
     parser.add_argument("--tasks", type=int, default=50, help="pushing tasks per robot for each model")
     parser.add_argument("--push-weight", type=float, default=1.0)
     parser.add_argument("--push-path-weight", type=float, default=3.0)
-    parser.add_argument("--execute", choices=EXECUTE, default="best",
-                        help="both planners run each plan's best sample or its distribution's mean (bench_planning.py)")
     parser.add_argument("--reuse-baselines", default=None, metavar="RESULTS",
                         help="take random and oracle from benchmarks/results/RESULTS (bench_planning.py's option)")
     parser.add_argument("--ship", default=None, metavar="NAME", help="ship seed 0's model as NAME")
@@ -100,8 +95,7 @@ def ship(args: argparse.Namespace, made: list[list[str]]) -> None:
             "command": (f"ROBONET_RESULTS_SUFFIX={suffix} " if suffix else "") + this,
             "robots": ["sawyer", "panda", "widowx"], "cameras": [CAMERA],
             "commands": [shown(c, args.work) for c in made],
-            "planner": {"push_weight": args.push_weight, "push_path_weight": args.push_path_weight,
-                        "execute": args.execute},
+            "planner": {"push_weight": args.push_weight, "push_path_weight": args.push_path_weight},
             "scores": {**{k: results["summary"][k] for k in row if k in results["summary"]},
                        **{f"this_model_{k}": own[k] for k in ("success", "final_distance_cm", "replan_seconds")
                           if k in own}}}

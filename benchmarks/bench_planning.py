@@ -43,7 +43,7 @@ from robonet.models import build
 from robonet.models.precision import autocast, to_channels_last
 from robonet.models.shipped import card_camera, checkpoint_card, pretrained_path
 from robonet.planning import PixelMPC, PlannerConfig, point_maps
-from robonet.planning.optimizer import EXECUTE, LAST_WEIGHT
+from robonet.planning.optimizer import LAST_WEIGHT
 from robonet.sim.names import robot_list
 
 DEFAULT_CKPT = pretrained_path("push-base")  # shipped; benchmarks/bench_train.py --ship push-base made it
@@ -130,9 +130,6 @@ def main() -> None:
     parser.add_argument("--oracle-step", type=float, default=PUSH_STEP,
                         help="the oracle planner's largest step in x and y, metres")
     parser.add_argument("--horizon", type=int, default=8)
-    parser.add_argument("--execute", choices=EXECUTE, default="best",
-                        help="both planners: run each plan's best sample, or the mean of its last refitted "
-                             "distribution")
     parser.add_argument("--camera", default=None, help="one named camera for every task (e.g. sim055); default: "
                         "the camera on the model's card (a shipped model's), else each task's own")
     parser.add_argument("--skip-timing", action="store_true")
@@ -164,9 +161,8 @@ def main() -> None:
     except RoboNetError as e:
         raise SystemExit(f"--ckpt: {e}") from None
     try:
-        oracle_planner = push_planner(args.oracle_samples, args.horizon, step=args.oracle_step, execute=args.execute)
-        learned_planner = push_planner(args.learned_samples, args.horizon, step=args.learned_step,
-                                       execute=args.execute)
+        oracle_planner = push_planner(args.oracle_samples, args.horizon, step=args.oracle_step)
+        learned_planner = push_planner(args.learned_samples, args.horizon, step=args.learned_step)
     except ConfigError as e:
         raise SystemExit(f"--oracle-step/--learned-step: {e}") from None
     unknown = [p for p in args.learned_policies if p not in LEARNED]
@@ -211,13 +207,8 @@ def main() -> None:
         same = ("robots", "seed", "steps", "oracle", "goal_distance", "radius", "camera",
                 *(name for name, _, _, read_by in cfg.cost_options() if "oracle" in read_by))
         defaults = dataclasses.asdict(ControlBenchConfig())  # what a baseline run before a field existed had
-        planner_defaults = dataclasses.asdict(PlannerConfig())  # ... and a planner's field, inside "oracle"
-
-        def ran(k: str) -> object:
-            value = previous["config"].get(k, defaults[k])
-            return {**planner_defaults, **value} if k == "oracle" else value
-
-        mismatch = [k for k in same if json.loads(json.dumps(dataclasses.asdict(cfg)[k])) != ran(k)]
+        mismatch = [k for k in same if json.loads(json.dumps(dataclasses.asdict(cfg)[k]))
+                    != previous["config"].get(k, defaults[k])]
         mismatch += ["per_robot (fewer)"] if cfg.per_robot < previous["config"]["per_robot"] else []
         if mismatch:
             raise SystemExit(f"--reuse-baselines: {baselines.name} differs in {', '.join(mismatch)}; run them all")

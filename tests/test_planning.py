@@ -35,33 +35,6 @@ def test_optimizer_finds_the_minimum_of_a_quadratic(method):
     assert result.costs_per_iteration[-1] < result.costs_per_iteration[0]
 
 
-def test_executing_the_mean_lands_nearer_the_minimum_than_the_best_sample():
-    """Three iterations of 60 samples in 12 dimensions: the best sample is one draw, the elite's
-    mean averages six, and a cost with errors (a learned model's) flatters the best one more."""
-    target = np.full((6, 2), 0.2)
-
-    def truth(a: np.ndarray) -> np.ndarray:
-        return ((a - target) ** 2).sum(axis=(1, 2))
-
-    for error in (0.0, 0.3):
-        regret = {}
-        for execute in ("best", "mean"):
-            found = []
-            for seed in range(20):
-                noise = np.random.default_rng(100 + seed)
-                config = PlannerConfig(samples=60, horizon=6, iterations=3, std=(0.3, 0.3), seed=seed,
-                                       execute=execute)
-                result = SamplingPlanner(config).plan(
-                    lambda a, noise=noise, error=error: truth(a) + noise.normal(0, error, len(a)))
-                if execute == "mean":
-                    np.testing.assert_array_equal(result.actions, result.mean)
-                found.append(truth(result.actions[None])[0])
-            regret[execute] = np.median(found)
-        assert regret["mean"] < 0.8 * regret["best"], (error, regret)
-    with pytest.raises(ConfigError, match="execute"):
-        PlannerConfig(execute="first")
-
-
 def test_samples_respect_bounds():
     seen = []
     config = PlannerConfig(samples=50, horizon=4, iterations=2, std=(1.0, 1.0), low=(-0.1, 0.0), high=(0.1, 0.2))

@@ -1,7 +1,7 @@
 """``robonet bench push``: designated-pixel pushing with random, oracle and learned planners.
 
 Its options are :class:`~robonet.control.push_config.ControlBenchConfig`'s fields; the two
-planners' sizes, steps and executed plan are the seven below, their defaults the config's default planners."""
+planners' sizes and steps are the six below, their defaults the config's default planners."""
 
 from __future__ import annotations
 
@@ -10,7 +10,6 @@ import dataclasses
 
 from robonet.control.push_config import PUSH_STEP, ControlBenchConfig, push_planner
 from robonet.flags import add_config_flags, config_from_args
-from robonet.planning.optimizer import EXECUTE
 
 _PLANNERS = ("oracle", "learned")
 
@@ -21,7 +20,7 @@ def _run(args: argparse.Namespace) -> int:
 
     steps = {"oracle": args.oracle_step, "learned": planner_step(args.ckpt, args.learned_step)}
     planners = {name: push_planner(getattr(args, f"{name}_samples"), args.horizon, args.iterations, args.seed,
-                                   steps[name], args.execute)
+                                   steps[name])
                 for name in _PLANNERS}
     cfg = dataclasses.replace(config_from_args(ControlBenchConfig, args), **planners)
     report = run_control_benchmark(cfg)
@@ -37,8 +36,6 @@ def register(benches: argparse._SubParsersAction) -> None:
     default = ControlBenchConfig()
     p.add_argument("--horizon", type=int, default=default.learned.horizon, help="planned actions ahead")
     p.add_argument("--iterations", type=int, default=default.learned.iterations, help="CEM iterations per step")
-    p.add_argument("--execute", choices=EXECUTE, default=default.learned.execute,
-                   help="both planners: run the plan's best sample, or the mean of its last refitted distribution")
     for name in _PLANNERS:
         p.add_argument(f"--{name}-samples", type=int, default=getattr(default, name).samples,
                        help=f"action sequences the {name} planner samples per iteration")

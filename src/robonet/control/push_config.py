@@ -30,20 +30,19 @@ PUSH_STEP = 0.06  # metres: the planners' largest step in x and y, RoboNet's exp
 
 
 def push_planner(samples: int = 60, horizon: int = 8, iterations: int = 3, seed: int = 0,
-                 step: float = PUSH_STEP, execute: str = "best") -> PlannerConfig:
+                 step: float = PUSH_STEP) -> PlannerConfig:
     """CEM over (dx, dy, dz) for pushing; yaw is held (its std at the floor), the gripper is autograsp's.
 
     By default the spread matches RoboNet's exploration deltas (a few cm per step), which is
     what the video model saw in training. ``step`` bounds each step in x and y (its sampling
     spread is half that): the object model's planner pushes better with short steps, whose
-    pushes are gentler and more predictable (docs/models.md, round 21). ``execute``: which
-    sequence a plan returns (:attr:`PlannerConfig.execute`).
+    pushes are gentler and more predictable (docs/models.md, round 21).
     """
     if step <= 0:
         raise ConfigError(f"the planner's step must be positive, got {step}")
     return PlannerConfig(samples=samples, horizon=horizon, iterations=iterations, method="cem",
                          std=(step / 2, step / 2, 0.05, 0.0), low=(-step, -step, -0.08, 0.0),
-                         high=(step, step, 0.08, 0.0), beta=0.5, seed=seed, execute=execute)
+                         high=(step, step, 0.08, 0.0), beta=0.5, seed=seed)
 
 
 @dataclass

@@ -15,7 +15,6 @@ CostFn = Callable[[np.ndarray], np.ndarray]
 # The designated-pixel cost's weight of a plan's last step against 1 for each earlier one (the original's):
 # torch-free here, beside the planner's config, for the light command-line configs.
 LAST_WEIGHT = 10.0
-EXECUTE = ("best", "mean")  # which sequence a plan returns (PlannerConfig.execute)
 
 
 @dataclass
@@ -24,11 +23,7 @@ class PlannerConfig:
 
     ``std`` is the initial per-dimension standard deviation (x, y, z, theta: about
     0.05, 0.05, 0.2, pi/10); ``beta`` the noise correlation between consecutive steps;
-    ``low``/``high`` the action bounds every sample is clipped to. ``execute`` is which
-    sequence the plan returns: ``"best"``, the lowest-cost sample seen (the original's), or
-    ``"mean"``, the last refitted distribution's mean. The best of many samples is where a
-    learned model's error flatters most; the mean averages the elite, so one flattering
-    error moves it by a share.
+    ``low``/``high`` the action bounds every sample is clipped to.
     """
 
     samples: int = 600
@@ -43,20 +38,17 @@ class PlannerConfig:
     high: tuple[float, ...] | None = None
     min_std: float = 1e-4
     seed: int = 0
-    execute: str = "best"
 
     def __post_init__(self) -> None:
         if self.method not in ("cem", "mppi"):
             raise ConfigError(f"method must be 'cem' or 'mppi', got {self.method!r}")
-        if self.execute not in EXECUTE:
-            raise ConfigError(f"execute must be one of {', '.join(EXECUTE)}, got {self.execute!r}")
         if self.samples < 2 or self.horizon < 1 or self.iterations < 1:
             raise ConfigError("samples >= 2, horizon >= 1 and iterations >= 1 are required")
 
 
 @dataclass
 class PlanResult:
-    actions: np.ndarray  # (horizon, dims): the sequence to execute (PlannerConfig.execute)
+    actions: np.ndarray  # (horizon, dims): the best sequence found
     cost: float  # its cost
     mean: np.ndarray  # (horizon, dims): the final sampling distribution
     std: np.ndarray
@@ -102,6 +94,4 @@ class SamplingPlanner:
                 mean = np.einsum("n,nhd->hd", weights, samples)
                 std = np.sqrt(np.einsum("n,nhd->hd", weights, (samples - mean) ** 2))
             std = np.maximum(std, cfg.min_std)
-        if cfg.execute == "mean":
-            best, best_cost = mean.copy(), float(np.asarray(cost_fn(mean[None]), np.float64)[0])
         return PlanResult(best, best_cost, mean, std, history)
