@@ -340,6 +340,13 @@ def test_bench_control_cli_writes_table_json_and_gifs(tmp_path, capsys):
     assert main(["bench", "push", "--policies", "learned-tracked", "--out", str(out)]) == 2
     assert main(["bench", "push", "--policies", "oracel", "--out", str(out)]) == 2
     assert "unknown oracel" in capsys.readouterr().err
+    # Nothing to run is refused, not reported as a success rate of nan.
+    assert main(["bench", "push", "--policies", "random", "--tasks", "0", "--radius", "nan", "--out", str(out)]) == 2
+    assert "--tasks 0, --radius nan: must be positive" in capsys.readouterr().err
+    assert main(["bench", "reach", "--tasks", "0"]) == 2
+    assert "at least one per robot" in capsys.readouterr().err
+    assert main(["bench", "reach", "--steps", "0"]) == 2
+    assert "steps 0: must be positive" in capsys.readouterr().err
 
 
 def test_push_data_is_recorded_from_task_starts_and_resumes(tmp_path):

@@ -83,6 +83,14 @@ class ControlBenchConfig:
     workers: int = field(default=2, metadata=option("episode processes"))
     out: str = field(default="bench_control", metadata=option("folder for control.json and the GIFs"))
 
+    def __post_init__(self) -> None:
+        # Zero tasks or steps would run nothing and report a success rate of nan.
+        counts = {"tasks": self.per_robot, "steps": self.steps, "workers": self.workers}
+        lengths = {"goal_distance": self.goal_distance, "radius": self.radius}
+        bad = [f"--{k.replace('_', '-')} {v}" for k, v in {**counts, **lengths}.items() if not v > 0]
+        if bad:
+            raise ConfigError(f"{', '.join(bad)}: must be positive")
+
     def specs(self) -> list[PushPolicySpec]:
         from robonet.control.policies.push import PushPolicySpec
 

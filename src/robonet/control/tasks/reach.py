@@ -26,6 +26,7 @@ import numpy as np
 from robonet.collect.robot import GRIPPER_OPEN
 from robonet.control.policies.base import Choice
 from robonet.control.tasks.base import TaskScene
+from robonet.errors import ConfigError
 from robonet.sim import SimConfig, SimRobot
 from robonet.sim.env import RobotCache
 from robonet.sim.randomize import scene_randomization
@@ -54,6 +55,12 @@ class ReachConfig:
     image_size: tuple[int, int] = (48, 64)
     scene: str = "plain"
 
+    def __post_init__(self) -> None:
+        sizes = {"steps": self.steps, "radius": self.radius, "max_step": self.max_step}
+        bad = [f"{k} {v}" for k, v in sizes.items() if not v > 0]
+        if bad:
+            raise ConfigError(f"{', '.join(bad)}: must be positive")
+
 
 @dataclass(frozen=True)
 class ReachTask:
@@ -70,6 +77,8 @@ class ReachTask:
 
 def make_tasks(robots: Sequence[str], n: int, cameras: Sequence[str], seed: int = 0) -> list[ReachTask]:
     """``n`` seeded tasks per robot, cycling over ``cameras``."""
+    if n < 1 or not cameras:
+        raise ConfigError(f"tasks need at least one per robot and a camera, got {n} and {list(cameras)}")
     return [ReachTask(robot, cameras[i % len(cameras)], seed * 100_000 + r * 1000 + i)
             for r, robot in enumerate(robots) for i in range(n)]
 
