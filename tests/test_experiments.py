@@ -97,6 +97,33 @@ def test_a_finished_run_recomputes_nothing_and_an_interrupted_one_resumes(finish
 
 
 @pytest.mark.slow
+def test_pushing_starts_seen_by_several_cameras_take_turns(tmp_path: Path) -> None:
+    """Start i of a many-view selection is seen by camera i mod k: collected into that camera's
+    pool alone, labelled in its pixels; an evaluation's tasks take the cameras in turn too."""
+    from robonet.control.tasks.push import PushScene, PushTask
+    from robonet.data.object_samples import MotionSamples
+    from robonet.experiments.runner import _EvalJob, _evaluate, prepare_data
+
+    ws, views = Workspace(tmp_path), ("workspace-top", "workspace-az45-el75")
+    data = Data(("sawyer",), 3, views, 4000, "push", 0.015)
+    prepare_data(ws, [data], workers=2, progress=False)
+    pools = [ws.pool(Data(("sawyer",), 3, (v,), 4000, "push", 0.015)) for v in views]
+    assert [sorted(p.name for p in pool.glob("*.npz")) for pool in pools] == [
+        ["motion_sawyer_00000.npz", "motion_sawyer_00002.npz"], ["motion_sawyer_00001.npz"]]
+    selected = ws.data(data) / "motion_sawyer_00001.npz"
+    assert os.path.samefile(selected, pools[1] / selected.name)
+    scene = PushScene(PushTask("sawyer", 1, 4000, camera=views[1]))
+    try:  # the object's pixel where that camera sees it, not where workspace-top does
+        np.testing.assert_allclose(MotionSamples.load(selected).start[0], scene.object_pixel(), atol=1e-3)
+    finally:
+        scene.close()
+    heldout = Evaluation("sawyer", "heldout", views, tasks=3, task="push")
+    out = tmp_path / "random.json"
+    _evaluate(_EvalJob(heldout, "random", None, str(out)))
+    assert [e["camera"] for e in read_json(out)["episodes"]] == [views[0], views[1], views[0]]
+
+
+@pytest.mark.slow
 def test_pushing_cells_collect_starts_train_object_models_and_push(tmp_path: Path) -> None:
     """The same runner on pushing: real starts labelled in the simulator, object models trained
     and fine-tuned, the learned planner, the oracle and random actions on real pushing tasks."""
@@ -164,12 +191,13 @@ def test_bootstrap_errors_count_seeds_and_tasks() -> None:
 
 
 def test_the_suite_maps_the_papers_experiments() -> None:
-    assert list(EXPERIMENTS) == ["views", "kuka", "franka", "baxter", "kuka-push", "franka-push", "baxter-push"]
+    assert list(EXPERIMENTS) == ["views", "kuka", "franka", "baxter", "kuka-push", "franka-push", "baxter-push",
+                                 "views-push"]
     keys = [c.key for e in EXPERIMENTS.values() for c in e.comparisons]
     assert len(keys) == len(set(keys))  # the two tasks' figures never share a key
     assert {"views_heldout_gain_cm", "kuka_finetune_minus_scratch", "franka_finetune_minus_scratch",
             "baxter_all_minus_single", "kuka_push_finetune_minus_scratch", "franka_push_finetune_minus_scratch",
-            "baxter_push_all_minus_single"} <= set(keys)
+            "baxter_push_all_minus_single", "views_push_heldout_gain_cm"} <= set(keys)
     assert {e.task for e in EXPERIMENTS.values()} == {"reach", "push"}
     for exp in EXPERIMENTS.values():
         assert len(exp.seeds) >= 2 and all(e.tasks >= 10 and e.baseline.tasks >= 10
@@ -181,6 +209,11 @@ def test_the_suite_maps_the_papers_experiments() -> None:
                 assert target not in cell.training.init.data.robots and cell.training.data.robots == (target,)
     kuka = EXPERIMENTS["kuka"]
     assert kuka.cells[0].training.data == kuka.cells[1].training.data  # fine-tuned and scratch: the same trajectories
+    for name in ("views", "views-push"):  # the same count seen by many views or by the one scored as seen
+        many, one = (c.training.data for c in EXPERIMENTS[name].cells)
+        (seen, heldout), = {c.evaluations for c in EXPERIMENTS[name].cells}
+        assert many.per_robot == one.per_robot and len(many.cameras) == 5 and one.cameras == seen.cameras
+        assert set(one.cameras) < set(many.cameras) and not set(heldout.cameras) & set(many.cameras)
 
 
 def test_pushing_cells_plan_with_the_shipped_object_models_step_and_cost() -> None:
@@ -209,8 +242,10 @@ def test_specs_refuse_what_cannot_run() -> None:
         Training("t", push, 10, init=Training("r", Data(("kuka",), 2, CAMS), 10))
     with pytest.raises(ConfigError, match="unknown task 'grasp'"):
         Data(("kuka",), 2, task="grasp")
-    with pytest.raises(ConfigError, match="one camera"):
-        Data(("kuka",), 2, CAMS, task="push", step=0.015)
+    with pytest.raises(ConfigError, match="planner step"):
+        Data(("kuka",), 2, ("workspace-top",), task="push")
+    with pytest.raises(ConfigError, match="at least one camera"):
+        Evaluation("kuka", "seen", (), task="push")
     with pytest.raises(ConfigError, match="baseline_tasks"):
         Evaluation("kuka", "seen", ("workspace-top",), tasks=5, task="push", baseline_tasks=6)
     with pytest.raises(ConfigError, match="not reaching"):
@@ -233,14 +268,15 @@ def test_experiment_commands_refuse_bad_input_in_one_line(tmp_path: Path, capsys
     out = capsys.readouterr().out
     assert "kuka:" in out and "trained 0/2 seeds" in out
     assert main(["experiment", "report", "--root", str(tmp_path), "--docs", str(tmp_path / "docs")]) == 0
-    assert capsys.readouterr().out.count("not finished yet") == 7
+    assert capsys.readouterr().out.count("not finished yet") == 8
     assert (tmp_path / "docs" / "experiments.md").read_text().count("not run yet") == 19  # every cell and view
-    assert (tmp_path / "docs" / "experiments-push.md").read_text().count("not run yet") == 11
+    assert (tmp_path / "docs" / "experiments-push.md").read_text().count("not run yet") == 15
     # A report of pushing experiments leaves the reaching report as it is: each holds one task.
     (tmp_path / "docs" / "experiments.md").unlink()
     assert main(["experiment", "report", "kuka-push", "--root", str(tmp_path), "--docs", str(tmp_path / "docs")]) == 0
     out = capsys.readouterr().out
-    assert "Pushing: the same for the Franka" in out and "Viewpoints" not in out  # its task's report, whole
+    assert "Pushing: the same for the Franka" in out and "Viewpoints: many cameras against one (pushing)" in out
+    assert "trajectories filmed by" not in out  # its task's report, whole, and not the reaching one
     assert not (tmp_path / "docs" / "experiments.md").exists()
     assert main(["experiment", "report", "grasp", "--root", str(tmp_path), "--docs", str(tmp_path / "docs")]) == 2
     assert "unknown experiment grasp" in capsys.readouterr().err

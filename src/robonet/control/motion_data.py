@@ -132,14 +132,15 @@ def _collect(job: _Job) -> str:
     return job.path
 
 
-def collect_motion_samples(out_dir: str | os.PathLike, robots: Sequence[str], n_per_robot: int,
+def collect_motion_samples(out_dir: str | os.PathLike, robots: Sequence[str], n_per_robot: int | Sequence[int],
                            planner: PlannerConfig | None = None, seed: int = MOTION_DATA_SEED,
                            camera: str | None = None, config: ObjectMotionConfig | None = None,
                            workers: int | None = None, progress: bool = True, ckpt: str | None = None,
                            policy: str = "learned", steps: int = 15) -> MotionSamples:
-    """The samples of ``n_per_robot`` pushing starts per robot (tasks of ``seed``), one file per
-    start in ``out_dir`` (``motion_<robot>_<i>.npz``): a collection stopped midway resumes, and
-    one already made costs only reading. The default planner is the benchmark's.
+    """The samples of ``n_per_robot`` pushing starts per robot (tasks of ``seed``; given a
+    sequence, the starts of those indices), one file per start in ``out_dir``
+    (``motion_<robot>_<i>.npz``): a collection stopped midway resumes, and one already made
+    costs only reading. The default planner is the benchmark's.
 
     Without ``ckpt`` a start's samples are the oracle planner's first decision. With it, they
     are a whole episode of ``steps`` decisions of the learned ``policy`` planning with that
@@ -156,9 +157,13 @@ def collect_motion_samples(out_dir: str | os.PathLike, robots: Sequence[str], n_
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     threads = threads_per_worker(workers)
+    starts = range(n_per_robot) if isinstance(n_per_robot, int) else list(n_per_robot)
+    if not starts or min(starts) < 0:
+        raise ConfigError(f"starts to collect must be at least one, each index >= 0, got {n_per_robot}")
+    span = max(starts) + 1  # a start's group is unique across the robots
     jobs = [_Job(PushTask(robot, i, seed, camera=camera), str(out / start_file(robot, i)),
-                 k * n_per_robot + i, planner, glimpse, threads, spec, steps)
-            for k, robot in enumerate(robots) for i in range(n_per_robot)]
+                 k * span + i, planner, glimpse, threads, spec, steps)
+            for k, robot in enumerate(robots) for i in starts]
     paths = list(map_progress(_collect, jobs, workers=workers, desc="object starts" if spec is None else "episodes",
                               unit="start" if spec is None else "episode", progress=progress, min_items=2))
     return load_files([Path(p) for p in paths])

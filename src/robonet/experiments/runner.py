@@ -21,7 +21,7 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from robonet.atomic import atomic_path
@@ -72,25 +72,26 @@ def prepare_data(ws: Workspace, selections: Iterable[Data], workers: int, progre
     """Collect what the pools lack, then link each selection (and catalogue and cache the
     reaching ones: the object model reads its sample files as they are)."""
     selections = sorted(set(selections), key=digest)
-    wanted: dict[tuple[Path, str], Data] = {}
+    wanted: dict[tuple[Path, str], tuple[Data, set[int]]] = {}
     for data in selections:
-        for robot in data.robots:
-            key = (ws.pool(data), robot)
-            if key not in wanted or wanted[key].per_robot < data.per_robot:
-                wanted[key] = data
-    for (pool, robot), data in sorted(wanted.items()):
-        _KINDS[data.task].collect(pool, data, robot, workers, progress)
+        for source, indices in _KINDS[data.task].sources(data):
+            for robot in data.robots:
+                key = (ws.pool(source), robot)
+                wanted[key] = (source, wanted.get(key, (source, set()))[1] | set(indices))
+    for (pool, robot), (source, indices) in sorted(wanted.items(), key=lambda item: item[0]):
+        _KINDS[source.task].collect(pool, source, robot, sorted(indices), workers, progress)
     for data in selections:
         target = ws.data(data)
         if (target / "ready.json").exists():
             continue
         target.mkdir(parents=True, exist_ok=True)
         kind = _KINDS[data.task]
-        for robot in data.robots:
-            for i in range(data.per_robot):
-                name = kind.file(robot, i)
-                if not (target / name).exists():
-                    os.link(ws.pool(data) / name, target / name)
+        for source, indices in kind.sources(data):
+            for robot in data.robots:
+                for i in indices:
+                    name = kind.file(robot, i)
+                    if not (target / name).exists():
+                        os.link(ws.pool(source) / name, target / name)
         kind.selected(target, workers, progress)
         _write_json(target / "ready.json", {"trajectories": len(data.robots) * data.per_robot})
 
@@ -203,16 +204,22 @@ class _Reach:
         return f"{'+'.join(data.cameras)}-seed{data.seed}"
 
     @staticmethod
+    def sources(data: Data) -> list[tuple[Data, range]]:
+        """Which pool holds which samples: one, every camera filming every trajectory."""
+        return [(data, range(data.per_robot))]
+
+    @staticmethod
     def file(robot: str, index: int) -> str:
         from robonet.sim.collection import trajectory_file
 
         return trajectory_file(robot, index)
 
     @staticmethod
-    def collect(pool: Path, data: Data, robot: str, workers: int, progress: bool) -> None:
+    def collect(pool: Path, data: Data, robot: str, indices: list[int], workers: int, progress: bool) -> None:
+        """Trajectories are collected in order, so the first ``max(indices) + 1``."""
         from robonet.control.reach_data import collect_training_data
 
-        collect_training_data(pool, [robot], data.per_robot, data.cameras, seed=data.seed, workers=workers,
+        collect_training_data(pool, [robot], max(indices) + 1, data.cameras, seed=data.seed, workers=workers,
                               progress=progress)
 
     @staticmethod
@@ -262,17 +269,24 @@ class _Push:
         return f"push-{data.cameras[0]}-step{data.step:g}-seed{data.seed}"
 
     @staticmethod
+    def sources(data: Data) -> list[tuple[Data, range]]:
+        """One pool per camera: start i comes from that of camera i mod len(cameras)."""
+        k = len(data.cameras)
+        return [(replace(data, cameras=(camera,)), range(j, data.per_robot, k))
+                for j, camera in enumerate(data.cameras)]
+
+    @staticmethod
     def file(robot: str, index: int) -> str:
         from robonet.data.object_samples import start_file
 
         return start_file(robot, index)
 
     @staticmethod
-    def collect(pool: Path, data: Data, robot: str, workers: int, progress: bool) -> None:
+    def collect(pool: Path, data: Data, robot: str, indices: list[int], workers: int, progress: bool) -> None:
         from robonet.control.motion_data import collect_motion_samples
         from robonet.control.push_config import push_planner
 
-        collect_motion_samples(pool, [robot], data.per_robot, push_planner(step=data.step), seed=data.seed,
+        collect_motion_samples(pool, [robot], indices, push_planner(step=data.step), seed=data.seed,
                                camera=data.cameras[0], workers=workers, progress=progress)
 
     @staticmethod
@@ -301,14 +315,15 @@ class _Push:
         from robonet.control.policies.push import PushPolicySpec
         from robonet.control.push_benchmark import push_episode
         from robonet.control.push_config import push_planner
-        from robonet.control.tasks.push import push_tasks
+        from robonet.control.tasks.push import PushTask
 
         e = job.evaluation
         cost = {} if job.policy == "random" else {"push_weight": e.push_weight,
                                                   "push_path_weight": e.push_path_weight}
         spec = PushPolicySpec("learned" if job.policy == "model" else job.policy,
                               push_planner(step=planner_step(job.checkpoint, None)), job.checkpoint, **cost)
-        return [push_episode(task, spec) for task in push_tasks([e.robot], e.tasks, e.seed, camera=e.cameras[0])]
+        tasks = [PushTask(e.robot, i, e.seed, camera=e.cameras[i % len(e.cameras)]) for i in range(e.tasks)]
+        return [push_episode(task, spec) for task in tasks]
 
 
 _KINDS = {"reach": _Reach, "push": _Push}  # by spec.TASKS

@@ -36,10 +36,11 @@ def digest(value: object) -> str:
 class Data:
     """For ``task`` "reach": the first ``per_robot`` exploration trajectories of each of
     ``robots`` in the plain reaching lab, filmed by every one of ``cameras``. For "push": the
-    first ``per_robot`` pushing starts of each (task seed ``seed``, seen by the one camera), each
-    the oracle planner's first decision at a step of ``step`` metres, every sampled sequence
-    labelled by the simulator. Either way a sample depends only on (seed, robot, index), so a
-    smaller selection is a prefix of a larger one."""
+    first ``per_robot`` pushing starts of each (task seed ``seed``), start i seen by camera i
+    mod len(``cameras``), each the oracle planner's first decision at a step of ``step``
+    metres, every sampled sequence labelled by the simulator: a start's labels are pixels of
+    the camera that saw it. Either way a sample depends only on (seed, robot, index and, for
+    pushing, camera), so a smaller selection is a prefix of a larger one."""
 
     robots: tuple[str, ...]
     per_robot: int
@@ -50,14 +51,17 @@ class Data:
 
     def __post_init__(self) -> None:
         _check_task(self.task)
-        if self.task == "push" and (len(self.cameras) != 1 or self.step is None):
-            raise ConfigError("pushing starts are seen by one camera and sampled at a given planner step")
+        if not self.cameras:
+            raise ConfigError("data needs at least one camera")
+        if self.task == "push" and self.step is None:
+            raise ConfigError("pushing starts are sampled at a given planner step")
 
     def describe(self) -> str:
-        if self.task == "push":
+        if self.task == "push" and len(self.cameras) == 1:
             return f"{self.per_robot} x {'+'.join(self.robots)} starts"
         views = f"{len(self.cameras)} views" if len(self.cameras) > 1 else f"1 view ({self.cameras[0]})"
-        return f"{self.per_robot} x {'+'.join(self.robots)}, {views}"
+        what = " starts" if self.task == "push" else ""
+        return f"{self.per_robot} x {'+'.join(self.robots)}{what}, {views}"
 
 
 @dataclass(frozen=True)
@@ -107,8 +111,8 @@ class Evaluation:
 
     def __post_init__(self) -> None:
         _check_task(self.task)
-        if self.task == "push" and len(self.cameras) != 1:
-            raise ConfigError("pushing tasks are seen by one camera")
+        if not self.cameras:
+            raise ConfigError("an evaluation needs at least one camera")
         if self.task == "reach" and (self.push_weight or self.push_path_weight):
             raise ConfigError("push weights weigh a pushing planner's cost, not reaching")
         if self.baseline_tasks is not None and not 1 <= self.baseline_tasks <= self.tasks:

@@ -56,16 +56,16 @@ class Recipe:
                            push_path_weight=self.push_path_weight),)
 
     def pretrained(self, robots: tuple[str, ...], per_robot: int | None = None) -> Training:
-        return self._run(f"{self.prefix}pretrain-{'+'.join(robots)}",
+        return self.run(f"{self.prefix}pretrain-{'+'.join(robots)}",
                          self.data(robots, per_robot or self.pretrain_per_robot))
 
     def finetuned(self, base: Training, robot: str, n: int) -> Training:
-        return self._run(f"{base.name}.finetune-{robot}-{n}", self.data((robot,), n), base)
+        return self.run(f"{base.name}.finetune-{robot}-{n}", self.data((robot,), n), base)
 
     def scratch(self, robot: str, n: int) -> Training:
-        return self._run(f"{self.prefix}scratch-{robot}-{n}", self.data((robot,), n))
+        return self.run(f"{self.prefix}scratch-{robot}-{n}", self.data((robot,), n))
 
-    def _run(self, name: str, data: Data, init: Training | None = None) -> Training:
+    def run(self, name: str, data: Data, init: Training | None = None) -> Training:
         """A run of this recipe: from scratch at its budget, or fine-tuned from ``init`` at its
         fine-tuning budget."""
         steps, lr = (self.steps, self.lr) if init is None else (self.finetune_steps, self.finetune_lr)
@@ -92,6 +92,12 @@ PUSH = Recipe("push", pretrain_per_robot=120, few=30, many=120, fewest=None, ste
 VIEW_TRAJECTORIES = 200
 SINGLE_VIEW = "sim103"  # the most frontal of the five training views
 HELDOUT_VIEWS = (HELDOUT_CAMERA, "sim032", "sim053")  # azimuths 16, -10 and 36 degrees; none trained on
+# Pushing: workspace-top, which the pushing benchmark and cells use, and four views round it
+# (robonet.sim.cameras.workspace_view); the held-out three lie between them. As many starts as
+# a pretraining robot's.
+PUSH_VIEWS = ("workspace-top", "workspace-az45-el75", "workspace-az-45-el75", "workspace-az90-el70",
+              "workspace-az-90-el70")
+PUSH_HELDOUT_VIEWS = ("workspace-az20-el72", "workspace-az-30-el78", "workspace-az65-el74")
 
 
 def _others(target: str) -> tuple[str, ...]:
@@ -130,25 +136,37 @@ def transfer(name: str, robot: str, title: str, paper: tuple[str, str, str], pap
                       tuple(cells), tuple(comparisons), paper=dict(zip((c.name for c in cells), paper, strict=False)))
 
 
-def viewpoints() -> Experiment:
-    r = REACH
-    multi = Cell(f"{len(TRAIN_CAMERAS)} views",
-                 Training("views-multi", r.data(("sawyer",), VIEW_TRAJECTORIES), r.steps, lr=r.lr,
-                          batch_size=r.batch_size),
-                 (Evaluation("sawyer", "seen", (SINGLE_VIEW,)), Evaluation("sawyer", "heldout", HELDOUT_VIEWS)))
-    single = Cell("1 view", Training("views-single", Data(("sawyer",), VIEW_TRAJECTORIES, (SINGLE_VIEW,)),
-                                     r.steps, lr=r.lr, batch_size=r.batch_size),
-                  multi.evaluations)
+def viewpoints(name: str = "views", recipe: Recipe = REACH, views: tuple[str, ...] = TRAIN_CAMERAS,
+               single: str = SINGLE_VIEW, heldout: tuple[str, ...] = HELDOUT_VIEWS,
+               count: int = VIEW_TRAJECTORIES) -> Experiment:
+    """The same ``count`` sawyer samples seen by every one of ``views`` or by ``single`` alone
+    (pushing: each start by one of them, in turn), scored on ``single`` and on ``heldout``."""
+    r, key = recipe, name.replace("-", "_")
+    push = r.task == "push"
+
+    def data(cameras: tuple[str, ...]) -> Data:
+        return Data(("sawyer",), count, cameras, MOTION_DATA_SEED, "push", r.step) if push \
+            else Data(("sawyer",), count, cameras)
+
+    def scored(view: str, cameras: tuple[str, ...]) -> Evaluation:
+        return Evaluation("sawyer", view, cameras, r.eval_tasks, task=r.task, baseline_tasks=r.baseline_tasks,
+                          push_weight=r.push_weight, push_path_weight=r.push_path_weight)
+
+    evaluations = (scored("seen", (single,)), scored("heldout", heldout))
+    multi = Cell(f"{len(views)} views", r.run(f"{r.prefix}views-multi", data(views)), evaluations)
+    one = Cell("1 view", r.run(f"{r.prefix}views-single", data((single,))), evaluations)
+    what = "pushing starts" if push else "trajectories"
     return Experiment(
-        "views", "Viewpoints: many cameras against one",
-        f"With the same {VIEW_TRAJECTORIES} sawyer trajectories filmed by {len(TRAIN_CAMERAS)} cameras or by one, "
-        "how well does the model reach on the one view, and on views it never saw?",
-        (multi, single),
-        (Comparison("views_heldout_gain_cm", single.name, multi.name, "heldout", "final_distance_cm", 23.2 - 16.2),
-         Comparison("views_seen_gain_cm", single.name, multi.name, "seen", "final_distance_cm", 14.8 - 9.0),
-         Comparison("views_heldout_success_gain", multi.name, single.name, "heldout")),
+        name, f"Viewpoints: many cameras against one{' (pushing)' if push else ''}",
+        f"With the same {count} sawyer {what} {'each seen by one of' if push else 'filmed by'} {len(views)} "
+        f"cameras or {'all by' if push else 'by'} one, how well does the model "
+        f"{'push' if push else 'reach'} on the one view, and on views it never saw?",
+        (multi, one),
+        (Comparison(f"{key}_heldout_gain_cm", one.name, multi.name, "heldout", "final_distance_cm", 23.2 - 16.2),
+         Comparison(f"{key}_seen_gain_cm", one.name, multi.name, "seen", "final_distance_cm", 14.8 - 9.0),
+         Comparison(f"{key}_heldout_success_gain", multi.name, one.name, "heldout")),
         paper={multi.name: "9.0 cm seen / 16.2 cm held out (real Sawyer, visual foresight)",
-               single.name: "14.8 cm seen / 23.2 cm held out"})
+               one.name: "14.8 cm seen / 23.2 cm held out"})
 
 
 def baxter(name: str = "baxter", recipe: Recipe = REACH) -> Experiment:
@@ -185,4 +203,5 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in (
     transfer("franka-push", "panda", "Pushing: the same for the Franka (panda)", _FRANKA_PAPER,
              (0.40 - 0.20, 0.40 - 0.35), PUSH),
     baxter("baxter-push", PUSH),
+    viewpoints("views-push", PUSH, PUSH_VIEWS, PUSH_VIEWS[0], PUSH_HELDOUT_VIEWS, PUSH.pretrain_per_robot),
 )}

@@ -91,4 +91,18 @@ PLACED_CAMERAS: dict[str, CameraConfig] = {
                                   lookat=(0.0, 0.0, 0.02), fovy=38.0),
 }
 
+
+def workspace_view(azimuth: float, elevation: float) -> CameraConfig:
+    """workspace-top's framing (distance, look-at, field of view) from another direction."""
+    top = PLACED_CAMERAS["workspace-top"]
+    return CameraConfig(f"workspace-az{azimuth:.0f}-el{elevation:.0f}", float(azimuth), float(elevation),
+                        top.distance, top.lookat, top.fovy)
+
+
+# Round workspace-top, for the pushing viewpoint experiment (robonet.experiments.suite picks which
+# it trains on): from the front and the sides, as the drawn views are, and steep enough (70-78
+# degrees) that a hand above the table lands within a few cm of it in the image, as at workspace-top.
+PLACED_CAMERAS.update({c.name: c for c in (workspace_view(a, e) for a, e in (
+    (45, 75), (-45, 75), (90, 70), (-90, 70), (20, 72), (-30, 78), (65, 74)))})
+
 NAMED_CAMERAS: dict[str, CameraConfig] = {**DRAWN_CAMERAS, **PLACED_CAMERAS}
