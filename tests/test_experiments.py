@@ -114,7 +114,7 @@ def test_pushing_starts_seen_by_several_cameras_take_turns(tmp_path: Path) -> No
     assert os.path.samefile(selected, pools[1] / selected.name)
     scene = PushScene(PushTask("sawyer", 1, 4000, camera=views[1]))
     try:  # the object's pixel where that camera sees it, not where workspace-top does
-        np.testing.assert_allclose(MotionSamples.load(selected).start[0], scene.object_pixel(), atol=1e-3)
+        np.testing.assert_allclose(MotionSamples.load(selected).start[0], scene.object_pixel()[0], atol=1e-3)
     finally:
         scene.close()
     heldout = Evaluation("sawyer", "heldout", views, tasks=3, task="push")
