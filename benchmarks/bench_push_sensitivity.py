@@ -94,7 +94,7 @@ def main() -> None:
         parser.error("--tasks must be >= 1")
     torch.set_num_threads(os.cpu_count() or 1)
     pairs = path_pairs([MotionSamples.load(p) for p in files])
-    tasks = push_tasks(args.robots, args.tasks, camera=args.camera)
+    tasks = push_tasks(args.robots, args.tasks, cameras=(args.camera,))
     rows = [nudged(t) for t in progress_bar(tasks, desc="nudged objects", unit="task")]
     summary = {"ends_apart_median_px_paths_1_2px": next(r["ends_apart_median_px"] for r in pairs
                                                          if r["paths_apart_px"] == "1-2"),

@@ -136,7 +136,7 @@ def main() -> None:
     except RoboNetError as e:
         raise SystemExit(str(e)) from None
     torch.set_num_threads(os.cpu_count() or 1)
-    tasks = push_tasks(args.robots, args.tasks, camera=camera_of(args.ckpt, args.camera))
+    tasks = push_tasks(args.robots, args.tasks, cameras=(camera_of(args.ckpt, args.camera),))
     rows = [rank_task(task, args.ckpt, args.samples) for task in progress_bar(tasks, desc="first decisions",
                                                                               unit="task")]
     keys = [k for k in rows[0] if k != "task"]

@@ -172,7 +172,7 @@ def main() -> None:
     torch.set_num_threads(os.cpu_count() or 1)
     predictor = load_predictor(args.ckpt)
     args.camera = camera_of(args.ckpt, args.camera)
-    tasks = push_tasks(args.robots, args.tasks, camera=args.camera)
+    tasks = push_tasks(args.robots, args.tasks, cameras=(args.camera,))
     rows = [replay(task, predictor, args.steps) for task in progress_bar(tasks, desc="oracle pushes", unit="task")]
     retreats = [retreat(task, predictor, args.steps // 2) for task in progress_bar(tasks, desc="retreats", unit="task")]
     plans = [planned(task, predictor, args.steps, args.ckpt)

@@ -3,6 +3,8 @@ dependencies (h5py, PyAV), so that models, simulation and control need not load 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 
 class RoboNetError(Exception):
     """Base class of every error this package raises on purpose."""
@@ -10,3 +12,11 @@ class RoboNetError(Exception):
 
 class ConfigError(RoboNetError, ValueError):
     """A setting (a flag, a config field, a size) is malformed or out of range."""
+
+
+def require_positive(values: Mapping[str, float]) -> None:
+    """Raise a :class:`ConfigError` naming every one of ``values`` (label: value) that is not
+    above zero, nan included."""
+    bad = [f"{label} {value}" for label, value in values.items() if not value > 0]
+    if bad:
+        raise ConfigError(f"{', '.join(bad)}: must be positive")

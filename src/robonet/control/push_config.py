@@ -7,7 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-from robonet.errors import ConfigError
+from robonet.errors import ConfigError, require_positive
 from robonet.flags import option
 from robonet.models.choices import PRECISIONS
 from robonet.planning.optimizer import LAST_WEIGHT, PlannerConfig
@@ -85,11 +85,8 @@ class ControlBenchConfig:
 
     def __post_init__(self) -> None:
         # Zero tasks or steps would run nothing and report a success rate of nan.
-        counts = {"tasks": self.per_robot, "steps": self.steps, "workers": self.workers}
-        lengths = {"goal_distance": self.goal_distance, "radius": self.radius}
-        bad = [f"--{k.replace('_', '-')} {v}" for k, v in {**counts, **lengths}.items() if not v > 0]
-        if bad:
-            raise ConfigError(f"{', '.join(bad)}: must be positive")
+        require_positive({"--tasks": self.per_robot, "--steps": self.steps, "--workers": self.workers,
+                          "--goal-distance": self.goal_distance, "--radius": self.radius})
 
     def specs(self) -> list[PushPolicySpec]:
         from robonet.control.policies.push import PushPolicySpec
@@ -125,5 +122,5 @@ class ControlBenchConfig:
     def tasks(self) -> list[PushTask]:
         from robonet.control.tasks.push import push_tasks
 
-        return push_tasks(self.robots, self.per_robot, self.seed, goal_distance=self.goal_distance,
-                          radius=self.radius, camera=self.camera)
+        return push_tasks(self.robots, self.per_robot, self.seed, (self.camera,), goal_distance=self.goal_distance,
+                          radius=self.radius)

@@ -315,15 +315,14 @@ class _Push:
         from robonet.control.policies.push import PushPolicySpec
         from robonet.control.push_benchmark import push_episode
         from robonet.control.push_config import push_planner
-        from robonet.control.tasks.push import PushTask
+        from robonet.control.tasks.push import push_tasks
 
         e = job.evaluation
         cost = {} if job.policy == "random" else {"push_weight": e.push_weight,
                                                   "push_path_weight": e.push_path_weight}
         spec = PushPolicySpec("learned" if job.policy == "model" else job.policy,
                               push_planner(step=planner_step(job.checkpoint, None)), job.checkpoint, **cost)
-        tasks = [PushTask(e.robot, i, e.seed, camera=e.cameras[i % len(e.cameras)]) for i in range(e.tasks)]
-        return [push_episode(task, spec) for task in tasks]
+        return [push_episode(task, spec) for task in push_tasks([e.robot], e.tasks, e.seed, e.cameras)]
 
 
 _KINDS = {"reach": _Reach, "push": _Push}  # by spec.TASKS

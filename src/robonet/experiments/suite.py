@@ -45,15 +45,21 @@ class Recipe:
     prefix: str = ""  # of run names and summary keys, so the two tasks' never meet
     step_bound: float | None = None  # pushing: the object model's bound on a predicted step (pixels)
 
-    def data(self, robots: tuple[str, ...], n: int) -> Data:
+    def data(self, robots: tuple[str, ...], n: int, cameras: tuple[str, ...] | None = None) -> Data:
+        """``n`` samples of each of ``robots``, seen by ``cameras`` (None: the recipe's)."""
+        cameras = cameras or self.cameras
         if self.task == "push":
-            return Data(robots, n, self.cameras, MOTION_DATA_SEED, "push", self.step)
-        return Data(robots, n, self.cameras)
+            return Data(robots, n, cameras, MOTION_DATA_SEED, "push", self.step)
+        return Data(robots, n, cameras)
+
+    def scored(self, robot: str, view: str, cameras: tuple[str, ...] | None = None) -> Evaluation:
+        """This recipe's evaluation of ``robot`` on ``cameras`` (None: the recipe's), labelled ``view``."""
+        return Evaluation(robot, view, cameras or self.cameras, self.eval_tasks, task=self.task,
+                          baseline_tasks=self.baseline_tasks, push_weight=self.push_weight,
+                          push_path_weight=self.push_path_weight)
 
     def seen(self, robot: str) -> tuple[Evaluation, ...]:
-        return (Evaluation(robot, "seen", self.cameras, self.eval_tasks, task=self.task,
-                           baseline_tasks=self.baseline_tasks, push_weight=self.push_weight,
-                           push_path_weight=self.push_path_weight),)
+        return (self.scored(robot, "seen"),)
 
     def pretrained(self, robots: tuple[str, ...], per_robot: int | None = None) -> Training:
         return self.run(f"{self.prefix}pretrain-{'+'.join(robots)}",
@@ -141,20 +147,11 @@ def viewpoints(name: str = "views", recipe: Recipe = REACH, views: tuple[str, ..
                count: int = VIEW_TRAJECTORIES) -> Experiment:
     """The same ``count`` sawyer samples seen by every one of ``views`` or by ``single`` alone
     (pushing: each start by one of them, in turn), scored on ``single`` and on ``heldout``."""
-    r, key = recipe, name.replace("-", "_")
-    push = r.task == "push"
-
-    def data(cameras: tuple[str, ...]) -> Data:
-        return Data(("sawyer",), count, cameras, MOTION_DATA_SEED, "push", r.step) if push \
-            else Data(("sawyer",), count, cameras)
-
-    def scored(view: str, cameras: tuple[str, ...]) -> Evaluation:
-        return Evaluation("sawyer", view, cameras, r.eval_tasks, task=r.task, baseline_tasks=r.baseline_tasks,
-                          push_weight=r.push_weight, push_path_weight=r.push_path_weight)
-
-    evaluations = (scored("seen", (single,)), scored("heldout", heldout))
-    multi = Cell(f"{len(views)} views", r.run(f"{r.prefix}views-multi", data(views)), evaluations)
-    one = Cell("1 view", r.run(f"{r.prefix}views-single", data((single,))), evaluations)
+    r, key, push = recipe, name.replace("-", "_"), recipe.task == "push"
+    evaluations = (r.scored("sawyer", "seen", (single,)), r.scored("sawyer", "heldout", heldout))
+    multi = Cell(f"{len(views)} views", r.run(f"{r.prefix}views-multi", r.data(("sawyer",), count, views)),
+                 evaluations)
+    one = Cell("1 view", r.run(f"{r.prefix}views-single", r.data(("sawyer",), count, (single,))), evaluations)
     what = "pushing starts" if push else "trajectories"
     return Experiment(
         name, f"Viewpoints: many cameras against one{' (pushing)' if push else ''}",

@@ -71,8 +71,12 @@ class PushTask:
         return np.random.default_rng([self.seed, zlib.crc32(self.robot.encode()), self.index, *stream])
 
 
-def push_tasks(robots: Sequence[str], per_robot: int, seed: int = 0, **kwargs: float | str | None) -> list[PushTask]:
-    return [PushTask(robot, i, seed, **kwargs) for robot in robots for i in range(per_robot)]
+def push_tasks(robots: Sequence[str], per_robot: int, seed: int = 0, cameras: Sequence[str | None] = (None,),
+               **kwargs: float | bool) -> list[PushTask]:
+    """``per_robot`` seeded tasks per robot, task i seen by ``cameras[i mod len(cameras)]``
+    (None: the camera drawn for the task)."""
+    return [PushTask(robot, i, seed, camera=cameras[i % len(cameras)], **kwargs)
+            for robot in robots for i in range(per_robot)]
 
 
 def task_camera(rng: np.random.Generator) -> str:

@@ -26,7 +26,7 @@ import numpy as np
 from robonet.collect.robot import GRIPPER_OPEN
 from robonet.control.policies.base import Choice
 from robonet.control.tasks.base import TaskScene
-from robonet.errors import ConfigError
+from robonet.errors import ConfigError, require_positive
 from robonet.sim import SimConfig, SimRobot
 from robonet.sim.env import RobotCache
 from robonet.sim.randomize import scene_randomization
@@ -56,10 +56,7 @@ class ReachConfig:
     scene: str = "plain"
 
     def __post_init__(self) -> None:
-        sizes = {"steps": self.steps, "radius": self.radius, "max_step": self.max_step}
-        bad = [f"{k} {v}" for k, v in sizes.items() if not v > 0]
-        if bad:
-            raise ConfigError(f"{', '.join(bad)}: must be positive")
+        require_positive({"steps": self.steps, "radius": self.radius, "max_step": self.max_step})
 
 
 @dataclass(frozen=True)
