@@ -14,6 +14,7 @@ from robonet.experiments.report import bootstrap_difference, summarize, verdict,
 from robonet.experiments.runner import Workspace, read_json, run_experiments
 from robonet.experiments.spec import Cell, Comparison, Data, Evaluation, Experiment, Training
 from robonet.experiments.suite import EXPERIMENTS
+from robonet.sim.cameras import NAMED_CAMERAS
 
 CAMS = ("sim081", "sim103")
 
@@ -192,7 +193,7 @@ def test_bootstrap_errors_count_seeds_and_tasks() -> None:
 
 def test_the_suite_maps_the_papers_experiments() -> None:
     assert list(EXPERIMENTS) == ["views", "kuka", "franka", "baxter", "kuka-push", "franka-push", "baxter-push",
-                                 "views-push"]
+                                 "views-push", "views-push-low"]
     keys = [c.key for e in EXPERIMENTS.values() for c in e.comparisons]
     assert len(keys) == len(set(keys))  # the two tasks' figures never share a key
     assert {"views_heldout_gain_cm", "kuka_finetune_minus_scratch", "franka_finetune_minus_scratch",
@@ -209,11 +210,17 @@ def test_the_suite_maps_the_papers_experiments() -> None:
                 assert target not in cell.training.init.data.robots and cell.training.data.robots == (target,)
     kuka = EXPERIMENTS["kuka"]
     assert kuka.cells[0].training.data == kuka.cells[1].training.data  # fine-tuned and scratch: the same trajectories
-    for name in ("views", "views-push"):  # the same count seen by many views or by the one scored as seen
+    # The same count seen by many views or by the one scored as seen.
+    for name in ("views", "views-push", "views-push-low"):
         many, one = (c.training.data for c in EXPERIMENTS[name].cells)
         (seen, heldout), = {c.evaluations for c in EXPERIMENTS[name].cells}
         assert many.per_robot == one.per_robot and len(many.cameras) == 5 and one.cameras == seen.cameras
         assert set(one.cameras) < set(many.cameras) and not set(heldout.cameras) & set(many.cameras)
+    # The lower views are the steep ones' azimuths, 20 degrees lower.
+    steep, low = ({(round(NAMED_CAMERAS[c].azimuth), round(NAMED_CAMERAS[c].elevation) - lower) for cell in
+                   EXPERIMENTS[name].cells for c in {*cell.training.data.cameras, *cell.evaluations[1].cameras}
+                   if c != "workspace-top"} for name, lower in (("views-push", 0), ("views-push-low", -20)))
+    assert steep == low and len(steep) == 7
 
 
 def test_pushing_cells_plan_with_the_shipped_object_models_step_and_cost() -> None:
@@ -268,14 +275,15 @@ def test_experiment_commands_refuse_bad_input_in_one_line(tmp_path: Path, capsys
     out = capsys.readouterr().out
     assert "kuka:" in out and "trained 0/2 seeds" in out
     assert main(["experiment", "report", "--root", str(tmp_path), "--docs", str(tmp_path / "docs")]) == 0
-    assert capsys.readouterr().out.count("not finished yet") == 8
-    assert (tmp_path / "docs" / "experiments.md").read_text().count("not run yet") == 19  # every cell and view
-    assert (tmp_path / "docs" / "experiments-push.md").read_text().count("not run yet") == 15
+    assert capsys.readouterr().out.count("not finished yet") == len(EXPERIMENTS)
+    for task, report in (("reach", "experiments.md"), ("push", "experiments-push.md")):  # every cell and view
+        views = sum(len(c.evaluations) for e in EXPERIMENTS.values() if e.task == task for c in e.cells)
+        assert (tmp_path / "docs" / report).read_text().count("not run yet") == views > 10
     # A report of pushing experiments leaves the reaching report as it is: each holds one task.
     (tmp_path / "docs" / "experiments.md").unlink()
     assert main(["experiment", "report", "kuka-push", "--root", str(tmp_path), "--docs", str(tmp_path / "docs")]) == 0
     out = capsys.readouterr().out
-    assert "Pushing: the same for the Franka" in out and "Viewpoints: many cameras against one (pushing)" in out
+    assert "Pushing: the same for the Franka" in out and "Viewpoints: many cameras against one (pushing;" in out
     assert "trajectories filmed by" not in out  # its task's report, whole, and not the reaching one
     assert not (tmp_path / "docs" / "experiments.md").exists()
     assert main(["experiment", "report", "grasp", "--root", str(tmp_path), "--docs", str(tmp_path / "docs")]) == 2

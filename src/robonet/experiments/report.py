@@ -246,7 +246,7 @@ def header(task: str = "reach") -> str:
             "Designated-pixel pushing with the object model (`robonet object`, issue 12's pushing planner): "
             f"`robonet bench push`'s seeded tasks, camera `{r.cameras[0]}` (the viewpoint cells: also "
             f"{len(suite.PUSH_VIEWS) - 1} views round it, and {len(suite.PUSH_HELDOUT_VIEWS)} held out between "
-            "them), 48x64 planning frames, 15 steps, the "
+            "them, at elevations their titles give), 48x64 planning frames, 15 steps, the "
             "object 12 cm from its goal, success within 5 cm. The learned planner is the shipped `push-object`'s: "
             f"CEM 60 x 3, horizon 8, steps of {r.step * 100:g} cm, its cost the object's distance plus push weight "
             f"{r.push_weight:g} and path weight {r.push_path_weight:g}; the oracle plans in the simulator with the "
@@ -258,7 +258,8 @@ def header(task: str = "reach") -> str:
                          f"training seed ({suite.MOTION_DATA_SEED}, apart from the benchmark's): its 180 sampled "
                          "sequences, each labelled by the simulator. The model's predicted step is bounded at "
                          f"{r.step_bound:g} px (docs/models.md, round 27). Viewpoints: {r.pretrain_per_robot} "
-                         f"sawyer starts, start i seen by view i mod {len(suite.PUSH_VIEWS)} or all by "
+                         f"sawyer starts, start i seen by view i mod {len(suite.PUSH_VIEWS)} (of the "
+                         "experiment's) or all by "
                          f"`{r.cameras[0]}`.")
         title = "# The paper's experiments in the simulated lab: pushing"
     else:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from robonet.control.push_config import MOTION_DATA_SEED
 from robonet.control.tasks.reach import HELDOUT_CAMERA, TRAIN_CAMERAS
 from robonet.experiments.spec import Cell, Comparison, Data, Evaluation, Experiment, Training
+from robonet.sim.cameras import NAMED_CAMERAS
 from robonet.sim.names import ROBOT_NAMES
 
 
@@ -104,6 +105,10 @@ HELDOUT_VIEWS = (HELDOUT_CAMERA, "sim032", "sim053")  # azimuths 16, -10 and 36 
 PUSH_VIEWS = ("workspace-top", "workspace-az45-el75", "workspace-az-45-el75", "workspace-az90-el70",
               "workspace-az-90-el70")
 PUSH_HELDOUT_VIEWS = ("workspace-az20-el72", "workspace-az-30-el78", "workspace-az65-el74")
+# The same azimuths 20 degrees lower: views that differ from workspace-top by more than a turn.
+PUSH_LOW_VIEWS = ("workspace-top", "workspace-az45-el55", "workspace-az-45-el55", "workspace-az90-el50",
+                  "workspace-az-90-el50")
+PUSH_LOW_HELDOUT_VIEWS = ("workspace-az20-el52", "workspace-az-30-el58", "workspace-az65-el54")
 
 
 def _others(target: str) -> tuple[str, ...]:
@@ -153,8 +158,10 @@ def viewpoints(name: str = "views", recipe: Recipe = REACH, views: tuple[str, ..
                  evaluations)
     one = Cell("1 view", r.run(f"{r.prefix}views-single", r.data(("sawyer",), count, (single,))), evaluations)
     what = "pushing starts" if push else "trajectories"
+    others = sorted(NAMED_CAMERAS[v].elevation for v in (*views, *heldout) if v != single)
+    where = f" (pushing; the other views at {others[0]:.0f}-{others[-1]:.0f} degrees' elevation)" if push else ""
     return Experiment(
-        name, f"Viewpoints: many cameras against one{' (pushing)' if push else ''}",
+        name, f"Viewpoints: many cameras against one{where}",
         f"With the same {count} sawyer {what} {'each seen by one of' if push else 'filmed by'} {len(views)} "
         f"cameras or {'all by' if push else 'by'} one, how well does the model "
         f"{'push' if push else 'reach'} on the one view, and on views it never saw?",
@@ -201,4 +208,6 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in (
              (0.40 - 0.20, 0.40 - 0.35), PUSH),
     baxter("baxter-push", PUSH),
     viewpoints("views-push", PUSH, PUSH_VIEWS, PUSH_VIEWS[0], PUSH_HELDOUT_VIEWS, PUSH.pretrain_per_robot),
+    viewpoints("views-push-low", PUSH, PUSH_LOW_VIEWS, PUSH_LOW_VIEWS[0], PUSH_LOW_HELDOUT_VIEWS,
+               PUSH.pretrain_per_robot),
 )}

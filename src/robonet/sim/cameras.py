@@ -99,10 +99,13 @@ def workspace_view(azimuth: float, elevation: float) -> CameraConfig:
                         top.distance, top.lookat, top.fovy)
 
 
-# Round workspace-top, for the pushing viewpoint experiment (robonet.experiments.suite picks which
-# it trains on): from the front and the sides, as the drawn views are, and steep enough (70-78
-# degrees) that a hand above the table lands within a few cm of it in the image, as at workspace-top.
-PLACED_CAMERAS.update({c.name: c for c in (workspace_view(a, e) for a, e in (
-    (45, 75), (-45, 75), (90, 70), (-90, 70), (20, 72), (-30, 78), (65, 74)))})
+# Round workspace-top, for the pushing viewpoint experiments (robonet.experiments.suite picks which
+# they train on): from the front and the sides, as the drawn views are, steep enough (70-78
+# degrees) that a hand above the table lands within a few cm of it in the image, as at
+# workspace-top; and the same azimuths 20 degrees lower (50-58), where a camera turned round the
+# table also changes how the table is foreshortened and how far a raised hand lands from its
+# footprint, as the drawn views do.
+_ROUND_TOP = ((45, 75), (-45, 75), (90, 70), (-90, 70), (20, 72), (-30, 78), (65, 74))
+PLACED_CAMERAS.update({c.name: c for c in (workspace_view(a, e - lower) for a, e in _ROUND_TOP for lower in (0, 20))})
 
 NAMED_CAMERAS: dict[str, CameraConfig] = {**DRAWN_CAMERAS, **PLACED_CAMERAS}
