@@ -77,7 +77,7 @@ def prepare_data(ws: Workspace, selections: Iterable[Data], workers: int, progre
         for source, indices in _KINDS[data.task].sources(data):
             for robot in data.robots:
                 key = (ws.pool(source), robot)
-                wanted[key] = (source, wanted.get(key, (source, set()))[1] | set(indices))
+                wanted.setdefault(key, (source, set()))[1].update(indices)  # a pool's sources differ only in count
     for (pool, robot), (source, indices) in sorted(wanted.items(), key=lambda item: item[0]):
         _KINDS[source.task].collect(pool, source, robot, sorted(indices), workers, progress)
     for data in selections:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from robonet.control.push_config import MOTION_DATA_SEED
 from robonet.control.tasks.reach import HELDOUT_CAMERA, TRAIN_CAMERAS
 from robonet.experiments.spec import Cell, Comparison, Data, Evaluation, Experiment, Training
-from robonet.sim.cameras import NAMED_CAMERAS
+from robonet.sim.cameras import NAMED_CAMERAS, ROUND_TOP_HELDOUT, ROUND_TOP_TRAIN, round_top_views
 from robonet.sim.names import ROBOT_NAMES
 
 
@@ -102,13 +102,11 @@ HELDOUT_VIEWS = (HELDOUT_CAMERA, "sim032", "sim053")  # azimuths 16, -10 and 36 
 # Pushing: workspace-top, which the pushing benchmark and cells use, and four views round it
 # (robonet.sim.cameras.workspace_view); the held-out three lie between them. As many starts as
 # a pretraining robot's.
-PUSH_VIEWS = ("workspace-top", "workspace-az45-el75", "workspace-az-45-el75", "workspace-az90-el70",
-              "workspace-az-90-el70")
-PUSH_HELDOUT_VIEWS = ("workspace-az20-el72", "workspace-az-30-el78", "workspace-az65-el74")
+PUSH_VIEWS = ("workspace-top", *round_top_views(ROUND_TOP_TRAIN, 0))
+PUSH_HELDOUT_VIEWS = round_top_views(ROUND_TOP_HELDOUT, 0)
 # The same azimuths 20 degrees lower: views that differ from workspace-top by more than a turn.
-PUSH_LOW_VIEWS = ("workspace-top", "workspace-az45-el55", "workspace-az-45-el55", "workspace-az90-el50",
-                  "workspace-az-90-el50")
-PUSH_LOW_HELDOUT_VIEWS = ("workspace-az20-el52", "workspace-az-30-el58", "workspace-az65-el54")
+PUSH_LOW_VIEWS = ("workspace-top", *round_top_views(ROUND_TOP_TRAIN, 20))
+PUSH_LOW_HELDOUT_VIEWS = round_top_views(ROUND_TOP_HELDOUT, 20)
 
 
 def _others(target: str) -> tuple[str, ...]:

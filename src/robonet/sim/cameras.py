@@ -99,13 +99,23 @@ def workspace_view(azimuth: float, elevation: float) -> CameraConfig:
                         top.distance, top.lookat, top.fovy)
 
 
-# Round workspace-top, for the pushing viewpoint experiments (robonet.experiments.suite picks which
-# they train on): from the front and the sides, as the drawn views are, steep enough (70-78
+# Round workspace-top, for the pushing viewpoint experiments (robonet.experiments.suite trains on the
+# first four and holds out the three): from the front and the sides, as the drawn views are, steep enough (70-78
 # degrees) that a hand above the table lands within a few cm of it in the image, as at
 # workspace-top; and the same azimuths 20 degrees lower (50-58), where a camera turned round the
 # table also changes how the table is foreshortened and how far a raised hand lands from its
 # footprint, as the drawn views do.
-_ROUND_TOP = ((45, 75), (-45, 75), (90, 70), (-90, 70), (20, 72), (-30, 78), (65, 74))
-PLACED_CAMERAS.update({c.name: c for c in (workspace_view(a, e - lower) for a, e in _ROUND_TOP for lower in (0, 20))})
+ROUND_TOP_TRAIN = ((45, 75), (-45, 75), (90, 70), (-90, 70))  # (azimuth, elevation): the views trained on
+ROUND_TOP_HELDOUT = ((20, 72), (-30, 78), (65, 74))  # between them, held out
+ROUND_TOP_LOWERINGS = (0, 20)  # degrees below those elevations
+
+
+def round_top_views(views: tuple[tuple[float, float], ...], lower: float) -> tuple[str, ...]:
+    """The names of ``views`` (azimuth, elevation) round workspace-top, ``lower`` degrees lower."""
+    return tuple(workspace_view(a, e - lower).name for a, e in views)
+
+
+PLACED_CAMERAS.update({c.name: c for c in (workspace_view(a, e - lower) for lower in ROUND_TOP_LOWERINGS
+                                           for a, e in (*ROUND_TOP_TRAIN, *ROUND_TOP_HELDOUT))})
 
 NAMED_CAMERAS: dict[str, CameraConfig] = {**DRAWN_CAMERAS, **PLACED_CAMERAS}
