@@ -355,6 +355,21 @@ def test_a_checkpoint_whose_weights_do_not_fit_is_refused_in_one_line(tmp_path):
         load_model(tmp_path / "old.pt")
 
 
+def test_a_checkpoint_with_settings_this_version_does_not_know_is_refused_in_one_line(tmp_path):
+    """A checkpoint saved by a version with more config fields (here two) names them instead of
+    raising a TypeError, where it is loaded and where the planner reads its step."""
+    from robonet.control.learned import planner_step
+    from robonet.models.loading import load_model
+
+    model = ObjectMotionModel()
+    config = {**dataclasses.asdict(model.config), "contact": False, "symmetric": False}
+    torch.save({"model_kind": "object", "model_config": config, "model": model.state_dict()}, tmp_path / "new.pt")
+    for load in (lambda: load_model(tmp_path / "new.pt"), lambda: planner_step(str(tmp_path / "new.pt"), None)):
+        with pytest.raises(ModelError, match=r"new.pt: object model settings this version does not know "
+                                             r"\(contact, symmetric\)"):
+            load()
+
+
 def test_object_model_refuses_what_it_cannot_do():
     with pytest.raises(ModelError, match="glimpse"):
         ObjectMotionConfig(glimpse=4)

@@ -165,7 +165,7 @@ def planner_step(ckpt: str | None, given: float | None, default: float = PUSH_ST
     for name in checkpoint_list(ckpt):
         state = read_state(name)
         if kind(state) == "object":
-            steps.add(model_config(state).planner_step)
+            steps.add(model_config(state, name).planner_step)
     if len(steps) > 1:
         listed = ", ".join(map(str, sorted(steps)))
         raise ConfigError(f"the ensemble's object models plan with different steps ({listed} m): name one")

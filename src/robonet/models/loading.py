@@ -9,6 +9,7 @@ dict); training adds its own state beside them, which loading ignores.
 from __future__ import annotations
 
 import os
+from dataclasses import fields
 from typing import Any
 
 import torch
@@ -49,11 +50,18 @@ def kind(state: dict[str, Any]) -> str:
     return state.get("model_kind", "video")
 
 
-def model_config(state: dict[str, Any]) -> ModelConfig:
+def model_config(state: dict[str, Any], source: str = "the checkpoint") -> ModelConfig:
+    """The config a checkpoint was saved with; :class:`ModelError` (naming ``source``) for
+    settings this version does not know, as a newer version's checkpoint may hold."""
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in dict(state["model_config"]).items()}
     if kind(state) == "video":
         values = {**LEGACY_DEFAULTS, **values}
-    return CONFIG_CLASSES[kind(state)](**values)
+    config_class = CONFIG_CLASSES[kind(state)]
+    unknown = sorted(set(values) - {f.name for f in fields(config_class)})
+    if unknown:
+        raise ModelError(f"{source}: {kind(state)} model settings this version does not know "
+                         f"({', '.join(unknown)}); it was saved by another version of robonet")
+    return config_class(**values)
 
 
 def read_state(path: str | os.PathLike) -> dict[str, Any]:
@@ -69,7 +77,7 @@ def read_state(path: str | os.PathLike) -> dict[str, Any]:
 def from_state(state: dict[str, Any], source: str = "the checkpoint") -> nn.Module:
     """The checkpoint's model with its weights, in eval mode; :class:`ModelError` (naming
     ``source``) where the weights do not fit the model this version builds from its config."""
-    model = MODELS[kind(state)](model_config(state))
+    model = MODELS[kind(state)](model_config(state, source))
     try:
         model.load_state_dict(state["model"])
     except RuntimeError as exc:
