@@ -16,7 +16,13 @@ from dataclasses import dataclass
 from robonet.control.push_config import MOTION_DATA_SEED
 from robonet.control.tasks.reach import HELDOUT_CAMERA, TRAIN_CAMERAS
 from robonet.experiments.spec import Cell, Comparison, Data, Evaluation, Experiment, Training
-from robonet.sim.cameras import NAMED_CAMERAS, ROUND_TOP_HELDOUT, ROUND_TOP_TRAIN, round_top_views
+from robonet.sim.cameras import (
+    NAMED_CAMERAS,
+    ROUND_TOP_HELDOUT,
+    ROUND_TOP_LOWER,
+    ROUND_TOP_TRAIN,
+    round_top_views,
+)
 from robonet.sim.names import ROBOT_NAMES
 
 
@@ -105,8 +111,8 @@ HELDOUT_VIEWS = (HELDOUT_CAMERA, "sim032", "sim053")  # azimuths 16, -10 and 36 
 PUSH_VIEWS = ("workspace-top", *round_top_views(ROUND_TOP_TRAIN, 0))
 PUSH_HELDOUT_VIEWS = round_top_views(ROUND_TOP_HELDOUT, 0)
 # The same azimuths 20 degrees lower: views that differ from workspace-top by more than a turn.
-PUSH_LOW_VIEWS = ("workspace-top", *round_top_views(ROUND_TOP_TRAIN, 20))
-PUSH_LOW_HELDOUT_VIEWS = round_top_views(ROUND_TOP_HELDOUT, 20)
+PUSH_LOW_VIEWS = ("workspace-top", *round_top_views(ROUND_TOP_TRAIN, ROUND_TOP_LOWER))
+PUSH_LOW_HELDOUT_VIEWS = round_top_views(ROUND_TOP_HELDOUT, ROUND_TOP_LOWER)
 
 
 def _others(target: str) -> tuple[str, ...]:

@@ -107,7 +107,8 @@ def workspace_view(azimuth: float, elevation: float) -> CameraConfig:
 # footprint, as the drawn views do.
 ROUND_TOP_TRAIN = ((45, 75), (-45, 75), (90, 70), (-90, 70))  # (azimuth, elevation): the views trained on
 ROUND_TOP_HELDOUT = ((20, 72), (-30, 78), (65, 74))  # between them, held out
-ROUND_TOP_LOWERINGS = (0, 20)  # degrees below those elevations
+ROUND_TOP_LOWER = 20  # degrees: the lower ring's elevations below those
+ROUND_TOP_LOWERINGS = (0, ROUND_TOP_LOWER)
 
 
 def round_top_views(views: tuple[tuple[float, float], ...], lower: float) -> tuple[str, ...]:

@@ -98,7 +98,7 @@ def train_object_model(samples: MotionSamples, out: str | Path, config: ObjectMo
     model = ObjectMotionModel(config)
     if init_from is not None and not (out / LAST).exists():
         start_state = checkpoint.load(init_from)
-        if model_config(start_state) != config:  # a field added since reads as its default
+        if model_config(start_state, str(init_from)) != config:  # a field added since reads as its default
             raise ConfigError(f"{init_from}: an object model of other settings than this run's; "
                               "fine-tuning keeps the architecture")
         model.load_state_dict(start_state["model"])
@@ -108,7 +108,7 @@ def train_object_model(samples: MotionSamples, out: str | Path, config: ObjectMo
     step, seconds = 0, 0.0
     if (out / LAST).exists():
         state = checkpoint.load(out / LAST)
-        if model_config(state) != config or state["train_config"] != train.to_dict():
+        if model_config(state, str(out / LAST)) != config or state["train_config"] != train.to_dict():
             raise ConfigError(f"{out / LAST}: started with other settings; use a new output folder")
         model.load_state_dict(state["model"])
         optimizer.load_state_dict(state["optimizer"])
