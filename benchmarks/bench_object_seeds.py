@@ -1,21 +1,25 @@
 """The object model's pushing row in one command: collect, train several seeds, plan with each.
 
-Run: python benchmarks/bench_object_seeds.py --work DIR [--seeds 10] [--tasks 50] [--push-weight 1]
-     [--push-path-weight 3] [--reuse-baselines RESULTS] [--ship NAME]
+Run: python benchmarks/bench_object_seeds.py --work DIR [--seeds 10] [--first-seed 0] [--tasks 50]
+     [--push-weight 1] [--push-path-weight 3] [--reuse-baselines RESULTS] [--rows each,ensemble]
+     [--ship NAME]
 
 Runs the recipe of docs/models.md (rounds 22-25) as the project's own commands, each of which
 resumes, so a stopped run continues where it was and a finished step costs nothing:
 1. ``robonet object collect`` twice into DIR/motion (240 starts per robot, the planner's 6 cm
-   steps) and DIR/motion15 (120 per robot at 1.5 cm), camera ``workspace-top``: about 40
+   steps) and DIR/motion15 (120 per robot at 1.5 cm), camera ``workspace-top``: about 26-40
    minutes on 2 cores;
-2. ``robonet object train`` on both, once per seed, into DIR/seed-S: about 2.5 minutes each;
-3. ``benchmarks/bench_planning.py --each`` with every seed's model: 150 tasks per model (with
-   the default ``--tasks 50``), about 1.7 minutes a model. Seeds are the row's unit: between
-   models trained alike success spreads by 3-5 points, more than most differences between
-   recipes (round 24).
+2. ``robonet object train`` on both, once per seed, into DIR/seed-S: 1.6-2.5 minutes each;
+3. ``benchmarks/bench_planning.py`` on 150 tasks (with the default ``--tasks 50``): row
+   ``each`` plans with every seed's model alone (``--each``, about 1.7 minutes a model); row
+   ``ensemble`` with all of them as one ensemble (a plan costs the models' mean; docs/models.md,
+   round 30), whose results take the suffix ``ensemble`` (after ``ROBONET_RESULTS_SUFFIX``'s).
+   Seeds are a row's unit: between models trained alike success spreads by 3-5 points, more
+   than most differences between recipes (round 24).
 The results are bench_planning.py's (``ROBONET_RESULTS_SUFFIX`` names them as there).
-``--ship NAME`` then writes seed 0's model into the package, loadable by name, with a card
-holding these commands, the planner's cost weights and the row's figures.
+``--ship NAME`` then writes the models into the package, loadable by name, with a card holding
+these commands, the planner's cost weights and the rows' figures: with the ``ensemble`` row,
+all seeds' models as one ensemble's file; else the first seed's model.
 """
 
 from __future__ import annotations
@@ -28,27 +32,46 @@ import subprocess
 import sys
 from pathlib import Path
 
-from common import RESULTS, ROOT, suffixed
+from common import RESULTS, ROOT
+
+from robonet.flags import known_names
 
 CAMERA = "workspace-top"
 
 
-def commands(args: argparse.Namespace) -> tuple[list[list[str]], list[list[str]], list[str]]:
-    """The data commands, the training commands (one per seed) and the planning one."""
+ROWS = ("each", "ensemble")
+
+
+def seeds(args: argparse.Namespace) -> range:
+    return range(args.first_seed, args.first_seed + args.seeds)
+
+
+def model_path(args: argparse.Namespace, seed: int) -> Path:
+    return Path(args.work) / f"seed-{seed}" / "last.pt"
+
+
+def row_suffix(row: str) -> str:
+    """The results suffix of a row: the ensemble's is set apart from the members' row."""
+    suffix = os.environ.get("ROBONET_RESULTS_SUFFIX", "").strip()
+    return "_".join(filter(None, [suffix, "ensemble" if row == "ensemble" else ""]))
+
+
+def commands(args: argparse.Namespace) -> tuple[list[list[str]], list[list[str]], dict[str, list[str]]]:
+    """The data commands, the training commands (one per seed) and each row's planning one."""
     work = Path(args.work)
     robonet = [str(Path(sys.executable).with_name("robonet"))]
     data = [robonet + ["object", "collect", "--out", str(work / "motion"), "--per-robot", "240", "--camera", CAMERA],
             robonet + ["object", "collect", "--out", str(work / "motion15"), "--per-robot", "120", "--camera", CAMERA,
                        "--planner-step", "0.015"]]
     train = [robonet + ["object", "train", "--samples", str(work / "motion"), str(work / "motion15"),
-                        "--out", str(work / f"seed-{s}"), "--seed", str(s)] for s in range(args.seeds)]
-    ckpts = ",".join(str(work / f"seed-{s}" / "last.pt") for s in range(args.seeds))
+                        "--out", str(work / f"seed-{s}"), "--seed", str(s)] for s in seeds(args)]
+    ckpts = ",".join(str(model_path(args, s)) for s in seeds(args))
     plan = [sys.executable, str(ROOT / "benchmarks" / "bench_planning.py"), "--skip-timing", "--camera", CAMERA,
             "--learned-policies", "learned", "--tasks", str(args.tasks), "--push-weight", f"{args.push_weight:g}",
             "--push-path-weight", f"{args.push_path_weight:g}", "--ckpt", ckpts]
-    plan += ["--each"] if args.seeds > 1 else []
     plan += ["--reuse-baselines", args.reuse_baselines] if args.reuse_baselines else []
-    return data, train, plan
+    rows = {"each": plan + ["--each"], "ensemble": plan}
+    return data, train, {row: rows[row] for row in args.rows}
 
 
 def shown(command: list[str], work: str) -> str:
@@ -61,45 +84,76 @@ def shown(command: list[str], work: str) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--work", required=True, help="folder for the samples and the models (resumes)")
-    parser.add_argument("--seeds", type=int, default=10, help="models trained alike, seeds 0..N-1")
+    parser.add_argument("--seeds", type=int, default=10, help="models trained alike, seeds F..F+N-1")
+    parser.add_argument("--first-seed", type=int, default=0, metavar="F", help="the first of the seeds")
     parser.add_argument("--tasks", type=int, default=50, help="pushing tasks per robot for each model")
     parser.add_argument("--push-weight", type=float, default=1.0)
     parser.add_argument("--push-path-weight", type=float, default=3.0)
     parser.add_argument("--reuse-baselines", default=None, metavar="RESULTS",
                         help="take random and oracle from benchmarks/results/RESULTS (bench_planning.py's option)")
-    parser.add_argument("--ship", default=None, metavar="NAME", help="ship seed 0's model as NAME")
+    parser.add_argument("--rows", type=lambda t: known_names(t, ROWS, "row", f"known: {', '.join(ROWS)}"),
+                        default=("each",), help=f"comma-separated planning rows, of {', '.join(ROWS)} (default each)")
+    parser.add_argument("--ship", default=None, metavar="NAME",
+                        help="ship the models as NAME: their ensemble with the ensemble row, else the first seed's")
     args = parser.parse_args()
-    if args.seeds < 1 or args.tasks < 1:
-        raise SystemExit(f"--seeds and --tasks must be at least 1, got {args.seeds} and {args.tasks}")
-    data, train, plan = commands(args)
-    for command in [*data, *train, plan]:
-        print(f"$ {shlex.join(command)}", flush=True)
-        if subprocess.run(command).returncode:
-            raise SystemExit(f"failed: {shlex.join(command)}")
+    if args.seeds < 1 or args.tasks < 1 or args.first_seed < 0:
+        raise SystemExit(f"--seeds and --tasks must be at least 1 and --first-seed at least 0, got {args.seeds}, "
+                         f"{args.tasks} and {args.first_seed}")
+    if args.seeds < 2 and "each" in args.rows:
+        raise SystemExit("--rows each: needs at least 2 --seeds (with one, plan the ensemble row)")
+    data, train, rows = commands(args)
+    for command in [*data, *train]:
+        run(command)
+    for row, command in rows.items():
+        run(command, row_suffix(row))
     if args.ship:
-        ship(args, [*data, train[0], plan])
+        ship(args, data, train, rows)
 
 
-def ship(args: argparse.Namespace, made: list[list[str]]) -> None:
-    """Seed 0's model into the package; ``made``: the commands that made it and its row."""
+def run(command: list[str], suffix: str | None = None) -> None:
+    print(f"$ {shlex.join(command)}", flush=True)
+    env = None if suffix is None else {**os.environ, "ROBONET_RESULTS_SUFFIX": suffix}
+    if subprocess.run(command, env=env).returncode:
+        raise SystemExit(f"failed: {shlex.join(command)}")
+
+
+def row_results(row: str) -> dict:
+    name = "_".join(filter(None, ["planning", row_suffix(row)]))
+    return json.loads((RESULTS / f"{name}.json").read_text())
+
+
+# The summary's timing is the video model's: left out of a card.
+ROW_FIGURES = ("learned_success", "learned_over_oracle", "learned_success_sd", "learned_models", "learned_tasks",
+               "learned_replan_seconds", "oracle_success", "oracle_tasks")
+
+
+def ship(args: argparse.Namespace, data: list[list[str]], train: list[list[str]], rows: dict[str, list[str]]) -> None:
+    """The models into the package: all seeds' as one ensemble with the ensemble row, else the
+    first seed's; the card holds the commands that made them, the planner's weights and the rows'
+    figures."""
     from robonet.models.shipped import weights_dir, write_pretrained
 
-    results = json.loads((RESULTS / f"{suffixed('planning')}.json").read_text())
-    ckpt = Path(args.work) / "seed-0" / "last.pt"
-    own = results["detail"]["control"].get("per_model", {}).get(str(ckpt), {}).get("learned", {})
-    row = ("learned_success", "learned_over_oracle", "learned_success_sd", "learned_models", "learned_tasks",
-           "oracle_success", "oracle_tasks")  # the summary's timing is the video model's: left out
-    suffix = os.environ.get("ROBONET_RESULTS_SUFFIX", "").strip()
+    ensemble = "ensemble" in rows
+    scores: dict = {}
+    for row in rows:
+        summary = row_results(row)["summary"]
+        figures = {k: summary[k] for k in ROW_FIGURES if k in summary}
+        scores.update(figures if row == ("ensemble" if ensemble else "each") else
+                      {f"alone_{k}": v for k, v in figures.items()})
+    if not ensemble:
+        own = row_results("each")["detail"]["control"].get("per_model", {}).get(str(model_path(args, args.first_seed)))
+        scores.update({f"this_model_{k}": v for k, v in (own or {}).get("learned", {}).items()
+                       if k in ("success", "final_distance_cm", "replan_seconds")})
+    shipped = [model_path(args, s) for s in (seeds(args) if ensemble else [args.first_seed])]
     this = shown([sys.executable, str(Path(__file__).resolve()), *sys.argv[1:]], args.work)
-    info = {"name": args.ship, "kind": "object",
+    suffix = os.environ.get("ROBONET_RESULTS_SUFFIX", "").strip()
+    info = {"name": args.ship, "kind": "object", "models": len(shipped),
             "command": (f"ROBONET_RESULTS_SUFFIX={suffix} " if suffix else "") + this,
             "robots": ["sawyer", "panda", "widowx"], "cameras": [CAMERA],
-            "commands": [shown(c, args.work) for c in made],
+            "commands": [shown(c, args.work) for c in [*data, *(train if ensemble else train[:1]), *rows.values()]],
             "planner": {"push_weight": args.push_weight, "push_path_weight": args.push_path_weight},
-            "scores": {**{k: results["summary"][k] for k in row if k in results["summary"]},
-                       **{f"this_model_{k}": own[k] for k in ("success", "final_distance_cm", "replan_seconds")
-                          if k in own}}}
-    dest = write_pretrained(ckpt, weights_dir() / f"{args.ship}.pt", info)
+            "scores": scores}
+    dest = write_pretrained(shipped, weights_dir() / f"{args.ship}.pt", info)
     print(f"wrote {dest} ({dest.stat().st_size / 1e6:.1f} MB): robonet.models.pretrained({args.ship!r})")
 
 

@@ -53,6 +53,7 @@ from robonet.control.push_data import (
 from robonet.data import FrameCache
 from robonet.errors import ConfigError
 from robonet.flags import comma_list
+from robonet.models.loading import read_state
 from robonet.models.shipped import weights_dir, write_pretrained
 from robonet.sim import collect_dataset
 from robonet.sim.names import ROBOT_NAMES, robot_list
@@ -222,11 +223,11 @@ def main() -> None:
         ckpt = Path(cfg.out) / "last.pt"
         if not ckpt.exists():
             raise SystemExit(f"{ckpt}: no run to score")
-        cfg = TrainConfig.from_dict(torch.load(ckpt, weights_only=False, map_location="cpu")["train_config"])
+        cfg = TrainConfig.from_dict(read_state(ckpt)["train_config"])
     else:
         ckpt = train(cfg, init_from=args.init_from)  # resumes from its last.pt when it is there
     session_s = time.time() - t1
-    state = torch.load(ckpt, weights_only=False, map_location="cpu")
+    state = read_state(ckpt)
     done, spent = int(state["step"]), float(state["extra"].get("seconds", 0.0))
     result = evaluate(ckpt, split="test")
     per = result["per_step"]

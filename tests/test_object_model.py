@@ -411,3 +411,150 @@ def test_object_commands_give_one_line_errors(tmp_path, capsys):
         main(["object", "collect", "--out", str(tmp_path / "c"), "--camera", "nocam"])
     assert "unknown camera nocam" in capsys.readouterr().err
     assert not (tmp_path / "c").exists()
+
+
+def _saved_object_models(tmp_path, n: int) -> list[str]:
+    """``n`` small object models of different weights (the last layer, zero at init, random),
+    saved as training checkpoints."""
+    from robonet.train.checkpoint import save
+
+    paths = []
+    for i in range(n):
+        torch.manual_seed(i)
+        model = ObjectMotionModel(ObjectMotionConfig(hidden=16, layers=1))
+        torch.nn.init.normal_(model.step[-1].weight, std=0.5)
+        paths.append(str(save(tmp_path / f"m{i}.pt", model, ObjectTrainConfig(seed=i), 10 + i)))
+    return paths
+
+
+def test_an_ensemble_ships_as_one_file_and_plans_as_its_models_mean(tmp_path):
+    """Several checkpoints written as one ensemble's file load as its models, and the planner's
+    predictor from it is the same as naming the checkpoints comma-separated: the members' maps,
+    averaged. It counts as an ensemble where a disagreement cost needs one, and where one model
+    is needed (fine-tuning from it reads its config) it is refused in one line."""
+    from robonet.control.learned import EnsemblePredictor, load_predictor, model_count, planner_step
+    from robonet.control.policies.push import PushPolicySpec, _predictor
+    from robonet.models.ensemble import ModelEnsemble
+    from robonet.models.loading import load_model, model_config, read_state
+    from robonet.models.pixel_maps import point_maps
+    from robonet.models.shipped import checkpoint_card, write_pretrained
+
+    a, b = _saved_object_models(tmp_path, 2)
+    dest = write_pretrained([a, b], tmp_path / "pair.pt", {"name": "pair"})
+    card = checkpoint_card(dest)
+    assert card["name"] == "pair" and [m["step"] for m in card["members"]] == [10, 11]
+    assert [m["train_config"]["seed"] for m in card["members"]] == [0, 1]
+    ensemble, _ = load_model(dest)
+    assert isinstance(ensemble, ModelEnsemble) and len(ensemble) == 2 and not ensemble.training
+    for member, path in zip(ensemble.members, (a, b), strict=True):
+        alone, _ = load_model(path)
+        for x, y in zip(member.state_dict().values(), alone.state_dict().values(), strict=True):
+            torch.testing.assert_close(x, y, rtol=0, atol=0)
+
+    predictor = load_predictor(dest)
+    assert isinstance(predictor, EnsemblePredictor) and len(predictor.members) == 2
+    torch.manual_seed(3)
+    frames, future = torch.rand(1, 1, 3, 48, 64), torch.zeros(5, 4, 4)
+    maps = point_maps(torch.tensor([[20.0, 30.0]]), (48, 64))[None]
+    tool = torch.cat([torch.tensor([[[20.0, 24.0, 1.0, 0.0]]]).expand(5, 1, 4),
+                      torch.tensor([20.0, 24.0, 1.0, 0.0]) + torch.randn(5, 4, 4) * torch.tensor([4.0, 4.0, 0, 0])],
+                     dim=1)  # the tool now and after each of 4 steps, from 6 px left of the object
+    out = predictor.predict(frames, torch.zeros(1, 0, 4), future, maps, tool_points=tool)
+    alone = [load_predictor(p).predict(frames, torch.zeros(1, 0, 4), future, maps, tool_points=tool).maps
+             for p in (a, b)]
+    assert not torch.allclose(alone[0], alone[1])  # the members disagree, so the mean says something
+    torch.testing.assert_close(out.maps, (alone[0] + alone[1]) / 2)
+    torch.testing.assert_close(out.member_maps, torch.stack(alone))
+    named = _predictor(f"{a},{b}", "auto", 1.0).predict(frames, torch.zeros(1, 0, 4), future, maps, tool_points=tool)
+    torch.testing.assert_close(named.maps, out.maps)
+    # An ensemble's file among other checkpoints gives each of its models, not a nested mean.
+    assert len(_predictor(f"{dest},{a}", "auto", 1.0).members) == 3
+    assert model_count(f"{dest},{a}") == 3 and model_count(a) == 1
+
+    assert planner_step(str(dest), None, 0.06) == 0.015
+    PushPolicySpec("learned", ckpt=str(dest), disagreement=1.0)  # an ensemble: accepted
+    with pytest.raises(ConfigError, match="needs an ensemble"):
+        PushPolicySpec("learned", ckpt=a, disagreement=1.0)
+
+    with pytest.raises(ModelError, match=r"pair.pt: an ensemble of 2 models, where one model is needed"):
+        model_config(read_state(dest), str(dest))  # as fine-tuning from it reads it
+
+
+def test_an_ensemble_file_that_is_not_one_is_refused_in_one_line(tmp_path):
+    from robonet.models.configs import InverseConfig
+    from robonet.models.ensemble import ModelEnsemble
+    from robonet.models.inverse import InverseModel
+    from robonet.models.loading import load_model
+    from robonet.models.shipped import write_pretrained
+
+    (a,) = _saved_object_models(tmp_path, 1)
+    torch.save({"model_kind": "ensemble", "members": []}, tmp_path / "empty.pt")
+    with pytest.raises(ModelError, match="empty.pt: an ensemble's file without its models"):
+        load_model(tmp_path / "empty.pt")
+    pair = write_pretrained([a, a], tmp_path / "pair.pt", {})
+    torch.save({"model_kind": "ensemble", "members": [torch.load(pair, weights_only=True), torch.load(a)]},
+               tmp_path / "nested.pt")
+    with pytest.raises(ModelError, match="nested.pt: an ensemble inside an ensemble"):
+        load_model(tmp_path / "nested.pt")
+    torch.save({"model_kind": "planet", "model_config": {}, "model": {}}, tmp_path / "planet.pt")
+    with pytest.raises(ModelError, match="planet.pt: a model of unknown kind 'planet'"):
+        load_model(tmp_path / "planet.pt")
+    with pytest.raises(ModelError, match="one kind"):
+        ModelEnsemble([ObjectMotionModel(), InverseModel(InverseConfig())])
+    with pytest.raises(ModelError, match="at least one"):
+        ModelEnsemble([])
+    with pytest.raises(ModelError, match="nothing to ship"):
+        write_pretrained([], tmp_path / "none.pt", {})
+
+
+class _RunsCode:
+    """An object whose unpickling calls a function: what a hostile checkpoint would hold."""
+
+    def __init__(self, path):
+        self.path = str(path)
+
+    def __reduce__(self):
+        return (open, (self.path, "w"))
+
+
+def test_a_checkpoint_that_would_run_code_is_refused_and_runs_none(tmp_path):
+    from robonet.control.learned import load_predictor
+    from robonet.models.loading import load_model
+
+    model = ObjectMotionModel()
+    state = {"model_kind": "object", "model_config": dataclasses.asdict(model.config), "model": model.state_dict(),
+             "card": {"note": _RunsCode(tmp_path / "ran")}}
+    torch.save(state, tmp_path / "hostile.pt")
+    for load in (lambda: load_model(tmp_path / "hostile.pt"), lambda: load_predictor(tmp_path / "hostile.pt")):
+        with pytest.raises(ModelError, match="hostile.pt: holds objects other than tensors and plain data"):
+            load()
+    assert not (tmp_path / "ran").exists()
+    del state["card"]
+    torch.save(state, tmp_path / "plain.pt")
+    assert isinstance(load_model(tmp_path / "plain.pt")[0], ObjectMotionModel)
+
+
+def test_robonet_model_ensemble_writes_one_file_of_the_models_and_refuses_what_is_not_one(tmp_path, capsys):
+    from robonet.cli import main
+    from robonet.control.learned import load_predictor
+    from robonet.models.shipped import checkpoint_card, pretrained_path
+
+    a, b = _saved_object_models(tmp_path, 2)
+    out = tmp_path / "pair.pt"
+    assert main(["model", "ensemble", a, b, "--out", str(out)]) == 0
+    assert "an ensemble of 2 object models" in capsys.readouterr().out
+    card = checkpoint_card(out)
+    assert card["models"] == 2 and card["kind"] == "object" and "cameras" not in card  # none on the members
+    assert card["command"].startswith("robonet model ensemble ")
+    assert len(load_predictor(out).members) == 2
+    # An ensemble's file among the checkpoints gives its models, with what its card says of them.
+    assert main(["model", "ensemble", str(out), a, "--out", str(tmp_path / "three.pt")]) == 0
+    capsys.readouterr()
+    assert len(load_predictor(tmp_path / "three.pt").members) == 3
+    assert [m["step"] for m in checkpoint_card(tmp_path / "three.pt")["members"]] == [10, 11, 10]
+    for bad, says in (([a, str(pretrained_path("push-base"))], "one kind"),
+                      ([a, str(tmp_path / "none.pt")], "none.pt: no such checkpoint")):
+        assert main(["model", "ensemble", *bad, "--out", str(tmp_path / "bad.pt")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and says in err
+        assert not (tmp_path / "bad.pt").exists()

@@ -11,6 +11,7 @@ from torch import Tensor
 
 from robonet.control.push_config import PUSH_STEP
 from robonet.errors import ConfigError
+from robonet.models.ensemble import ModelEnsemble
 from robonet.models.exceptions import ModelError
 from robonet.models.object_motion import ObjectMotionModel, object_glimpse
 from robonet.models.pixel_maps import expected_pixels, point_maps
@@ -153,40 +154,57 @@ def checkpoint_list(ckpts: str | os.PathLike) -> list[str]:
     return [c for c in str(ckpts).split(",") if c]
 
 
+def model_count(ckpts: str | os.PathLike) -> int:
+    """How many models ``ckpts`` names: one per checkpoint, an ensemble's file its members."""
+    from robonet.models.loading import member_states, read_state
+
+    return sum(len(member_states(read_state(name), name)) for name in checkpoint_list(ckpts))
+
+
 def planner_step(ckpt: str | None, given: float | None, default: float = PUSH_STEP) -> float:
     """The learned planner's largest step in x and y: ``given``, else the one the checkpoint's
     object model records (``ObjectMotionConfig.planner_step``; an ensemble's must agree), else
     ``default``, the benchmark's (a video model records none)."""
-    from robonet.models.loading import kind, model_config, read_state
+    from robonet.models.loading import kind, member_states, model_config, read_state
 
     if given is not None or not ckpt:
         return default if given is None else given
     steps = set()
     for name in checkpoint_list(ckpt):
-        state = read_state(name)
-        if kind(state) == "object":
-            steps.add(model_config(state, name).planner_step)
+        for state in member_states(read_state(name), name):
+            if kind(state) == "object":
+                steps.add(model_config(state, name).planner_step)
     if len(steps) > 1:
         listed = ", ".join(map(str, sorted(steps)))
         raise ConfigError(f"the ensemble's object models plan with different steps ({listed} m): name one")
     return steps.pop() if steps else default
 
 
-def load_predictor(ckpt: str | os.PathLike, precision: str = "auto",
-                   gate_sharpness: float = 1.0) -> LearnedPredictor | ObjectMotionPredictor:
-    """The planner's predictor from a video-model or object-model checkpoint; ``gate_sharpness``
-    multiplies a video model's contact-gate logits (:class:`~robonet.models.contact_gate.ContactGate`)."""
+def load_predictor(ckpt: str | os.PathLike, precision: str = "auto", gate_sharpness: float = 1.0
+                   ) -> LearnedPredictor | ObjectMotionPredictor | EnsemblePredictor:
+    """The planner's predictor from a video-model or object-model checkpoint, or an ensemble's
+    file (:class:`~robonet.models.ensemble.ModelEnsemble`); ``gate_sharpness`` multiplies a
+    video model's contact-gate logits (:class:`~robonet.models.contact_gate.ContactGate`)."""
     from robonet.models.loading import load_model
 
     model, _ = load_model(ckpt)
+    if isinstance(model, ModelEnsemble):
+        return EnsemblePredictor([predictor_of(m, f"{ckpt} (model {i})", precision, gate_sharpness)
+                                  for i, m in enumerate(model.members)])
+    return predictor_of(model, str(ckpt), precision, gate_sharpness)
+
+
+def predictor_of(model: torch.nn.Module, source: str, precision: str = "auto",
+                 gate_sharpness: float = 1.0) -> LearnedPredictor | ObjectMotionPredictor:
+    """One loaded model as the planner's predictor (``source`` names it in errors)."""
     if isinstance(model, ObjectMotionModel):
         if gate_sharpness != 1.0:
-            raise ModelError(f"{ckpt}: an object model has no contact gate to sharpen")
+            raise ModelError(f"{source}: an object model has no contact gate to sharpen")
         return ObjectMotionPredictor(model)
     if not isinstance(model, VideoPredictor):
-        raise ModelError(f"{ckpt}: an inverse model; the planner needs a video model")
+        raise ModelError(f"{source}: an inverse model; the planner needs a video model")
     if gate_sharpness != 1.0:
         if model.map_gate is None:
-            raise ModelError(f"{ckpt}: the model has no contact gate to sharpen (trained without --gate-weight)")
+            raise ModelError(f"{source}: the model has no contact gate to sharpen (trained without --gate-weight)")
         model.map_gate.sharpness = gate_sharpness
     return LearnedPredictor(model, precision)

@@ -1,11 +1,15 @@
-"""``robonet model info CONFIG`` and ``robonet model list``: what each model config costs."""
+"""``robonet model info CONFIG`` and ``robonet model list``: what each model config costs;
+``robonet model ensemble CKPT... --out FILE``: several trained models kept as one file."""
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
+import shlex
+from pathlib import Path
 
 from robonet.models.configs import config_names, get_config, kind_of_config
+from robonet.models.exceptions import ModelError
 
 # Without the torch extra the ``robonet`` command simply has no ``model`` subcommand.
 if importlib.util.find_spec("torch") is None:
@@ -54,6 +58,31 @@ def _list(args: argparse.Namespace) -> int:
     return 0
 
 
+def _ensemble(args: argparse.Namespace) -> int:
+    from robonet.models.ensemble import ModelEnsemble
+    from robonet.models.loading import kind_of, load_model
+    from robonet.models.shipped import checkpoint_card, write_pretrained
+
+    models = []
+    for path in args.ckpts:  # each refused in one line if it is not a model; an ensemble's file gives its models
+        model = load_model(path)[0]
+        models += list(model.members) if isinstance(model, ModelEnsemble) else [model]
+    ModelEnsemble(models)  # of one kind
+    sizes = {tuple(m.config.image_size) for m in models}
+    if len(sizes) > 1:
+        raise ModelError(f"the models plan at different frame sizes: {sorted(sizes)}")
+    out = Path(args.out)
+    # A camera the members' cards agree on (shipped models have cards; training checkpoints none).
+    cameras = {tuple(checkpoint_card(path).get("cameras") or ()) for path in args.ckpts}
+    info = {"name": out.stem, "kind": kind_of(models[0]), "models": len(models),
+            "command": shlex.join(["robonet", "model", "ensemble", *args.ckpts, "--out", args.out]),
+            **({"cameras": list(cameras.pop())} if len(cameras) == 1 and () not in cameras else {})}
+    write_pretrained(args.ckpts, out, info)
+    print(f"wrote {out}: an ensemble of {len(models)} {info['kind']} models "
+          f"(robonet bench push --learned-policies learned --ckpt {shlex.quote(args.out)})")
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     model = sub.add_parser("model", help="model configs (video predictors, inverse and object models)")
     model_sub = model.add_subparsers(dest="model_command", required=True, metavar="ACTION")
@@ -62,3 +91,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_info)
     p = model_sub.add_parser("list", help="print the registered config names")
     p.set_defaults(func=_list)
+    p = model_sub.add_parser("ensemble", help="keep several trained models as one file, planned as their ensemble")
+    p.add_argument("ckpts", nargs="+", metavar="CKPT", help="checkpoints of models of one kind (RUN/last.pt)")
+    p.add_argument("--out", required=True, help="the ensemble's file (written atomically)")
+    p.set_defaults(func=_ensemble)

@@ -3,12 +3,14 @@ model part).
 
 A checkpoint holds ``model_kind`` ("video", "inverse" or "object"; absent in the first ones, which
 are all video predictors), ``model_config`` (the config's fields) and ``model`` (the state
-dict); training adds its own state beside them, which loading ignores.
+dict); training adds its own state beside them, which loading ignores. An ensemble's file
+(``model_kind`` "ensemble") holds ``members``, a list of such checkpoints' model parts.
 """
 
 from __future__ import annotations
 
 import os
+import pickle
 from dataclasses import fields
 from typing import Any
 
@@ -22,6 +24,7 @@ from robonet.models.configs import (
     get_config,
     kind_of_config,
 )
+from robonet.models.ensemble import ModelEnsemble
 from robonet.models.exceptions import ModelError
 from robonet.models.inputs import TOOL_CHANNELS
 from robonet.models.inverse import InverseModel
@@ -30,6 +33,7 @@ from robonet.models.predictor import VideoPredictor
 
 # Kind -> model class (its config class: ``CONFIG_CLASSES``).
 MODELS: dict[str, type[nn.Module]] = {"video": VideoPredictor, "inverse": InverseModel, "object": ObjectMotionModel}
+ENSEMBLE = "ensemble"  # a file of several models' parts (ModelEnsemble), of no config of its own
 
 
 def build(config: str | ModelConfig) -> nn.Module:
@@ -39,6 +43,8 @@ def build(config: str | ModelConfig) -> nn.Module:
 
 
 def kind_of(model: nn.Module) -> str:
+    if isinstance(model, ModelEnsemble):
+        return ENSEMBLE
     for kind, cls in MODELS.items():
         if isinstance(model, cls):
             return kind
@@ -46,13 +52,31 @@ def kind_of(model: nn.Module) -> str:
 
 
 def kind(state: dict[str, Any]) -> str:
-    """"video", "inverse" or "object": which model the checkpoint holds."""
+    """"video", "inverse", "object" or "ensemble": which model the checkpoint holds."""
     return state.get("model_kind", "video")
+
+
+def member_states(state: dict[str, Any], source: str = "the checkpoint") -> list[dict[str, Any]]:
+    """The model parts a checkpoint holds: an ensemble's members, else the checkpoint itself."""
+    if kind(state) != ENSEMBLE:
+        return [state]
+    members = state.get("members")
+    if not isinstance(members, list) or not members or not all(isinstance(m, dict) for m in members):
+        raise ModelError(f"{source}: an ensemble's file without its models")
+    if any(kind(m) == ENSEMBLE for m in members):
+        raise ModelError(f"{source}: an ensemble inside an ensemble; name the models themselves")
+    return members
 
 
 def model_config(state: dict[str, Any], source: str = "the checkpoint") -> ModelConfig:
     """The config a checkpoint was saved with; :class:`ModelError` (naming ``source``) for
     settings this version does not know, as a newer version's checkpoint may hold."""
+    if kind(state) == ENSEMBLE:
+        raise ModelError(f"{source}: an ensemble of {len(member_states(state, source))} models, where one model "
+                         "is needed")
+    if kind(state) not in CONFIG_CLASSES:
+        raise ModelError(f"{source}: a model of unknown kind {kind(state)!r}; it was saved by another version "
+                         "of robonet")
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in dict(state["model_config"]).items()}
     if kind(state) == "video":
         values = {**LEGACY_DEFAULTS, **values}
@@ -65,19 +89,30 @@ def model_config(state: dict[str, Any], source: str = "the checkpoint") -> Model
 
 
 def read_state(path: str | os.PathLike) -> dict[str, Any]:
-    """A checkpoint's contents, on the CPU; :class:`ModelError` names a missing or unreadable file."""
+    """A checkpoint's contents, on the CPU; :class:`ModelError` names a missing or unreadable file.
+
+    Only tensors and plain data are read: a checkpoint is shared like data, and unpickling any
+    other object would run the code its file names."""
     try:
-        return torch.load(path, map_location="cpu", weights_only=False)
+        return torch.load(path, map_location="cpu", weights_only=True)
     except FileNotFoundError:
         raise ModelError(f"{path}: no such checkpoint") from None
+    except pickle.UnpicklingError:
+        raise ModelError(f"{path}: holds objects other than tensors and plain data; refused, since loading "
+                         "them would run code from the file") from None
     except Exception as exc:  # torch raises several unrelated types for a corrupt file
         raise ModelError(f"{path}: not a readable checkpoint ({exc})") from None
 
 
 def from_state(state: dict[str, Any], source: str = "the checkpoint") -> nn.Module:
     """The checkpoint's model with its weights, in eval mode; :class:`ModelError` (naming
-    ``source``) where the weights do not fit the model this version builds from its config."""
-    model = MODELS[kind(state)](model_config(state, source))
+    ``source``) where the weights do not fit the model this version builds from its config. An
+    ensemble's file gives a :class:`~robonet.models.ensemble.ModelEnsemble` of its members."""
+    if kind(state) == ENSEMBLE:
+        return ModelEnsemble([from_state(m, f"{source} (model {i})")
+                              for i, m in enumerate(member_states(state, source))]).eval()
+    config = model_config(state, source)
+    model = MODELS[kind(state)](config)
     try:
         model.load_state_dict(state["model"])
     except RuntimeError as exc:

@@ -1,14 +1,16 @@
-"""Video models that ship inside the package, loadable by name: nothing is downloaded.
+"""Models that ship inside the package, loadable by name: nothing is downloaded.
 
 Each file in ``robonet/models/weights/`` holds a model's kind, config and weights (the
 optimiser state of training is dropped) and a ``card``: what it was trained on (robots,
 camera, data), the exact command, and what it scored. ``benchmarks/bench_train.py --ship``
-writes them.
+and ``benchmarks/bench_object_seeds.py --ship`` write them; an ensemble's file holds several
+models (:func:`write_pretrained`).
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -17,7 +19,7 @@ import torch
 
 from robonet.atomic import atomic_path
 from robonet.models.exceptions import ModelError
-from robonet.models.loading import from_state, read_state
+from robonet.models.loading import ENSEMBLE, from_state, kind, member_states, read_state
 
 WEIGHTS = "weights"
 _SUFFIX = ".pt"
@@ -42,7 +44,8 @@ def pretrained_path(name: str) -> Path:
 
 
 def pretrained(name: str) -> torch.nn.Module:
-    """The shipped model ``name`` with its weights, in eval mode, e.g. ``pretrained("push-base")``."""
+    """The shipped model ``name`` with its weights, in eval mode, e.g. ``pretrained("push-base")``;
+    an ensemble's name gives a :class:`~robonet.models.ensemble.ModelEnsemble`."""
     return from_state(read_state(pretrained_path(name)))
 
 
@@ -61,12 +64,26 @@ def card_camera(info: dict[str, Any]) -> str | None:
     return (info.get("cameras") or [None])[0]
 
 
-def write_pretrained(checkpoint: str | os.PathLike, dest: str | os.PathLike, info: dict[str, Any]) -> Path:
-    """Write a training ``checkpoint``'s model (kind, config, weights) with the card ``info`` to
-    ``dest``, atomically; the optimiser state stays behind."""
-    state = read_state(checkpoint)
-    slim = {k: state[k] for k in ("model_kind", "model_config", "model") if k in state}
-    slim["card"] = {**info, "train_config": state.get("train_config"), "step": state.get("step")}
+def write_pretrained(checkpoints: str | os.PathLike | Sequence[str | os.PathLike], dest: str | os.PathLike,
+                     info: dict[str, Any]) -> Path:
+    """Write a training checkpoint's model (kind, config, weights), or several checkpoints' as one
+    ensemble (:class:`~robonet.models.ensemble.ModelEnsemble`; an ensemble's file among them gives
+    its models), with the card ``info`` to ``dest``, atomically; the optimiser state stays behind."""
+    paths = [checkpoints] if isinstance(checkpoints, str | os.PathLike) else list(checkpoints)
+    if not paths:
+        raise ModelError("nothing to ship: no checkpoint named")
+    models, runs = [], []
+    for path in paths:
+        state = read_state(path)
+        parts = member_states(state, str(path))
+        models += [{k: part[k] for k in ("model_kind", "model_config", "model") if k in part} for part in parts]
+        made = (state.get("card") or {}).get("members") if kind(state) == ENSEMBLE else None
+        runs += made if isinstance(made, list) and len(made) == len(parts) else \
+            [{"train_config": part.get("train_config"), "step": part.get("step")} for part in parts]
+    if len(models) == 1:
+        slim = {**models[0], "card": {**info, **runs[0]}}
+    else:
+        slim = {"model_kind": ENSEMBLE, "members": models, "card": {**info, "members": runs}}
     dest = Path(dest)
     with atomic_path(dest) as tmp:
         torch.save(slim, tmp)

@@ -16,13 +16,14 @@ import torch
 from robonet.collect import GaussianPolicy
 from robonet.collect import Observation as StateObservation
 from robonet.control.footprints import CommandedFootprints
-from robonet.control.learned import EnsemblePredictor, LearnedPredictor, checkpoint_list, load_predictor
+from robonet.control.learned import EnsemblePredictor, checkpoint_list, load_predictor, model_count
 from robonet.control.oracle import SimOracle
 from robonet.control.policies.base import Choice, Observation, Policy
 from robonet.control.push_config import LEARNED, POLICIES
 from robonet.control.tasks.push import PushScene
 from robonet.errors import ConfigError
 from robonet.planning import PixelMPC, PlannerConfig, expected_pixels, point_maps
+from robonet.planning.interface import Predictor
 from robonet.planning.optimizer import LAST_WEIGHT
 
 
@@ -89,17 +90,19 @@ class PixelPlanner(Policy):
 
 
 @lru_cache(maxsize=4)
-def _learned(ckpt: str, precision: str, gate_sharpness: float) -> LearnedPredictor:
+def _learned(ckpt: str, precision: str, gate_sharpness: float) -> Predictor:
     # One model load per worker process, however many tasks it runs.
     return load_predictor(ckpt, precision, gate_sharpness)
 
 
-def _predictor(ckpts: str, precision: str, gate_sharpness: float) -> LearnedPredictor | EnsemblePredictor:
-    """One checkpoint's predictor, or comma-separated checkpoints' ensemble."""
-    names = checkpoint_list(ckpts)
-    if len(names) == 1:
-        return _learned(names[0], precision, gate_sharpness)
-    return EnsemblePredictor([_learned(c, precision, gate_sharpness) for c in names])
+def _predictor(ckpts: str, precision: str, gate_sharpness: float) -> Predictor:
+    """One checkpoint's predictor, or the ensemble of comma-separated checkpoints' models (an
+    ensemble's file among them gives each of its models)."""
+    members: list[Predictor] = []
+    for name in checkpoint_list(ckpts):
+        one = _learned(name, precision, gate_sharpness)
+        members += one.members if isinstance(one, EnsemblePredictor) else [one]
+    return members[0] if len(members) == 1 else EnsemblePredictor(members)
 
 
 @dataclass(frozen=True)
@@ -123,8 +126,9 @@ class PushPolicySpec:
             raise ConfigError(f"the {self.policy} policy needs a video-model checkpoint (--ckpt, from robonet train)")
         if self.disagreement < 0:
             raise ConfigError(f"disagreement must be >= 0, got {self.disagreement}")
-        if self.disagreement and (self.policy not in LEARNED or len(checkpoint_list(self.ckpt)) < 2):
-            raise ConfigError("a disagreement cost needs an ensemble: several comma-separated checkpoints")
+        if self.disagreement and (self.policy not in LEARNED or model_count(self.ckpt) < 2):
+            raise ConfigError("a disagreement cost needs an ensemble: several comma-separated checkpoints "
+                              "or an ensemble's file")
         if self.gate_sharpness <= 0:
             raise ConfigError(f"gate_sharpness must be positive, got {self.gate_sharpness}")
         if self.gate_sharpness != 1.0 and self.policy not in LEARNED:
