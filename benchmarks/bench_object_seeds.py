@@ -131,6 +131,7 @@ def ship(args: argparse.Namespace, data: list[list[str]], train: list[list[str]]
     """The models into the package: all seeds' as one ensemble with the ensemble row, else the
     first seed's; the card holds the commands that made them, the planner's weights and the rows'
     figures."""
+    from robonet.data.object_samples import load_folders
     from robonet.models.shipped import weights_dir, write_pretrained
 
     ensemble = "ensemble" in rows
@@ -147,7 +148,10 @@ def ship(args: argparse.Namespace, data: list[list[str]], train: list[list[str]]
     shipped = [model_path(args, s) for s in (seeds(args) if ensemble else [args.first_seed])]
     this = shown([sys.executable, str(Path(__file__).resolve()), *sys.argv[1:]], args.work)
     suffix = os.environ.get("ROBONET_RESULTS_SUFFIX", "").strip()
+    work = Path(args.work)
     info = {"name": args.ship, "kind": "object", "models": len(shipped),
+            # to tell whether a collection made alike elsewhere is the same samples
+            "samples_digest": {name: load_folders([str(work / name)]).digest() for name in ("motion", "motion15")},
             "command": (f"ROBONET_RESULTS_SUFFIX={suffix} " if suffix else "") + this,
             "robots": ["sawyer", "panda", "widowx"], "cameras": [CAMERA],
             "commands": [shown(c, args.work) for c in [*data, *(train if ensemble else train[:1]), *rows.values()]],

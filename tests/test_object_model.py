@@ -126,6 +126,8 @@ def test_object_model_learns_which_sweeps_push_and_resumes(tmp_path):
     assert torch.load(stopped / "last.pt", weights_only=False)["step"] == 200
     with pytest.raises(ConfigError, match="other settings"):
         train_object_model(samples, stopped, config.replace(hidden=32), train)
+    with pytest.raises(ConfigError, match="stopped/last.pt: started on other samples"):
+        train_object_model(_pushes(6000, 1), stopped, config, train)
     resumed, _ = train_object_model(samples, stopped, config, train)
     state = torch.load(stopped / "last.pt", weights_only=False)
     assert state["step"] == 450 and state["model_kind"] == "object"
@@ -141,6 +143,19 @@ def test_object_model_learns_which_sweeps_push_and_resumes(tmp_path):
     with pytest.raises(ConfigError, match="fine-tuning keeps the architecture"):
         train_object_model(few, tmp_path / "narrow", config.replace(hidden=32), short,
                            init_from=tmp_path / "run" / "last.pt")
+
+
+def test_the_samples_digest_names_their_values_and_nothing_else(tmp_path):
+    """Equal samples digest alike, read back from a file too; one value changed, or the same
+    values in another order, changes the digest."""
+    samples = _pushes(50, 0)
+    samples.save(tmp_path / "motion_panda_00000.npz")
+    assert MotionSamples.load(tmp_path / "motion_panda_00000.npz").digest() == samples.digest() == \
+        _pushes(50, 0).digest()
+    track = samples.track.copy()
+    track[7, 2, 1] += 1e-3
+    assert dataclasses.replace(samples, track=track).digest() != samples.digest()
+    assert samples.subset(np.arange(50)[::-1]).digest() != samples.digest()
 
 
 def test_samples_round_trip_and_refuse_a_bad_file(tmp_path):

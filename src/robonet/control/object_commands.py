@@ -28,6 +28,7 @@ def _collect(args: argparse.Namespace) -> int:
     from robonet.control.learned import planner_step
     from robonet.control.motion_data import collect_motion_samples
     from robonet.control.push_config import push_planner
+    from robonet.data.object_samples import load_folders
 
     if args.per_robot < 1:
         raise ConfigError(f"--per-robot must be at least 1, got {args.per_robot}")
@@ -40,6 +41,8 @@ def _collect(args: argparse.Namespace) -> int:
     moved = samples.moved()
     print(f"{len(samples)} samples from {len(set(samples.group.tolist()))} starts in {args.out}; "
           f"the object moved in {moved.mean():.0%}")
+    # What training reads of the folder, to compare with a collection made alike elsewhere.
+    print(f"the folder's samples: digest {load_folders([args.out]).digest()[:16]}")
     return 0
 
 

@@ -9,6 +9,7 @@ what its header claims.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import zipfile
 from dataclasses import dataclass, fields, replace
@@ -71,6 +72,16 @@ class MotionSamples:
 
         return (torch.from_numpy(self.start), torch.from_numpy(self.footprints),
                 torch.from_numpy(self.glimpse).float().div(255), torch.from_numpy(self.track))
+
+    def digest(self) -> str:
+        """A SHA-256 of every array (dtype, shape and values, in field order): two collections
+        made alike, on two machines, are the same samples only if their digests agree."""
+        h = hashlib.sha256()
+        for f in fields(self):
+            array = np.ascontiguousarray(getattr(self, f.name))
+            h.update(f"{f.name}:{array.dtype.str}:{array.shape};".encode())
+            h.update(array.tobytes())
+        return h.hexdigest()
 
     @staticmethod
     def concat(parts: list[MotionSamples]) -> MotionSamples:

@@ -106,10 +106,13 @@ def train_object_model(samples: MotionSamples, out: str | Path, config: ObjectMo
     scheduler = torch.optim.lr_scheduler.OneCycleLR(optimizer, train.lr, total_steps=train.steps)
     generator = torch.Generator().manual_seed(train.seed)  # the batches: their stream resumes with the run
     step, seconds = 0, 0.0
+    digest = samples.digest()  # which samples the run learns from, so that it resumes on the same
     if (out / LAST).exists():
         state = checkpoint.load(out / LAST)
         if model_config(state, str(out / LAST)) != config or state["train_config"] != train.to_dict():
             raise ConfigError(f"{out / LAST}: started with other settings; use a new output folder")
+        if state["extra"].get("samples_digest", digest) != digest:  # runs saved before the digest resume
+            raise ConfigError(f"{out / LAST}: started on other samples; use a new output folder")
         model.load_state_dict(state["model"])
         optimizer.load_state_dict(state["optimizer"])
         scheduler.load_state_dict(state["scheduler"])
@@ -119,7 +122,7 @@ def train_object_model(samples: MotionSamples, out: str | Path, config: ObjectMo
 
     def save() -> None:
         checkpoint.save(out / LAST, model, train, step, optimizer, scheduler,
-                        extra={"seconds": seconds, "batches_rng": generator.get_state()})
+                        extra={"seconds": seconds, "batches_rng": generator.get_state(), "samples_digest": digest})
 
     bar = progress_bar(total=train.steps, initial=step, desc="object model", unit="step", disable=not progress)
     began = time.perf_counter() - seconds
