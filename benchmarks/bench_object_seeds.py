@@ -105,7 +105,10 @@ def main() -> None:
     for command in [*data, *train]:
         run(command)
     for row, command in rows.items():
-        run(command, row_suffix(row))
+        if row_done(args, row, command):
+            print(f"row {row}: done ({row_file(row).relative_to(ROOT)} holds it, written after its models)")
+        else:
+            run(command, row_suffix(row))
     if args.ship:
         ship(args, data, train, rows)
 
@@ -117,9 +120,23 @@ def run(command: list[str], suffix: str | None = None) -> None:
         raise SystemExit(f"failed: {shlex.join(command)}")
 
 
+def row_file(row: str) -> Path:
+    return RESULTS / f"{'_'.join(filter(None, ['planning', row_suffix(row)]))}.json"
+
+
 def row_results(row: str) -> dict:
-    name = "_".join(filter(None, ["planning", row_suffix(row)]))
-    return json.loads((RESULTS / f"{name}.json").read_text())
+    return json.loads(row_file(row).read_text())
+
+
+def row_done(args: argparse.Namespace, row: str, command: list[str]) -> bool:
+    """Whether the row's results are there from this very command, written after every model
+    it plans with: a row resumes like the other steps (the planning is the longest)."""
+    path = row_file(row)
+    if not path.is_file():
+        return False
+    made = "python " + " ".join([str(Path(command[1]).relative_to(ROOT)), *command[2:]])  # as common.py records it
+    newest = max(model_path(args, s).stat().st_mtime for s in seeds(args))
+    return row_results(row).get("command") == made and path.stat().st_mtime > newest
 
 
 # The summary's timing is the video model's: left out of a card.
@@ -140,7 +157,7 @@ def ship(args: argparse.Namespace, data: list[list[str]], train: list[list[str]]
         summary = row_results(row)["summary"]
         figures = {k: summary[k] for k in ROW_FIGURES if k in summary}
         scores.update(figures if row == ("ensemble" if ensemble else "each") else
-                      {f"alone_{k}": v for k, v in figures.items()})
+                      {f"alone_{k}": v for k, v in figures.items() if k.startswith("learned_")})
     if not ensemble:
         own = row_results("each")["detail"]["control"].get("per_model", {}).get(str(model_path(args, args.first_seed)))
         scores.update({f"this_model_{k}": v for k, v in (own or {}).get("learned", {}).items()

@@ -39,6 +39,29 @@ def test_push_object_ships_small_with_its_card():
     assert isinstance(model, ObjectMotionModel) and not model.training
 
 
+def test_push_object_ensemble_ships_with_its_card_and_plans_as_its_models_mean():
+    """Ten object models in one file, each as it was trained; the card holds the commands that
+    made them (the collections' digests too), the planner's weights, the ensemble's row and its
+    members' row alone."""
+    from robonet.control.learned import EnsemblePredictor, load_predictor
+
+    name = "push-object-ensemble"
+    info = card(name)
+    assert pretrained_path(name).stat().st_size < 8e6
+    assert info["models"] == len(info["members"]) == 10 and info["kind"] == "object"
+    assert [m["train_config"]["seed"] for m in info["members"]] == list(range(10))
+    assert len(info["commands"]) == 2 + 10 + 2 and set(info["samples_digest"]) == {"motion", "motion15"}
+    assert info["cameras"] == ["workspace-top"] and info["planner"] == card("push-object")["planner"]
+    scores = info["scores"]
+    assert scores["alone_learned_models"] == 10 and scores["learned_tasks"] == 150
+    assert 0 < scores["alone_learned_success"] < scores["learned_success"] <= scores["oracle_success"]
+    ensemble = pretrained(name)
+    assert len(ensemble) == 10 and all(isinstance(m, ObjectMotionModel) and not m.training for m in ensemble.members)
+    first, second = (dict(m.named_parameters())["step.0.weight"] for m in ensemble.members[:2])
+    assert not torch.equal(first, second)  # ten seeds, not one model ten times
+    assert isinstance(load_predictor(pretrained_path(name)), EnsemblePredictor)
+
+
 def test_the_demos_object_model_pushes_objects_towards_their_goals(tmp_path):
     """The demo's last stage on two seeded tasks per robot (real scenes, the card's planner):
     objects end nearer their goals than they began, one of them within the success radius."""

@@ -4,8 +4,8 @@ Collects trajectories in the simulated lab (six robots), catalogs them, saves a 
 trains the ``tiny`` video model briefly, evaluates it against copy-last-frame, and ends
 with one pushing task planned (designated-pixel visual MPC) twice: with the video model that
 ships in the package, ``robonet.models.pretrained("push-base")``, then 30 such tasks with the
-object model that ships beside it, ``"push-object"``, which predicts the object's motion in
-place of the video model's pixel transport (docs/models.md, rounds 20-25).
+ensemble of object models that ships beside it, ``"push-object-ensemble"``, which predicts the
+object's motion in place of the video model's pixel transport (docs/models.md, rounds 20-31).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from robonet.media import save_frames
 from robonet.sim.names import ROBOT_NAMES
 
 PUSH_MODEL = "push-base"
-OBJECT_MODEL = "push-object"
+OBJECT_MODEL = "push-object-ensemble"
 
 
 def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> None:
@@ -86,8 +86,8 @@ def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> No
 
 def push_objects(out: Path, seed: int, per_robot: int = 10) -> dict:
     """The benchmark's seeded pushing tasks (``per_robot`` for each robot) planned with the
-    shipped object model, whose planner is cheap enough for all 30: the planner and cost its
-    card's row was measured with."""
+    shipped object models' ensemble, whose planner is cheap enough for all 30: the planner and
+    cost its card's row was measured with."""
     from robonet.control.learned import planner_step
     from robonet.control.push_benchmark import format_report, run_control_benchmark
     from robonet.control.push_config import ControlBenchConfig, push_planner
@@ -98,14 +98,18 @@ def push_objects(out: Path, seed: int, per_robot: int = 10) -> dict:
     cfg = ControlBenchConfig(per_robot=per_robot, seed=seed, policies=("learned",), ckpt=path,
                              learned=push_planner(step=planner_step(path, None)), camera=card_camera(info),
                              out=str(out), **info.get("planner", {}))  # the card's cost weights, by field name
-    print(f"[6/6] the same kind of task, {per_robot} per robot, planned with the shipped {OBJECT_MODEL!r} object "
-          f"model: it predicts the object's motion in place of the video model's pixel transport (camera {cfg.camera})")
+    models = info.get("models", 1)
+    print(f"[6/6] the same kind of task, {per_robot} per robot, planned with the shipped {OBJECT_MODEL!r}, "
+          f"{models} object models whose mean cost ranks the plans: they predict the object's motion in place of "
+          f"the video model's pixel transport (camera {cfg.camera})")
     report = run_control_benchmark(cfg)
     print(format_report(report))
     if scores:
-        print(f"its card's row: {scores['learned_success']:.0%} of {scores['learned_tasks']} tasks over "
-              f"{scores['learned_models']} models trained alike, the simulator oracle {scores['oracle_success']:.0%} "
-              f"of {scores['oracle_tasks']} with the same planner and cost (docs/models.md, round 25)")
+        alone = (f" (each model alone: {scores['alone_learned_success']:.0%} on average)"
+                 if "alone_learned_success" in scores else "")
+        print(f"its card's row: {scores['learned_success']:.0%} of {scores['learned_tasks']} tasks{alone}, the "
+              f"simulator oracle {scores['oracle_success']:.0%} of {scores['oracle_tasks']} with the same planner and "
+              "cost (docs/models.md, round 31)")
     print(f"wrote {out / 'gifs'} (one GIF per task) and {out / 'control.json'}")
     return report
 

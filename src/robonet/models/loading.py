@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import re
 from dataclasses import fields
 from typing import Any
 
@@ -97,9 +98,14 @@ def read_state(path: str | os.PathLike) -> dict[str, Any]:
         return torch.load(path, map_location="cpu", weights_only=True)
     except FileNotFoundError:
         raise ModelError(f"{path}: no such checkpoint") from None
-    except pickle.UnpicklingError:
-        raise ModelError(f"{path}: holds objects other than tensors and plain data; refused, since loading "
-                         "them would run code from the file") from None
+    except pickle.UnpicklingError as exc:
+        found = re.search(r"Unsupported global: GLOBAL (\S+)", str(exc))
+        if found is None:  # not a pickle torch can read at all
+            why = re.search(r"WeightsUnpickler error:\s*(.+?)\s*Check the documentation", str(exc), re.DOTALL)
+            raise ModelError(f"{path}: not a readable checkpoint ({(why.group(1) if why else str(exc))[:200]})") \
+                from None
+        raise ModelError(f"{path}: holds objects other than tensors and plain data ({found.group(1)}); refused, "
+                         "since loading them would run code from the file") from None
     except Exception as exc:  # torch raises several unrelated types for a corrupt file
         raise ModelError(f"{path}: not a readable checkpoint ({exc})") from None
 
