@@ -568,8 +568,10 @@ def test_robonet_model_ensemble_writes_one_file_of_the_models_and_refuses_what_i
     assert len(load_predictor(tmp_path / "three.pt").members) == 3
     assert [m["step"] for m in checkpoint_card(tmp_path / "three.pt")["members"]] == [10, 11, 10]
     for bad, says in (([a, str(pretrained_path("push-base"))], "one kind"),
-                      ([a, str(tmp_path / "none.pt")], "none.pt: no such checkpoint")):
+                      ([a, str(tmp_path / "none.pt")], "none.pt: no such checkpoint"), ([a], "at least two models")):
         assert main(["model", "ensemble", *bad, "--out", str(tmp_path / "bad.pt")]) == 2
         err = capsys.readouterr().err.strip()
         assert err.count("\n") == 0 and says in err
         assert not (tmp_path / "bad.pt").exists()
+    assert main(["model", "ensemble", a, b, "--out", str(tmp_path)]) == 2
+    assert "a folder; name the ensemble's file" in capsys.readouterr().err

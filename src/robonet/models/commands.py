@@ -67,11 +67,15 @@ def _ensemble(args: argparse.Namespace) -> int:
     for path in args.ckpts:  # each refused in one line if it is not a model; an ensemble's file gives its models
         model = load_model(path)[0]
         models += list(model.members) if isinstance(model, ModelEnsemble) else [model]
+    if len(models) < 2:
+        raise ModelError(f"an ensemble needs at least two models, got {len(models)}")
     ModelEnsemble(models)  # of one kind
     sizes = {tuple(m.config.image_size) for m in models}
     if len(sizes) > 1:
         raise ModelError(f"the models plan at different frame sizes: {sorted(sizes)}")
     out = Path(args.out)
+    if out.is_dir():
+        raise ModelError(f"--out {out}: a folder; name the ensemble's file")
     # A camera the members' cards agree on (shipped models have cards; training checkpoints none).
     cameras = {tuple(checkpoint_card(path).get("cameras") or ()) for path in args.ckpts}
     info = {"name": out.stem, "kind": kind_of(models[0]), "models": len(models),
