@@ -575,3 +575,15 @@ def test_robonet_model_ensemble_writes_one_file_of_the_models_and_refuses_what_i
         assert not (tmp_path / "bad.pt").exists()
     assert main(["model", "ensemble", a, b, "--out", str(tmp_path)]) == 2
     assert "a folder; name the ensemble's file" in capsys.readouterr().err
+
+
+def test_fine_tuning_from_an_ensemble_is_refused_before_the_data_is_read(tmp_path):
+    from robonet.models.shipped import write_pretrained
+    from robonet.train import TrainConfig, train
+
+    dest = write_pretrained(_saved_object_models(tmp_path, 2), tmp_path / "pair.pt", {})
+    config = TrainConfig(data=str(tmp_path / "no-data"), out=str(tmp_path / "run"), steps=1)
+    with pytest.raises(RoboNetError, match="an ensemble's file holds several models"):
+        train(config, init_from=str(dest))
+    with pytest.raises(RoboNetError, match="use `robonet object train`"):  # an object model: not this loop's
+        train(config, init_from=str(tmp_path / "m0.pt"))

@@ -97,8 +97,9 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
     depends on the machine's speed). ``stop_at`` ends the run early at that step with a
     checkpoint, as an interruption would.
     """
-    if init_from is None:  # before the data is read: a model this loop cannot train fails at once
-        _trainable(kind_of_config(get_config(cfg.model)))
+    # Before the data is read: a model this loop cannot train fails at once.
+    _trainable(kind_of_config(get_config(cfg.model)) if init_from is None
+               else checkpoint.kind(checkpoint.load(init_from)))
     world = distributed.init()
     torch.manual_seed(cfg.seed + world.rank)
     out = Path(cfg.out)
