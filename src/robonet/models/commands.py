@@ -61,23 +61,20 @@ def _list(args: argparse.Namespace) -> int:
 def _ensemble(args: argparse.Namespace) -> int:
     from robonet.models.ensemble import ModelEnsemble
     from robonet.models.loading import kind_of, load_model
-    from robonet.models.shipped import checkpoint_card, write_pretrained
+    from robonet.models.shipped import write_pretrained
 
-    models = []
+    models, cameras = [], set()
     for path in args.ckpts:  # each refused in one line if it is not a model; an ensemble's file gives its models
-        model = load_model(path)[0]
+        model, state = load_model(path)
         models += list(model.members) if isinstance(model, ModelEnsemble) else [model]
+        # A camera the members' cards agree on (shipped models have cards; training checkpoints none).
+        cameras.add(tuple((state.get("card") or {}).get("cameras") or ()))
     if len(models) < 2:
         raise ModelError(f"an ensemble needs at least two models, got {len(models)}")
-    ModelEnsemble(models)  # of one kind
-    sizes = {tuple(m.config.image_size) for m in models}
-    if len(sizes) > 1:
-        raise ModelError(f"the models plan at different frame sizes: {sorted(sizes)}")
+    ModelEnsemble(models)  # of one kind and frame size
     out = Path(args.out)
     if out.is_dir():
         raise ModelError(f"--out {out}: a folder; name the ensemble's file")
-    # A camera the members' cards agree on (shipped models have cards; training checkpoints none).
-    cameras = {tuple(checkpoint_card(path).get("cameras") or ()) for path in args.ckpts}
     info = {"name": out.stem, "kind": kind_of(models[0]), "models": len(models),
             "command": shlex.join(["robonet", "model", "ensemble", *args.ckpts, "--out", args.out]),
             **({"cameras": list(cameras.pop())} if len(cameras) == 1 and () not in cameras else {})}

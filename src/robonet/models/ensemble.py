@@ -25,6 +25,9 @@ class ModelEnsemble(nn.Module):
         kinds = {type(m).__name__ for m in members}
         if len(kinds) > 1:
             raise ModelError(f"an ensemble's models must be of one kind, got {', '.join(sorted(kinds))}")
+        sizes = {tuple(m.config.image_size) for m in members}
+        if len(sizes) > 1:
+            raise ModelError(f"the models plan at different frame sizes: {sorted(sizes)}")
         self.members = nn.ModuleList(members)
 
     def __len__(self) -> int:

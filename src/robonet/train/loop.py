@@ -24,7 +24,7 @@ from robonet.data.sampler import BalancedSampler
 from robonet.errors import RoboNetError
 from robonet.media import save_gif
 from robonet.models.configs import get_config, kind_of_config
-from robonet.models.loading import ENSEMBLE
+from robonet.models.loading import ENSEMBLE, from_state
 from robonet.models.precision import to_channels_last
 from robonet.progress import progress_bar
 from robonet.train import checkpoint, distributed
@@ -98,15 +98,15 @@ def train(cfg: TrainConfig, init_from: str | None = None, resume: bool = True,
     checkpoint, as an interruption would.
     """
     # Before the data is read: a model this loop cannot train fails at once.
-    _trainable(kind_of_config(get_config(cfg.model)) if init_from is None
-               else checkpoint.kind(checkpoint.load(init_from)))
+    start_state = checkpoint.load(init_from) if init_from else None
+    _trainable(kind_of_config(get_config(cfg.model)) if start_state is None else checkpoint.kind(start_state))
     world = distributed.init()
     torch.manual_seed(cfg.seed + world.rank)
     out = Path(cfg.out)
     with distributed.main_first(world):
         sets = datasets(cfg, progress=world.main)
     train_set, val_set = sets["train"], sets["val"]
-    start = Start(str(init_from), checkpoint.load_model(init_from)[0]) if init_from else None
+    start = Start(str(init_from), from_state(start_state, str(init_from))) if start_state is not None else None
     task = task_for(cfg, start)
     cfg = task.cfg  # with the kind's learning rate where the run names none
     model = task.build(start, train_set).to(world.device)
