@@ -1,15 +1,16 @@
 """The object model's pushing row in one command: collect, train several seeds, plan with each.
 
-Run: python benchmarks/bench_object_seeds.py --work DIR [--seeds 10] [--first-seed 0] [--tasks 50]
-     [--push-weight 1] [--push-path-weight 3] [--reuse-baselines RESULTS] [--rows each,ensemble]
-     [--ship NAME]
+Run: python benchmarks/bench_object_seeds.py --work DIR [--seeds 10] [--first-seed 0] [--collections 1]
+     [--tasks 50] [--push-weight 1] [--push-path-weight 3] [--reuse-baselines RESULTS]
+     [--rows each,ensemble] [--ship NAME]
 
 Runs the recipe of docs/models.md (rounds 22-25) as the project's own commands, each of which
 resumes, so a stopped run continues where it was and a finished step costs nothing:
 1. ``robonet object collect`` twice into DIR/motion (240 starts per robot, the planner's 6 cm
-   steps) and DIR/motion15 (120 per robot at 1.5 cm), camera ``workspace-top``: about 26-40
-   minutes on 2 cores;
-2. ``robonet object train`` on both, once per seed, into DIR/seed-S: 1.6-2.5 minutes each;
+   steps) and DIR/motion15 (120 per robot at 1.5 cm), camera ``workspace-top``: about 24-40
+   minutes on 2 cores; with ``--collections N`` N such pairs of other starts (DIR/motion-k and
+   DIR/motion15-k, task seed 4000 + 1000 (k - 1)), as many times the data;
+2. ``robonet object train`` on all of them, once per seed, into DIR/seed-S: 1.6-2.5 minutes each;
 3. ``benchmarks/bench_planning.py`` on 150 tasks (with the default ``--tasks 50``): row
    ``each`` plans with every seed's model alone (``--each``, about 1.7 minutes a model); row
    ``ensemble`` with all of them as one ensemble (a plan costs the models' mean; docs/models.md,
@@ -40,6 +41,18 @@ CAMERA = "workspace-top"
 
 
 ROWS = ("each", "ensemble")
+# robonet object collect's default task seed of the starts
+COLLECT_SEED = 4000
+
+
+def tag(k: int) -> str:
+    """The folder names' suffix of the k-th collection (from 1)."""
+    return "" if k == 1 else f"-{k}"
+
+
+def sample_folders(args: argparse.Namespace) -> list[str]:
+    return [str(Path(args.work) / f"{name}{tag(k)}") for k in range(1, args.collections + 1)
+            for name in ("motion", "motion15")]
 
 
 def seeds(args: argparse.Namespace) -> range:
@@ -60,11 +73,16 @@ def commands(args: argparse.Namespace) -> tuple[list[list[str]], list[list[str]]
     """The data commands, the training commands (one per seed) and each row's planning one."""
     work = Path(args.work)
     robonet = [str(Path(sys.executable).with_name("robonet"))]
-    data = [robonet + ["object", "collect", "--out", str(work / "motion"), "--per-robot", "240", "--camera", CAMERA],
-            robonet + ["object", "collect", "--out", str(work / "motion15"), "--per-robot", "120", "--camera", CAMERA,
-                       "--planner-step", "0.015"]]
-    train = [robonet + ["object", "train", "--samples", str(work / "motion"), str(work / "motion15"),
-                        "--out", str(work / f"seed-{s}"), "--seed", str(s)] for s in seeds(args)]
+    data = []
+    for k in range(1, args.collections + 1):
+        # the first collection is the starts' default seed, as earlier rounds collected it
+        seed = [] if k == 1 else ["--seed", str(COLLECT_SEED + 1000 * (k - 1))]
+        data += [robonet + ["object", "collect", "--out", str(work / f"motion{tag(k)}"), "--per-robot", "240",
+                            "--camera", CAMERA, *seed],
+                 robonet + ["object", "collect", "--out", str(work / f"motion15{tag(k)}"), "--per-robot", "120",
+                            "--camera", CAMERA, "--planner-step", "0.015", *seed]]
+    train = [robonet + ["object", "train", "--samples", *sample_folders(args), "--out", str(work / f"seed-{s}"),
+                        "--seed", str(s)] for s in seeds(args)]
     ckpts = ",".join(str(model_path(args, s)) for s in seeds(args))
     plan = [sys.executable, str(ROOT / "benchmarks" / "bench_planning.py"), "--skip-timing", "--camera", CAMERA,
             "--learned-policies", "learned", "--tasks", str(args.tasks), "--push-weight", f"{args.push_weight:g}",
@@ -86,6 +104,8 @@ def main() -> None:
     parser.add_argument("--work", required=True, help="folder for the samples and the models (resumes)")
     parser.add_argument("--seeds", type=int, default=10, help="models trained alike, seeds F..F+N-1")
     parser.add_argument("--first-seed", type=int, default=0, metavar="F", help="the first of the seeds")
+    parser.add_argument("--collections", type=int, default=1, metavar="N",
+                        help="pairs of collections the models train on, the k-th of task seed 4000 + 1000 (k - 1)")
     parser.add_argument("--tasks", type=int, default=50, help="pushing tasks per robot for each model")
     parser.add_argument("--push-weight", type=float, default=1.0)
     parser.add_argument("--push-path-weight", type=float, default=3.0)
@@ -96,9 +116,9 @@ def main() -> None:
     parser.add_argument("--ship", default=None, metavar="NAME",
                         help="ship the models as NAME: their ensemble with the ensemble row, else the first seed's")
     args = parser.parse_args()
-    if args.seeds < 1 or args.tasks < 1 or args.first_seed < 0:
-        raise SystemExit(f"--seeds and --tasks must be at least 1 and --first-seed at least 0, got {args.seeds}, "
-                         f"{args.tasks} and {args.first_seed}")
+    if args.seeds < 1 or args.tasks < 1 or args.collections < 1 or args.first_seed < 0:
+        raise SystemExit(f"--seeds, --tasks and --collections must be at least 1 and --first-seed at least 0, got "
+                         f"{args.seeds}, {args.tasks}, {args.collections} and {args.first_seed}")
     if args.seeds < 2 and "each" in args.rows:
         raise SystemExit("--rows each: needs at least 2 --seeds (with one, plan the ensemble row)")
     data, train, rows = commands(args)
@@ -165,10 +185,9 @@ def ship(args: argparse.Namespace, data: list[list[str]], train: list[list[str]]
     shipped = [model_path(args, s) for s in (seeds(args) if ensemble else [args.first_seed])]
     this = shown([sys.executable, str(Path(__file__).resolve()), *sys.argv[1:]], args.work)
     suffix = os.environ.get("ROBONET_RESULTS_SUFFIX", "").strip()
-    work = Path(args.work)
     info = {"name": args.ship, "kind": "object", "models": len(shipped),
             # to tell whether a collection made alike elsewhere is the same samples
-            "samples_digest": {name: load_folders([str(work / name)]).digest() for name in ("motion", "motion15")},
+            "samples_digest": {Path(f).name: load_folders([f]).digest() for f in sample_folders(args)},
             "command": (f"ROBONET_RESULTS_SUFFIX={suffix} " if suffix else "") + this,
             "robots": ["sawyer", "panda", "widowx"], "cameras": [CAMERA],
             "commands": [shown(c, args.work) for c in [*data, *(train if ensemble else train[:1]), *rows.values()]],
