@@ -70,7 +70,7 @@ def main() -> None:
     print(f"{r['tasks']} tasks; A = {a.name}, B = {b.name}")
     print(f"success: A {r['a_success_points']:.1f}%, B {r['b_success_points']:.1f}%, "
           f"B - A {r['success_points']:+.1f} ± {r['success_points_se']:.1f} points "
-          f"(success rates differ on {r["tasks_differing"]} tasks)")
+          f"(success rates differ on {r['tasks_differing']} tasks)")
     print(f"final distance: A {r['a_final_cm']:.2f} cm, B {r['b_final_cm']:.2f} cm, "
           f"B - A {r['final_cm']:+.2f} ± {r['final_cm_se']:.2f} cm")
 
