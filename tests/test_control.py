@@ -81,6 +81,44 @@ def test_oracle_predicts_what_then_happens_and_restores_the_state():
         np.testing.assert_allclose(scene.object_pixel(), rollout.pixels[2, k], atol=1e-9)
 
 
+def test_a_noisy_oracle_simulates_the_object_moved_once_a_decision_and_restores_the_truth():
+    """With PoseNoise the oracle's rollouts start where the object truly is (the shift is taken
+    back off), but the pushes run from a moved and turned object: tracks that touch it differ
+    from the exact oracle's; the draw holds within a decision (the planner's iterations), a new
+    one comes with the next step, and the scene is left as it was."""
+    from robonet.control.oracle import PoseNoise
+
+    scene = PushScene(EASY)
+    try:
+        exact = SimOracle(scene.robot, [scene.body], scene.matrix, scene.plan_size)
+        noisy = SimOracle(scene.robot, [scene.body], scene.matrix, scene.plan_size, PoseNoise(0.004, 0.3),
+                          np.random.default_rng(0))
+        before, start = scene.robot.get_state(), scene.object_pixel()
+        # Straight through the object, low: every sequence pushes it.
+        towards = scene.object_position()[:2] - scene.robot.commanded_pose[:2]
+        step = np.r_[towards / np.linalg.norm(towards) * 0.02, -0.08, 0.0]
+        actions = torch.from_numpy(np.tile(step, (3, 6, 1)))
+        truth, first, again = (o.predict(None, None, actions).pixels for o in (exact, noisy, noisy))
+        np.testing.assert_array_equal(scene.robot.get_state().physics, before.physics)
+        assert np.abs(truth[:, -1] - start).max() > 1.0  # the exact pushes move it
+        np.testing.assert_allclose(first, again)  # one draw per decision
+        assert np.abs(first[:, -1] - truth[:, -1]).max() > 0.1
+        still = noisy.predict(None, None, torch.zeros(2, 3, 4)).pixels  # the same draw, the object left alone
+        np.testing.assert_allclose(still[:, :, 0], np.broadcast_to(start, (2, 3, 2)), atol=0.05)
+        step_autograsp(scene.robot, np.zeros(4), 0)  # time moves on: the next decision draws again
+        assert not np.allclose(noisy.predict(None, None, actions).pixels, first)
+        with pytest.raises(ValueError, match=">= 0"):
+            PoseNoise(-0.001)
+        with pytest.raises(ConfigError, match="oracle_noise_mm"):
+            PushPolicySpec("learned", ckpt="x.pt", oracle_noise_mm=1.0)
+        with pytest.raises(ConfigError, match="--oracle-noise-deg: only the oracle uses it"):
+            from robonet.control.push_config import ControlBenchConfig
+
+            ControlBenchConfig(policies=("random",), oracle_noise_deg=5.0).specs()
+    finally:
+        scene.close()
+
+
 @pytest.mark.slow
 def test_oracle_mpc_pushes_the_object_closer_than_random(tmp_path):
     planner = push_planner(samples=30, horizon=6, iterations=2)

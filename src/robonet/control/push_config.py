@@ -23,7 +23,8 @@ POLICIES = ("random", "oracle", "learned", "learned-tracked")
 # The learned planners, one carrying the designated pixel by its own predictions (the
 # original's "predictor propagation"), one re-reading it from a tracker every step.
 LEARNED = ("learned", "learned-tracked")
-PLANNERS = ("oracle", *LEARNED)  # every policy that plans, and so has a cost
+ORACLE = ("oracle",)
+PLANNERS = (*ORACLE, *LEARNED)  # every policy that plans, and so has a cost
 
 
 PUSH_STEP = 0.06  # metres: the planners' largest step in x and y, RoboNet's exploration deltas
@@ -73,6 +74,11 @@ class ControlBenchConfig:
     push_path_weight: float = field(default=0.0, metadata=option(
         "every planner's cost (oracle and learned): this many times the same distance's mean over the plan's "
         "steps, which keeps the tool behind the object on the line to its goal while it pushes"))
+    oracle_noise_mm: float = field(default=0.0, metadata=option(
+        "the oracle's simulation starts each decision with the object moved by a Gaussian draw of this s.d. "
+        "(mm, in x and y), its tracks shifted back to start where the object is"))
+    oracle_noise_deg: float = field(default=0.0, metadata=option(
+        "... and turned by one of this s.d. (degrees, about the vertical)"))
     oracle: PlannerConfig = field(default_factory=push_planner)
     learned: PlannerConfig = field(default_factory=push_planner)
     precision: str = field(default="auto", metadata=option("the learned model's precision", choices=PRECISIONS))
@@ -95,7 +101,8 @@ class ControlBenchConfig:
             raise ConfigError("no policies to run")
         # A value out of range is refused by the PushPolicySpec of each policy that reads it.
         options = self.cost_options()
-        for users, who, note in ((LEARNED, "a learned planner", ""), (PLANNERS, "a planner", " (oracle or learned)")):
+        for users, who, note in ((LEARNED, "a learned planner", ""), (PLANNERS, "a planner", " (oracle or learned)"),
+                                 (ORACLE, "the oracle", "")):
             given = [f"--{name.replace('_', '-')}" for name, value, default, read_by in options
                      if read_by == users and value != default]
             if given and not set(self.policies) & set(users):
@@ -111,13 +118,15 @@ class ControlBenchConfig:
                 for p in self.policies]
 
     def cost_options(self) -> tuple[tuple[str, object, object, tuple[str, ...]], ...]:
-        """Each planner cost option: its field's name, its value here, what it is for the policies
-        that do not read it, and the policies that do."""
+        """Each planner option that only some policies read: its field's name, its value here,
+        what it is for the policies that do not read it, and the policies that do."""
         return (("disagreement", self.disagreement, 0.0, LEARNED),
                 ("gate_sharpness", self.gate_sharpness, 1.0, LEARNED),
                 ("last_weight", self.last_weight, LAST_WEIGHT, LEARNED),
                 ("push_weight", self.push_weight, 0.0, PLANNERS),
-                ("push_path_weight", self.push_path_weight, 0.0, PLANNERS))
+                ("push_path_weight", self.push_path_weight, 0.0, PLANNERS),
+                ("oracle_noise_mm", self.oracle_noise_mm, 0.0, ORACLE),
+                ("oracle_noise_deg", self.oracle_noise_deg, 0.0, ORACLE))
 
     def tasks(self) -> list[PushTask]:
         from robonet.control.tasks.push import push_tasks

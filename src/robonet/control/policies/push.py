@@ -17,7 +17,7 @@ from robonet.collect import GaussianPolicy
 from robonet.collect import Observation as StateObservation
 from robonet.control.footprints import CommandedFootprints
 from robonet.control.learned import EnsemblePredictor, checkpoint_list, load_predictor, model_count
-from robonet.control.oracle import SimOracle
+from robonet.control.oracle import PoseNoise, SimOracle
 from robonet.control.policies.base import Choice, Observation, Policy
 from robonet.control.push_config import LEARNED, POLICIES
 from robonet.control.tasks.push import PushScene
@@ -118,6 +118,8 @@ class PushPolicySpec:
     last_weight: float = LAST_WEIGHT  # the cost's weight of a plan's last step (each earlier one weighs 1)
     push_weight: float = 0.0  # the cost's weight of the tool's distance from the push point (push_point_cost)
     push_path_weight: float = 0.0  # ... of that distance's mean over the plan's steps (PixelMPC)
+    oracle_noise_mm: float = 0.0  # the oracle's belief of the object's position, off by this s.d. (PoseNoise)
+    oracle_noise_deg: float = 0.0  # ... and of its yaw
 
     def __post_init__(self) -> None:
         if self.policy not in POLICIES:
@@ -135,6 +137,11 @@ class PushPolicySpec:
             raise ConfigError(f"the {self.policy} policy has no contact gate to sharpen")
         if self.last_weight <= 0:
             raise ConfigError(f"last_weight must be positive, got {self.last_weight}")
+        for name in ("oracle_noise_mm", "oracle_noise_deg"):
+            value = getattr(self, name)
+            if value < 0 or (value and self.policy != "oracle"):
+                raise ConfigError(f"{name} must be >= 0 and perturbs the oracle's simulation, got {value} "
+                                  f"for the {self.policy} policy")
         for name in ("push_weight", "push_path_weight"):
             value = getattr(self, name)
             if value < 0 or (value and self.policy == "random"):
@@ -145,7 +152,9 @@ class PushPolicySpec:
         if self.policy == "random":
             return RandomPusher(scene)
         if self.policy == "oracle":
-            oracle = SimOracle(scene.robot, [scene.body], scene.matrix, scene.plan_size)
+            noise = PoseNoise(self.oracle_noise_mm / 1000, np.radians(self.oracle_noise_deg))
+            oracle = SimOracle(scene.robot, [scene.body], scene.matrix, scene.plan_size, noise,
+                               np.random.default_rng([scene.task.seed, scene.task.index, 11]))
             return PixelPlanner(scene, oracle, self.planner, context=1, name=self.policy,
                                 push_weight=self.push_weight, push_path_weight=self.push_path_weight,
                                 footprints=CommandedFootprints(scene, 1) if self._pushes else None)

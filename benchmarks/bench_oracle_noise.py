@@ -1,0 +1,121 @@
+"""The simulator oracle when it knows the object only nearly: what a push known to a pixel's fraction leaves.
+
+Run: python benchmarks/bench_oracle_noise.py [--levels 1:5,3:15] [--reference planning_object_pushpath.json]
+     [--learned planning_object_ens10_ensemble.json,planning_object_ens10.json]
+
+The learned planners are scored against an oracle that simulates the true scene. This one
+plans on the same tasks with the same planner and cost (the reference's, whose oracle row is
+the level 0), but its simulation starts each decision with the object moved by a Gaussian
+draw of MM millimetres in x and y and turned by one of DEG degrees (``--levels MM:DEG,...``;
+``robonet bench push --oracle-noise-mm MM --oracle-noise-deg DEG``). At 48x64 a pixel of the
+``workspace-top`` camera is about 6 mm on the table, so 1 mm and 5 degrees is a small part of
+what a 9x9 glimpse can tell of an object's outline. The learned rows named are scored on the
+same tasks (their first ``--tasks`` per robot), beside it. Writes
+``benchmarks/results/oracle_noise.json`` (summary: ``oracle_success`` and one
+``oracle_success_MMmm_DEGdeg`` per level, the learned rows' ``*_success`` on these tasks) and
+a bar chart.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import tempfile
+import time
+
+from common import RESULTS, bar_chart, markdown_table, write_results
+
+from robonet.control.push_benchmark import run_control_benchmark
+from robonet.control.push_config import ControlBenchConfig
+from robonet.planning.optimizer import PlannerConfig
+
+
+def levels(text: str) -> list[tuple[float, float]]:
+    try:
+        pairs = [tuple(float(v) for v in item.split(":")) for item in text.split(",") if item.strip()]
+    except ValueError:
+        pairs = []
+    if not pairs or any(len(p) != 2 or min(p) < 0 for p in pairs):
+        raise argparse.ArgumentTypeError(f"expected MM:DEG pairs >= 0, comma-separated (e.g. 1:5,3:15), got {text!r}")
+    return pairs  # type: ignore[return-value]
+
+
+def reference_config(name: str) -> tuple[ControlBenchConfig, dict]:
+    """The reference run's benchmark config (its oracle's planner and cost, its tasks) and report."""
+    path = RESULTS / name
+    try:
+        control = json.loads(path.read_text())["detail"]["control"]
+    except (OSError, ValueError, KeyError) as e:
+        raise SystemExit(f"--reference: {path} is no bench_planning.py result ({e})") from None
+    saved = control["config"]
+    known = {f.name for f in dataclasses.fields(ControlBenchConfig)}
+    values = {k: v for k, v in saved.items() if k in known}
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+    for planner in ("oracle", "learned"):
+        values[planner] = PlannerConfig(**{k: tuple(v) if isinstance(v, list) else v
+                                           for k, v in saved[planner].items()})
+    return ControlBenchConfig(**values), control
+
+
+def success_on(name: str, tasks: set[str]) -> float:
+    """A learned row's success over ``tasks`` (each task its models' mean, as one episode each)."""
+    try:
+        episodes = json.loads((RESULTS / name).read_text())["detail"]["control"]["episodes"]["learned"]
+    except (OSError, ValueError, KeyError) as e:
+        raise SystemExit(f"--learned: {name} holds no learned episodes ({e})") from None
+    kept = [e["success"] for e in episodes if e["task"] in tasks]
+    if not kept:
+        raise SystemExit(f"--learned: {name} planned none of these tasks")
+    return sum(kept) / len(kept)
+
+
+def key(mm: float, deg: float) -> str:
+    return f"oracle_success_{mm:g}mm_{deg:g}deg".replace(".", "p")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--levels", type=levels, default=levels("1:5,3:15"), help="MM:DEG pairs, comma-separated")
+    parser.add_argument("--reference", default="planning_object_pushpath.json",
+                        help="results in benchmarks/results whose tasks, oracle and cost to use")
+    parser.add_argument("--learned", default="planning_object_ens10_ensemble.json,planning_object_ens10.json",
+                        help="comma-separated results whose learned rows to score on the same tasks")
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    cfg, reference = reference_config(args.reference)
+    if "oracle" not in reference["policies"]:
+        raise SystemExit(f"--reference: {args.reference} ran no oracle")
+    cfg = dataclasses.replace(cfg, policies=("oracle",), workers=args.workers)
+    tasks = {t.name for t in cfg.tasks()}
+    rows = [["reference oracle (exact)", 0.0, 0.0, reference["policies"]["oracle"]["success"],
+             reference["policies"]["oracle"]["final_distance_cm"], reference["policies"]["oracle"]["tasks"]]]
+    summary: dict[str, float] = {"oracle_success": reference["policies"]["oracle"]["success"]}
+    runs = {}
+    began = time.time()
+    for mm, deg in args.levels:
+        out = tempfile.mkdtemp(prefix="robonet-oracle-noise-")
+        report = run_control_benchmark(dataclasses.replace(cfg, oracle_noise_mm=mm, oracle_noise_deg=deg, out=out))
+        oracle = report["policies"]["oracle"]
+        summary[key(mm, deg)] = oracle["success"]
+        runs[key(mm, deg)] = report
+        rows.append([f"oracle, object off by {mm:g} mm and {deg:g} deg", mm, deg, oracle["success"],
+                     oracle["final_distance_cm"], oracle["tasks"]])
+        print(rows[-1], flush=True)
+    for name in filter(None, args.learned.split(",")):
+        stem = name.removesuffix(".json")
+        summary[f"{stem}_success"] = success_on(name if name.endswith(".json") else f"{name}.json", tasks)
+        rows.append([f"learned: {stem}", "", "", summary[f"{stem}_success"], "", len(tasks)])
+    table = markdown_table(["planner", "position s.d., mm", "yaw s.d., deg", "success", "final distance, cm",
+                            "tasks"], rows)
+    print(table)
+    bar_chart("oracle_noise", [r[0] for r in rows], {"success": [float(r[3]) for r in rows]}, "success")
+    detail = {"reference": args.reference, "config": json.loads(json.dumps(dataclasses.asdict(cfg))),
+              "levels": args.levels, "minutes": (time.time() - began) / 60,
+              "runs": {k: {"policies": r["policies"], "per_robot": r["per_robot"], "episodes": r["episodes"]}
+                       for k, r in runs.items()}}
+    write_results("oracle_noise", summary, detail, table)
+
+
+if __name__ == "__main__":
+    main()
