@@ -13,7 +13,7 @@ what a 9x9 glimpse can tell of an object's outline. The learned rows named are s
 same tasks (their first ``--tasks`` per robot), beside it. Writes
 ``benchmarks/results/oracle_noise.json`` (summary: ``oracle_success`` and one
 ``oracle_success_MMmm_DEGdeg`` per level, the learned rows' ``*_success`` on these tasks) and
-a bar chart.
+a bar chart. A level that file already holds for the same tasks and planner is kept, not planned again.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import json
 import tempfile
 import time
 
-from common import RESULTS, bar_chart, markdown_table, write_results
+from common import RESULTS, bar_chart, markdown_table, suffixed, write_results
 
 from robonet.control.push_benchmark import run_control_benchmark
 from robonet.control.push_config import ControlBenchConfig
@@ -70,6 +70,21 @@ def success_on(name: str, tasks: set[str]) -> float:
     return sum(kept) / len(kept)
 
 
+def kept_runs(config: dict, wanted: list[tuple[float, float]]) -> dict[str, dict]:
+    """The levels an earlier run of this script planned on the same tasks with the same planner:
+    a level of 30 tasks costs 10-15 minutes of physics on 2 cores, so a new level adds to them."""
+    path = RESULTS / f"{suffixed('oracle_noise')}.json"
+    try:
+        detail = json.loads(path.read_text())["detail"]
+    except (OSError, ValueError, KeyError):
+        return {}
+    if {k: v for k, v in detail.get("config", {}).items() if k != "out"} != \
+            {k: v for k, v in config.items() if k != "out"}:
+        return {}
+    keys = {key(mm, deg) for mm, deg in wanted}
+    return {k: r for k, r in detail.get("runs", {}).items() if k in keys}
+
+
 def key(mm: float, deg: float) -> str:
     return f"oracle_success_{mm:g}mm_{deg:g}deg".replace(".", "p")
 
@@ -91,11 +106,17 @@ def main() -> None:
     rows = [["reference oracle (exact)", 0.0, 0.0, reference["policies"]["oracle"]["success"],
              reference["policies"]["oracle"]["final_distance_cm"], reference["policies"]["oracle"]["tasks"]]]
     summary: dict[str, float] = {"oracle_success": reference["policies"]["oracle"]["success"]}
-    runs = {}
+    config = json.loads(json.dumps(dataclasses.asdict(cfg)))
+    runs = kept_runs(config, args.levels)
     began = time.time()
     for mm, deg in args.levels:
-        out = tempfile.mkdtemp(prefix="robonet-oracle-noise-")
-        report = run_control_benchmark(dataclasses.replace(cfg, oracle_noise_mm=mm, oracle_noise_deg=deg, out=out))
+        if key(mm, deg) in runs:
+            report = runs[key(mm, deg)]
+            print(f"{key(mm, deg)}: kept from {RESULTS / suffixed('oracle_noise')}.json (the same tasks and planner)")
+        else:
+            out = tempfile.mkdtemp(prefix="robonet-oracle-noise-")
+            report = run_control_benchmark(dataclasses.replace(cfg, oracle_noise_mm=mm, oracle_noise_deg=deg,
+                                                               out=out))
         oracle = report["policies"]["oracle"]
         summary[key(mm, deg)] = oracle["success"]
         runs[key(mm, deg)] = report
@@ -110,8 +131,8 @@ def main() -> None:
                             "tasks"], rows)
     print(table)
     bar_chart("oracle_noise", [r[0] for r in rows], {"success": [float(r[3]) for r in rows]}, "success")
-    detail = {"reference": args.reference, "config": json.loads(json.dumps(dataclasses.asdict(cfg))),
-              "levels": args.levels, "minutes": (time.time() - began) / 60,
+    detail = {"reference": args.reference, "config": config, "levels": args.levels,
+              "minutes": (time.time() - began) / 60,
               "runs": {k: {"policies": r["policies"], "per_robot": r["per_robot"], "episodes": r["episodes"]}
                        for k, r in runs.items()}}
     write_results("oracle_noise", summary, detail, table)
