@@ -103,6 +103,8 @@ def main() -> None:
         raise SystemExit(f"--reference: {args.reference} ran no oracle")
     cfg = dataclasses.replace(cfg, policies=("oracle",), workers=args.workers)
     tasks = {t.name for t in cfg.tasks()}
+    learned = {name.removesuffix(".json"): success_on(name if name.endswith(".json") else f"{name}.json", tasks)
+               for name in filter(None, args.learned.split(","))}  # refused before the physics, not after
     rows = [["reference oracle (exact)", 0.0, 0.0, reference["policies"]["oracle"]["success"],
              reference["policies"]["oracle"]["final_distance_cm"], reference["policies"]["oracle"]["tasks"]]]
     summary: dict[str, float] = {"oracle_success": reference["policies"]["oracle"]["success"]}
@@ -123,10 +125,9 @@ def main() -> None:
         rows.append([f"oracle, object off by {mm:g} mm and {deg:g} deg", mm, deg, oracle["success"],
                      oracle["final_distance_cm"], oracle["tasks"]])
         print(rows[-1], flush=True)
-    for name in filter(None, args.learned.split(",")):
-        stem = name.removesuffix(".json")
-        summary[f"{stem}_success"] = success_on(name if name.endswith(".json") else f"{name}.json", tasks)
-        rows.append([f"learned: {stem}", "", "", summary[f"{stem}_success"], "", len(tasks)])
+    for stem, success in learned.items():
+        summary[f"{stem}_success"] = success
+        rows.append([f"learned: {stem}", "", "", success, "", len(tasks)])
     table = markdown_table(["planner", "position s.d., mm", "yaw s.d., deg", "success", "final distance, cm",
                             "tasks"], rows)
     print(table)

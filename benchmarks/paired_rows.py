@@ -17,13 +17,27 @@ from pathlib import Path
 
 from common import RESULTS
 
+# What makes two runs' tasks of one name the same task: the scene, the camera, the goal.
+TASK_FIELDS = ("robots", "seed", "steps", "camera", "goal_distance", "radius")
 
-def per_task(path: Path, policy: str) -> dict[str, tuple[float, float]]:
-    """Each task's (success rate, mean final distance in cm) over the row's models."""
+
+def control_of(path: Path, policy: str) -> dict:
     try:
-        episodes = json.loads(path.read_text())["detail"]["control"]["episodes"][policy]
+        control = json.loads(path.read_text())["detail"]["control"]
+        control["episodes"][policy]
     except (OSError, ValueError, KeyError, TypeError) as e:
         raise SystemExit(f"{path}: no {policy!r} episodes of bench_planning.py ({e})") from None
+    return control
+
+
+def same_tasks(a: dict, b: dict) -> list[str]:
+    """The task-defining config fields in which two runs differ."""
+    return [k for k in TASK_FIELDS if a["config"].get(k) != b["config"].get(k)]
+
+
+def per_task(control: dict, policy: str) -> dict[str, tuple[float, float]]:
+    """Each task's (success rate, mean final distance in cm) over the row's models."""
+    episodes = control["episodes"][policy]
     tasks: dict[str, list[tuple[float, float]]] = {}
     for e in episodes:
         tasks.setdefault(e["task"], []).append((float(e["success"]), 100 * e["final_distance"]))
@@ -66,7 +80,12 @@ def main() -> None:
     parser.add_argument("--policy", default="learned")
     args = parser.parse_args()
     a, b = resolve(args.a), resolve(args.b)
-    r = paired(per_task(a, args.policy), per_task(b, args.policy))
+    ca, cb = control_of(a, args.policy), control_of(b, args.policy)
+    differ = same_tasks(ca, cb)
+    if differ:
+        raise SystemExit(f"{a.name} and {b.name} differ in {', '.join(differ)}: their tasks of one name are not "
+                         "the same tasks")
+    r = paired(per_task(ca, args.policy), per_task(cb, args.policy))
     print(f"{r['tasks']} tasks; A = {a.name}, B = {b.name}")
     print(f"success: A {r['a_success_points']:.1f}%, B {r['b_success_points']:.1f}%, "
           f"B - A {r['success_points']:+.1f} ± {r['success_points_se']:.1f} points "
