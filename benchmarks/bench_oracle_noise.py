@@ -25,6 +25,7 @@ import tempfile
 import time
 
 from common import RESULTS, bar_chart, markdown_table, suffixed, write_results
+from paired_rows import same_tasks
 
 from robonet.control.push_benchmark import run_control_benchmark
 from robonet.control.push_config import ControlBenchConfig
@@ -58,12 +59,16 @@ def reference_config(name: str) -> tuple[ControlBenchConfig, dict]:
     return ControlBenchConfig(**values), control
 
 
-def success_on(name: str, tasks: set[str]) -> float:
-    """A learned row's success over ``tasks`` (each task its models' mean, as one episode each)."""
+def success_on(name: str, reference: dict, tasks: set[str]) -> float:
+    """A learned row's success over ``tasks`` of the ``reference`` run (each task its models' mean)."""
     try:
-        episodes = json.loads((RESULTS / name).read_text())["detail"]["control"]["episodes"]["learned"]
+        control = json.loads((RESULTS / name).read_text())["detail"]["control"]
+        episodes = control["episodes"]["learned"]
     except (OSError, ValueError, KeyError) as e:
         raise SystemExit(f"--learned: {name} holds no learned episodes ({e})") from None
+    differ = same_tasks(control, reference)
+    if differ:
+        raise SystemExit(f"--learned: {name} differs from the reference in {', '.join(differ)}: not the same tasks")
     kept = [e["success"] for e in episodes if e["task"] in tasks]
     if not kept:
         raise SystemExit(f"--learned: {name} planned none of these tasks")
@@ -103,7 +108,8 @@ def main() -> None:
         raise SystemExit(f"--reference: {args.reference} ran no oracle")
     cfg = dataclasses.replace(cfg, policies=("oracle",), workers=args.workers)
     tasks = {t.name for t in cfg.tasks()}
-    learned = {name.removesuffix(".json"): success_on(name if name.endswith(".json") else f"{name}.json", tasks)
+    learned = {name.removesuffix(".json"): success_on(name if name.endswith(".json") else f"{name}.json", reference,
+                                                      tasks)
                for name in filter(None, args.learned.split(","))}  # refused before the physics, not after
     rows = [["reference oracle (exact)", 0.0, 0.0, reference["policies"]["oracle"]["success"],
              reference["policies"]["oracle"]["final_distance_cm"], reference["policies"]["oracle"]["tasks"]]]
