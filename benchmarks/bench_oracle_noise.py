@@ -14,6 +14,8 @@ same tasks (their first ``--tasks`` per robot), beside it. Writes
 ``benchmarks/results/oracle_noise.json`` (summary: ``oracle_success`` and one
 ``oracle_success_MMmm_DEGdeg`` per level, the learned rows' ``*_success`` on these tasks) and
 a bar chart. A level that file already holds for the same tasks and planner is kept, not planned again.
+``--fixed`` draws each episode's noise once instead of at every decision (its keys end ``_fixed``;
+``ROBONET_RESULTS_SUFFIX`` keeps such a run apart).
 """
 
 from __future__ import annotations
@@ -75,7 +77,7 @@ def success_on(name: str, reference: dict, tasks: set[str]) -> float:
     return sum(kept) / len(kept)
 
 
-def kept_runs(config: dict, wanted: list[tuple[float, float]]) -> dict[str, dict]:
+def kept_runs(config: dict, wanted: list[tuple[float, float]], fixed: bool) -> dict[str, dict]:
     """The levels an earlier run of this script planned on the same tasks with the same planner:
     a level of 30 tasks costs 10-15 minutes of physics on 2 cores, so a new level adds to them."""
     path = RESULTS / f"{suffixed('oracle_noise')}.json"
@@ -86,12 +88,12 @@ def kept_runs(config: dict, wanted: list[tuple[float, float]]) -> dict[str, dict
     if {k: v for k, v in detail.get("config", {}).items() if k != "out"} != \
             {k: v for k, v in config.items() if k != "out"}:
         return {}
-    keys = {key(mm, deg) for mm, deg in wanted}
+    keys = {key(mm, deg, fixed) for mm, deg in wanted}
     return {k: r for k, r in detail.get("runs", {}).items() if k in keys}
 
 
-def key(mm: float, deg: float) -> str:
-    return f"oracle_success_{mm:g}mm_{deg:g}deg".replace(".", "p")
+def key(mm: float, deg: float, fixed: bool = False) -> str:
+    return f"oracle_success_{mm:g}mm_{deg:g}deg{'_fixed' if fixed else ''}".replace(".", "p")
 
 
 def main() -> None:
@@ -101,6 +103,8 @@ def main() -> None:
                         help="results in benchmarks/results whose tasks, oracle and cost to use")
     parser.add_argument("--learned", default="planning_object_ens10_ensemble.json,planning_object_ens10.json",
                         help="comma-separated results whose learned rows to score on the same tasks")
+    parser.add_argument("--fixed", action="store_true",
+                        help="each episode's noise drawn once, not at every decision: an error that repeats")
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
     cfg, reference = reference_config(args.reference)
@@ -115,20 +119,22 @@ def main() -> None:
              reference["policies"]["oracle"]["final_distance_cm"], reference["policies"]["oracle"]["tasks"]]]
     summary: dict[str, float] = {"oracle_success": reference["policies"]["oracle"]["success"]}
     config = json.loads(json.dumps(dataclasses.asdict(cfg)))
-    runs = kept_runs(config, args.levels)
+    runs = kept_runs(config, args.levels, args.fixed)
     began = time.time()
     for mm, deg in args.levels:
-        if key(mm, deg) in runs:
-            report = runs[key(mm, deg)]
-            print(f"{key(mm, deg)}: kept from {RESULTS / suffixed('oracle_noise')}.json (the same tasks and planner)")
+        name = key(mm, deg, args.fixed)
+        if name in runs:
+            report = runs[name]
+            print(f"{name}: kept from {RESULTS / suffixed('oracle_noise')}.json (the same tasks and planner)")
         else:
             out = tempfile.mkdtemp(prefix="robonet-oracle-noise-")
             report = run_control_benchmark(dataclasses.replace(cfg, oracle_noise_mm=mm, oracle_noise_deg=deg,
-                                                               out=out))
+                                                               oracle_noise_fixed=args.fixed, out=out))
         oracle = report["policies"]["oracle"]
-        summary[key(mm, deg)] = oracle["success"]
-        runs[key(mm, deg)] = report
-        rows.append([f"oracle, object off by {mm:g} mm and {deg:g} deg", mm, deg, oracle["success"],
+        summary[name] = oracle["success"]
+        runs[name] = report
+        how = "for the whole episode" if args.fixed else "at every decision"
+        rows.append([f"oracle, object off by {mm:g} mm and {deg:g} deg {how}", mm, deg, oracle["success"],
                      oracle["final_distance_cm"], oracle["tasks"]])
         print(rows[-1], flush=True)
     for stem, success in learned.items():

@@ -105,12 +105,19 @@ def test_a_noisy_oracle_simulates_the_object_moved_once_a_decision_and_restores_
         assert np.abs(first[:, -1] - truth[:, -1]).max() > 0.1
         still = noisy.predict(None, None, torch.zeros(2, 3, 4)).pixels  # the same draw, the object left alone
         np.testing.assert_allclose(still[:, :, 0], np.broadcast_to(start, (2, 3, 2)), atol=0.05)
-        step_autograsp(scene.robot, np.zeros(4), 0)  # time moves on: the next decision draws again
-        assert not np.allclose(noisy.predict(None, None, actions).pixels, first)
+        held = SimOracle(scene.robot, [scene.body], scene.matrix, scene.plan_size, PoseNoise(0.004, 0.3, fixed=True),
+                         np.random.default_rng(0))
+        np.testing.assert_allclose(held.predict(None, None, actions).pixels, first)  # the same first draw
+        step_autograsp(scene.robot, np.zeros(4), 0)  # time moves on: the next decision draws again...
+        assert np.abs(noisy.predict(None, None, actions).pixels - first).max() > 0.1
+        # ... unless the draw is the episode's: the scene barely moved, so neither do its predictions
+        np.testing.assert_allclose(held.predict(None, None, actions).pixels, first, atol=0.05)
         with pytest.raises(ValueError, match=">= 0"):
             PoseNoise(-0.001)
         with pytest.raises(ConfigError, match="oracle_noise_mm"):
             PushPolicySpec("learned", ckpt="x.pt", oracle_noise_mm=1.0)
+        with pytest.raises(ConfigError, match="give it one"):
+            PushPolicySpec("oracle", oracle_noise_fixed=True)
         with pytest.raises(ConfigError, match="--oracle-noise-deg: only the oracle uses it"):
             from robonet.control.push_config import ControlBenchConfig
 

@@ -39,6 +39,9 @@ class PoseNoise:
 
     position: float = 0.0
     yaw: float = 0.0
+    # One draw for the whole episode instead of one per decision: an error that repeats, as a
+    # model's does, where a fresh one is corrected by the next decision.
+    fixed: bool = False
 
     def __post_init__(self) -> None:
         if self.position < 0 or self.yaw < 0:
@@ -67,10 +70,10 @@ class SimOracle:
         return pixel_rc(self.matrix, self.robot.data.xpos[self.bodies])
 
     def _perturb(self) -> None:
-        """Move and turn each free body by the noise's draw for this moment: one per decision,
-        shared by every sequence and every iteration of the planner, as a model's error would be."""
+        """Move and turn each free body by the noise's draw for this moment: one per decision
+        (or per episode, ``fixed``), shared by every sequence and iteration of the planner."""
         data, turn = self.robot.data, np.empty(4)
-        if self._drawn is None or self._drawn[0] != data.time:
+        if self._drawn is None or (self._drawn[0] != data.time and not self.noise.fixed):
             draws = [(self.rng.normal(0.0, self.noise.position, 2), self.rng.normal(0.0, self.noise.yaw))
                      for _ in self._free]
             self._drawn = (data.time, draws)

@@ -79,6 +79,8 @@ class ControlBenchConfig:
         "(mm, in x and y), its tracks shifted back to start where the object is"))
     oracle_noise_deg: float = field(default=0.0, metadata=option(
         "... and turned by one of this s.d. (degrees, about the vertical)"))
+    oracle_noise_fixed: bool = field(default=False, metadata=option(
+        "the oracle's noise drawn once for the episode instead of at every decision: an error that repeats"))
     oracle: PlannerConfig = field(default_factory=push_planner)
     learned: PlannerConfig = field(default_factory=push_planner)
     precision: str = field(default="auto", metadata=option("the learned model's precision", choices=PRECISIONS))
@@ -126,7 +128,8 @@ class ControlBenchConfig:
                 ("push_weight", self.push_weight, 0.0, PLANNERS),
                 ("push_path_weight", self.push_path_weight, 0.0, PLANNERS),
                 ("oracle_noise_mm", self.oracle_noise_mm, 0.0, ORACLE),
-                ("oracle_noise_deg", self.oracle_noise_deg, 0.0, ORACLE))
+                ("oracle_noise_deg", self.oracle_noise_deg, 0.0, ORACLE),
+                ("oracle_noise_fixed", self.oracle_noise_fixed, False, ORACLE))
 
     def tasks(self) -> list[PushTask]:
         from robonet.control.tasks.push import push_tasks

@@ -120,6 +120,7 @@ class PushPolicySpec:
     push_path_weight: float = 0.0  # ... of that distance's mean over the plan's steps (PixelMPC)
     oracle_noise_mm: float = 0.0  # the oracle's belief of the object's position, off by this s.d. (PoseNoise)
     oracle_noise_deg: float = 0.0  # ... and of its yaw
+    oracle_noise_fixed: bool = False  # ... drawn once for the episode instead of at every decision
 
     def __post_init__(self) -> None:
         if self.policy not in POLICIES:
@@ -137,7 +138,9 @@ class PushPolicySpec:
             raise ConfigError(f"the {self.policy} policy has no contact gate to sharpen")
         if self.last_weight <= 0:
             raise ConfigError(f"last_weight must be positive, got {self.last_weight}")
-        for name in ("oracle_noise_mm", "oracle_noise_deg"):
+        if self.oracle_noise_fixed and not (self.oracle_noise_mm or self.oracle_noise_deg):
+            raise ConfigError("oracle_noise_fixed holds a draw of the oracle's noise: give it one (mm or degrees)")
+        for name in ("oracle_noise_mm", "oracle_noise_deg", "oracle_noise_fixed"):
             value = getattr(self, name)
             if value < 0 or (value and self.policy != "oracle"):
                 raise ConfigError(f"{name} must be >= 0 and perturbs the oracle's simulation, got {value} "
@@ -152,7 +155,7 @@ class PushPolicySpec:
         if self.policy == "random":
             return RandomPusher(scene)
         if self.policy == "oracle":
-            noise = PoseNoise(self.oracle_noise_mm / 1000, np.radians(self.oracle_noise_deg))
+            noise = PoseNoise(self.oracle_noise_mm / 1000, np.radians(self.oracle_noise_deg), self.oracle_noise_fixed)
             oracle = SimOracle(scene.robot, [scene.body], scene.matrix, scene.plan_size, noise,
                                np.random.default_rng([scene.task.seed, scene.task.index, 11]))
             return PixelPlanner(scene, oracle, self.planner, context=1, name=self.policy,
