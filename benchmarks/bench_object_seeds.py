@@ -33,7 +33,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from common import RESULTS, ROOT
+from common import RESULTS, ROOT, recorded_command
 
 from robonet.flags import known_names
 
@@ -74,14 +74,14 @@ def commands(args: argparse.Namespace) -> tuple[list[list[str]], list[list[str]]
     work = Path(args.work)
     robonet = [str(Path(sys.executable).with_name("robonet"))]
     data = []
-    for k in range(1, args.collections + 1):
+    folders = sample_folders(args)
+    for k, (motion, motion15) in enumerate(zip(folders[::2], folders[1::2], strict=True), start=1):
         # the first collection is the starts' default seed, as earlier rounds collected it
         seed = [] if k == 1 else ["--seed", str(COLLECT_SEED + 1000 * (k - 1))]
-        data += [robonet + ["object", "collect", "--out", str(work / f"motion{tag(k)}"), "--per-robot", "240",
-                            "--camera", CAMERA, *seed],
-                 robonet + ["object", "collect", "--out", str(work / f"motion15{tag(k)}"), "--per-robot", "120",
-                            "--camera", CAMERA, "--planner-step", "0.015", *seed]]
-    train = [robonet + ["object", "train", "--samples", *sample_folders(args), "--out", str(work / f"seed-{s}"),
+        data += [robonet + ["object", "collect", "--out", motion, "--per-robot", "240", "--camera", CAMERA, *seed],
+                 robonet + ["object", "collect", "--out", motion15, "--per-robot", "120", "--camera", CAMERA,
+                            "--planner-step", "0.015", *seed]]
+    train = [robonet + ["object", "train", "--samples", *folders, "--out", str(work / f"seed-{s}"),
                         "--seed", str(s)] for s in seeds(args)]
     ckpts = ",".join(str(model_path(args, s)) for s in seeds(args))
     plan = [sys.executable, str(ROOT / "benchmarks" / "bench_planning.py"), "--skip-timing", "--camera", CAMERA,
@@ -154,7 +154,7 @@ def row_done(args: argparse.Namespace, row: str, command: list[str]) -> bool:
     path = row_file(row)
     if not path.is_file():
         return False
-    made = "python " + " ".join([str(Path(command[1]).relative_to(ROOT)), *command[2:]])  # as common.py records it
+    made = recorded_command(command[1:])
     newest = max(model_path(args, s).stat().st_mtime for s in seeds(args))
     return row_results(row).get("command") == made and path.stat().st_mtime > newest
 

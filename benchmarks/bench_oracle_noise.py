@@ -25,9 +25,10 @@ import dataclasses
 import json
 import tempfile
 import time
+from pathlib import Path
 
 from common import RESULTS, bar_chart, markdown_table, suffixed, write_results
-from paired_rows import same_tasks
+from paired_rows import control_of, per_task, resolve, same_tasks
 
 from robonet.control.push_benchmark import run_control_benchmark
 from robonet.control.push_config import ControlBenchConfig
@@ -63,15 +64,11 @@ def reference_config(name: str) -> tuple[ControlBenchConfig, dict]:
 
 def success_on(name: str, reference: dict, tasks: set[str]) -> float:
     """A learned row's success over ``tasks`` of the ``reference`` run (each task its models' mean)."""
-    try:
-        control = json.loads((RESULTS / name).read_text())["detail"]["control"]
-        episodes = control["episodes"]["learned"]
-    except (OSError, ValueError, KeyError) as e:
-        raise SystemExit(f"--learned: {name} holds no learned episodes ({e})") from None
+    control = control_of(resolve(name), "learned")
     differ = same_tasks(control, reference)
     if differ:
         raise SystemExit(f"--learned: {name} differs from the reference in {', '.join(differ)}: not the same tasks")
-    kept = [e["success"] for e in episodes if e["task"] in tasks]
+    kept = [success for task, (success, _) in per_task(control, "learned").items() if task in tasks]
     if not kept:
         raise SystemExit(f"--learned: {name} planned none of these tasks")
     return sum(kept) / len(kept)
@@ -112,9 +109,8 @@ def main() -> None:
         raise SystemExit(f"--reference: {args.reference} ran no oracle")
     cfg = dataclasses.replace(cfg, policies=("oracle",), workers=args.workers)
     tasks = {t.name for t in cfg.tasks()}
-    learned = {name.removesuffix(".json"): success_on(name if name.endswith(".json") else f"{name}.json", reference,
-                                                      tasks)
-               for name in filter(None, args.learned.split(","))}  # refused before the physics, not after
+    # refused before the physics, not after
+    learned = {Path(name).stem: success_on(name, reference, tasks) for name in args.learned.split(",") if name}
     rows = [["reference oracle (exact)", 0.0, 0.0, reference["policies"]["oracle"]["success"],
              reference["policies"]["oracle"]["final_distance_cm"], reference["policies"]["oracle"]["tasks"]]]
     summary: dict[str, float] = {"oracle_success": reference["policies"]["oracle"]["success"]}

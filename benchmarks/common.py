@@ -64,13 +64,19 @@ def suffixed(name: str) -> str:
     return f"{name}_{suffix}" if suffix else name
 
 
+def recorded_command(argv: list[str]) -> str:
+    """A benchmark's command line as its results record it: ``python SCRIPT ARGS...``, the script
+    relative to the checkout."""
+    return "python " + " ".join([os.path.relpath(argv[0], ROOT), *argv[1:]])
+
+
 def write_results(name: str, summary: dict, detail: dict, table: str, notes: str = "") -> Path:
     """Write benchmarks/results/NAME.json and the docs page docs/benchmarks/NAME.md (both
     :func:`suffixed`)."""
     name = suffixed(name)
     RESULTS.mkdir(parents=True, exist_ok=True)
     DOCS.mkdir(parents=True, exist_ok=True)
-    command = "python " + " ".join([os.path.relpath(sys.argv[0], ROOT), *sys.argv[1:]])
+    command = recorded_command(sys.argv)
     # Other work on these shared cores slows every figure; the 1-minute load says how much.
     payload = {"summary": summary, "detail": detail, "command": command, "machine": machine(),
                "load_average_after": os.getloadavg()[0],
