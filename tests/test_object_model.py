@@ -304,6 +304,13 @@ def test_the_planner_plans_with_an_object_model_from_simulator_samples(tmp_path)
     episodes = collect_motion_samples(tmp_path / "episodes", ["panda"], 1, planner=planner, camera="workspace-top",
                                       workers=1, progress=False, ckpt=ckpt, steps=2)
     assert len(episodes) == 12 and episodes.track.shape == (12, 3, 2)
+    # The benchmark's learned planner charges for the push point; its episodes are another planner's.
+    pushing = collect_motion_samples(tmp_path / "pushing", ["panda"], 1, planner=planner, camera="workspace-top",
+                                     workers=1, progress=False, ckpt=ckpt, steps=2, push_weight=1.0,
+                                     push_path_weight=3.0)
+    assert len(pushing) == 12 and not np.array_equal(pushing.footprints, episodes.footprints)
+    with pytest.raises(ConfigError, match="push-point cost"):
+        collect_motion_samples(tmp_path / "x", ["panda"], 1, push_weight=1.0)
     with pytest.raises(ConfigError, match="learned planner"):
         collect_motion_samples(tmp_path / "x", ["panda"], 1, ckpt=ckpt, policy="oracle")
     assert isinstance(load_predictor(ckpt), ObjectMotionPredictor)

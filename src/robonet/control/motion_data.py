@@ -136,7 +136,8 @@ def collect_motion_samples(out_dir: str | os.PathLike, robots: Sequence[str], n_
                            planner: PlannerConfig | None = None, seed: int = MOTION_DATA_SEED,
                            camera: str | None = None, config: ObjectMotionConfig | None = None,
                            workers: int | None = None, progress: bool = True, ckpt: str | None = None,
-                           policy: str = "learned", steps: int = 15) -> MotionSamples:
+                           policy: str = "learned", steps: int = 15, push_weight: float = 0.0,
+                           push_path_weight: float = 0.0) -> MotionSamples:
     """The samples of ``n_per_robot`` pushing starts per robot (tasks of ``seed``; given a
     sequence, the starts of those indices), one file per start in ``out_dir``
     (``motion_<robot>_<i>.npz``): a collection stopped midway resumes, and one already made
@@ -146,10 +147,16 @@ def collect_motion_samples(out_dir: str | os.PathLike, robots: Sequence[str], n_
     are a whole episode of ``steps`` decisions of the learned ``policy`` planning with that
     model (an object model or an ensemble of them, comma-separated), labelled at each decision
     by the simulator: the states and the sequences the model's own planner reaches, where the
-    first decisions of the oracle never go (a round of DAgger)."""
+    first decisions of the oracle never go (a round of DAgger). ``push_weight`` and
+    ``push_path_weight`` are that planner's push-point cost (:class:`PushPolicySpec`): the
+    benchmark's learned rows charge 1 and 3, and their planner's episodes are the ones to label."""
     planner = planner or push_planner()
     glimpse = (config or ObjectMotionConfig()).glimpse
-    spec = None if ckpt is None else PushPolicySpec(policy, planner, ckpt)
+    if ckpt is None and (push_weight or push_path_weight):
+        raise ConfigError("a push-point cost weighs the learned planner whose episodes are labelled: give a "
+                          "checkpoint (the oracle's first decisions are sampled with the distance cost alone)")
+    spec = None if ckpt is None else PushPolicySpec(policy, planner, ckpt, push_weight=push_weight,
+                                                    push_path_weight=push_path_weight)
     if spec is not None and policy not in LEARNED:
         raise ConfigError(f"episodes to label are a learned planner's ({', '.join(LEARNED)}), not {policy}")
     for name in checkpoint_list(ckpt) if ckpt else []:

@@ -37,7 +37,8 @@ def _collect(args: argparse.Namespace) -> int:
     step = planner_step(args.ckpt, args.planner_step)  # with --ckpt, the step its model records
     samples = collect_motion_samples(args.out, args.robots, args.per_robot, push_planner(step=step),
                                      seed=args.seed, camera=args.camera, workers=args.workers, ckpt=args.ckpt,
-                                     policy=args.policy, steps=args.steps)
+                                     policy=args.policy, steps=args.steps, push_weight=args.push_weight,
+                                     push_path_weight=args.push_path_weight)
     moved = samples.moved()
     print(f"{len(samples)} samples from {len(set(samples.group.tolist()))} starts in {args.out}; "
           f"the object moved in {moved.mean():.0%}")
@@ -73,6 +74,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "planner's own episodes instead of the oracle's first decisions")
     c.add_argument("--policy", choices=LEARNED, default="learned", help="with --ckpt: the learned planner to run")
     c.add_argument("--steps", type=int, default=15, help="with --ckpt: decisions per episode")
+    c.add_argument("--push-weight", type=float, default=0.0,
+                   help="with --ckpt: the planner's cost, this many times the tool's distance from the push point "
+                        "at the plan's end (the benchmark's learned rows: 1)")
+    c.add_argument("--push-path-weight", type=float, default=0.0,
+                   help="with --ckpt: ... and this many times its mean over the plan's steps (the benchmark's: 3)")
     c.add_argument("--planner-step", type=float, default=None,
                    help=f"the planner's largest step in x and y, metres (default: with --ckpt, the one its model "
                         f"records, else {PUSH_STEP})")
