@@ -37,35 +37,6 @@ def test_untrained_model_leaves_the_object_where_it_is():
     np.testing.assert_array_equal(track[0], start.expand(2, 2))
 
 
-def test_a_turned_glimpse_makes_the_model_see_a_quarter_turned_world_alike():
-    """Turn the world a quarter turn (pixel offsets (r, c) -> (c, -r), headings -90 degrees,
-    the glimpse with it): a model that turns its glimpse into each step's frame predicts the
-    same motion turned, exactly; one that reads it in image axes does not."""
-    torch.manual_seed(0)
-    start = torch.tensor([[20.0, 30.0], [25.0, 28.0]])
-    path = torch.tensor([[[18.0, 24.0, 1.0, 0.3], [19.0, 27.0, 0.9, 0.3], [21.0, 31.0, 0.8, 0.3]],
-                         [[26.0, 22.0, 1.0, -1.0], [25.5, 25.0, 1.0, -1.0], [24.0, 27.0, 0.7, -1.0]]])
-    glimpse = torch.rand(2, 3, 9, 9)  # no symmetry: image axes and step axes read differently
-
-    def quarter(points: torch.Tensor) -> torch.Tensor:
-        return torch.stack([points[..., 1], -points[..., 0]], dim=-1)
-
-    turned_path = torch.cat([quarter(path[..., :2]), path[..., 2:3], path[..., 3:] - torch.pi / 2], dim=-1)
-    turned_glimpse = torch.rot90(glimpse, -1, dims=(2, 3))
-    centre = torch.zeros(1, 1, 9, 9)
-    centre[0, 0, 6, 4] = 1  # 2 rows below the centre turns 2 columns left of it
-    assert torch.rot90(centre, -1, dims=(2, 3))[0, 0, 4, 2] == 1
-    gaps = {}
-    for flag in (True, False):
-        model = ObjectMotionModel(ObjectMotionConfig(turned_glimpse=flag)).double()
-        torch.nn.init.normal_(model.step[-1].weight, std=0.3)  # the untrained last layer answers zero
-        with torch.no_grad():
-            track = model(start.double(), path.double(), glimpse.double())
-            again = model(quarter(start).double(), turned_path.double(), turned_glimpse.double())
-        assert (track - start[:, None]).abs().max() > 0.1  # it does move the object
-        gaps[flag] = float((again - quarter(track)).abs().max())
-    assert gaps[True] < 1e-6 and gaps[False] > 1e-2, gaps
-
 def test_a_bounded_step_cannot_run_away_and_the_bound_is_off_in_older_checkpoints(tmp_path):
     """Each predicted step feeds the next: a network whose continuation gain is 3 makes each
     step three times the last, and after 8 steps thousands of times the first. A few such samples stopped real

@@ -51,8 +51,7 @@ def _train(args: argparse.Namespace) -> int:
     from robonet.data.object_samples import load_folders
     from robonet.train.object_motion import ObjectTrainConfig, train_object_model
 
-    config = ObjectMotionConfig(hidden=args.hidden, layers=args.layers, planner_step=args.planner_step,
-                                turned_glimpse=args.turned_glimpse)
+    config = ObjectMotionConfig(hidden=args.hidden, layers=args.layers, planner_step=args.planner_step)
     train = ObjectTrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed)
     samples = load_folders(args.samples)
     _, val = train_object_model(samples, args.out, config, train)
@@ -93,8 +92,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--lr", type=float, default=2e-3)
     t.add_argument("--hidden", type=int, default=256)
     t.add_argument("--layers", type=int, default=3)
-    t.add_argument("--turned-glimpse", action="store_true",
-                   help="turn the object's glimpse into each step's frame (how it lies against the push)")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--planner-step", type=float, default=ObjectMotionConfig.planner_step,
                    help="recorded in the model: its pushing planner's largest step in x and y unless told "

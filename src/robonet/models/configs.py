@@ -165,9 +165,6 @@ class ObjectMotionConfig:
     softly bounds the object's predicted step: the step feeds back into the next one, and
     unbounded that loop made a few samples' predictions run to infinity and stop training
     (docs/models.md, rounds 26-27). None keeps the checkpoints trained before it as they were.
-    ``turned_glimpse`` turns the glimpse into each step's frame before the network reads it, as
-    every other input already is: a box pushed on its face and on its corner then look apart
-    to the network. False (the checkpoints before it) reads the glimpse in image axes.
     """
 
     name: str = "object"
@@ -182,7 +179,6 @@ class ObjectMotionConfig:
     context_frames: int = 1
     planner_step: float = 0.015
     step_bound: float | None = None
-    turned_glimpse: bool = False
 
     def __post_init__(self) -> None:
         if self.planner_step <= 0:

@@ -33,19 +33,6 @@ def object_glimpse(frames: Tensor, centres: Tensor, size: int) -> Tensor:
     return padded.permute(0, 2, 3, 1)[n, r, c].permute(0, 3, 1, 2)
 
 
-def turned(glimpse: Tensor, along: Tensor) -> Tensor:
-    """``glimpse`` (N, C, P, P) resampled about its centre so that the unit direction ``along``
-    (N, 2: row, col) runs down its rows and the model's ``across`` (-col, row) along its columns:
-    the crop as seen in the frame of a step in that direction."""
-    across = torch.stack([-along[:, 1], along[:, 0]], dim=1)
-    zero = torch.zeros_like(along[:, :1])
-    # grid_sample reads (x, y) = (col, row): output (x, y) samples the input at x * across + y * along.
-    theta = torch.stack([torch.cat([across[:, 1:], along[:, 1:], zero], dim=1),
-                         torch.cat([across[:, :1], along[:, :1], zero], dim=1)], dim=1)
-    grid = F.affine_grid(theta.to(glimpse.dtype), list(glimpse.shape), align_corners=True)
-    return F.grid_sample(glimpse, grid, mode="bilinear", padding_mode="zeros", align_corners=True)
-
-
 class ObjectMotionModel(nn.Module):
     """``forward(start, footprints, glimpse)``: the object's (row, col) after each of T steps.
 
@@ -65,10 +52,7 @@ class ObjectMotionModel(nn.Module):
     even a world whose pushes are a known rule (tests/test_object_model.py). A gripper is not
     round: which way its fingers lie against the step (the heading's angle to it, as cos and
     sin of once and twice that angle) took the pushed objects' validation error from 4.2 to
-    3.5 px (docs/models.md, round 22). With ``turned_glimpse`` the glimpse is turned into the
-    step's frame too (:func:`turned`; a step that stays put reads it in image axes), so how the
-    object lies against the push is an input; without it the glimpse is in image axes while
-    nothing else says which way the step goes, and the network could not relate the two.
+    3.5 px (docs/models.md, round 22).
     The last layer starts at zero, so the untrained model leaves the object where it is."""
 
     def __init__(self, config: ObjectMotionConfig | None = None):
@@ -89,13 +73,9 @@ class ObjectMotionModel(nn.Module):
 
     def forward(self, start: Tensor, footprints: Tensor, glimpse: Tensor) -> Tensor:
         c = self.config
-        if c.turned_glimpse:
-            if len(glimpse) != len(start):
-                glimpse = glimpse.repeat(len(start) // len(glimpse), 1, 1, 1)
-        else:
-            shape = self.glimpse(glimpse)
-            if len(shape) != len(start):
-                shape = shape.repeat(len(start) // len(shape), 1)
+        shape = self.glimpse(glimpse)
+        if len(shape) != len(start):
+            shape = shape.repeat(len(start) // len(shape), 1)
         position, last = start, torch.zeros_like(start)
         out = []
         for t in range(footprints.shape[1] - 1):
@@ -108,10 +88,6 @@ class ObjectMotionModel(nn.Module):
             turn = before[:, 3:4] - torch.atan2(along[:, 1:2], along[:, :1])
             moving = (length > 1e-3).to(turn.dtype)
             fingers = torch.cat([turn.cos(), turn.sin(), (2 * turn).cos(), (2 * turn).sin()], dim=1) * moving
-            if c.turned_glimpse:
-                still = torch.zeros_like(along)
-                still[:, 0] = 1
-                shape = self.glimpse(turned(glimpse, torch.where(moving.bool(), along, still)))
             offset = position - before[:, :2]
             # In the step's frame: components along and across the tool's motion.
             features = torch.cat([(offset * along).sum(1, keepdim=True) / c.offset_scale,
