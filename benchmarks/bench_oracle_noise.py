@@ -8,8 +8,9 @@ plans on the same tasks with the same planner and cost (the reference's, whose o
 the level 0), but its simulation starts each decision with the object moved by a Gaussian
 draw of MM millimetres in x and y and turned by one of DEG degrees (``--levels MM:DEG,...``;
 ``robonet bench push --oracle-noise-mm MM --oracle-noise-deg DEG``). At 48x64 a pixel of the
-``workspace-top`` camera is about 6 mm on the table, so 1 mm and 5 degrees is a small part of
-what a 9x9 glimpse can tell of an object's outline. The learned rows named are scored on the
+``workspace-top`` camera is about 1.06 cm on the table where the objects start (docs/models.md,
+round 33), so 1 mm and 5 degrees is a small part of what a 9x9 glimpse can tell of an object's
+outline, and 11 mm is about a pixel. The learned rows named are scored on the
 same tasks (their first ``--tasks`` per robot), beside it. Writes
 ``benchmarks/results/oracle_noise.json`` (summary: ``oracle_success`` and one
 ``oracle_success_MMmm_DEGdeg`` per level, the learned rows' ``*_success`` on these tasks) and
@@ -82,8 +83,11 @@ def kept_runs(config: dict, wanted: list[tuple[float, float]], fixed: bool) -> d
         detail = json.loads(path.read_text())["detail"]
     except (OSError, ValueError, KeyError):
         return {}
-    if {k: v for k, v in detail.get("config", {}).items() if k != "out"} != \
-            {k: v for k, v in config.items() if k != "out"}:
+    # A field added to the benchmark's config since reads as its default, as the run then had it.
+    defaults = {f.name: f.default for f in dataclasses.fields(ControlBenchConfig)
+                if f.default is not dataclasses.MISSING}
+    saved = {**defaults, **detail.get("config", {})}
+    if {k: v for k, v in saved.items() if k != "out"} != {k: v for k, v in config.items() if k != "out"}:
         return {}
     keys = {key(mm, deg, fixed) for mm, deg in wanted}
     return {k: r for k, r in detail.get("runs", {}).items() if k in keys}

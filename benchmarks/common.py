@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from robonet.atomic import atomic_path
+
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 DOCS = ROOT / "docs" / "benchmarks"
@@ -82,7 +84,9 @@ def write_results(name: str, summary: dict, detail: dict, table: str, notes: str
                "load_average_after": os.getloadavg()[0],
                "commit": git_commit(), "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
     out = RESULTS / f"{name}.json"
-    out.write_text(json.dumps(payload, indent=2) + "\n")
+    # A run stopped while writing must not leave half a results file that others read as a row.
+    with atomic_path(out, ".json") as tmp:
+        Path(tmp).write_text(json.dumps(payload, indent=2) + "\n")
     page = [f"# Benchmark: {name}", "", f"Produced by `{command}` on {payload['machine']['cpu']} "
             f"({payload['machine']['cores']} cores), {payload['date']}, commit {payload['commit']}.", "",
             table, ""]
