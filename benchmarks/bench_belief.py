@@ -68,10 +68,14 @@ def radius_px(scene: PushScene) -> float:
 def trace(task, spec: PushPolicySpec, steps: int) -> dict:
     scene = PushScene(task)
     try:
+        # Where the tool starts: on the goal's side of the object (cosine near 1) or behind it (near -1).
+        tool = scene.robot.data.xpos[int(scene.robot.scene.tool_body)][:2] - scene.object_position()[:2]
+        goal = scene.goal[:2] - scene.object_position()[:2]
+        side = float(tool @ goal / max(float(np.linalg.norm(tool) * np.linalg.norm(goal)), 1e-9))
         tracing = Tracing(spec.build(scene), scene)
         result = run_episode(scene, tracing, steps)
         return {"task": task.name, "robot": task.robot, "success": result.success,
-                "final_distance_cm": result.final_distance * 100, "radius_px": radius_px(scene),
+                "final_distance_cm": result.final_distance * 100, "radius_px": radius_px(scene), "start_side": side,
                 "rows": tracing.rows}
     finally:
         scene.close()
@@ -109,6 +113,8 @@ def summarize(episodes: list[dict]) -> dict[str, float]:
         "tool_object_cm_last_failed": median_of(failed, "tool_object_cm", last),
         "tool_object_cm_last_succeeded": median_of(done, "tool_object_cm", last),
         "radius_px": float(np.median([e["radius_px"] for e in episodes])),
+        "success_tool_on_goal_side": share([e for e in episodes if e["start_side"] > 0.5], lambda e: e["success"]),
+        "success_tool_behind": share([e for e in episodes if e["start_side"] < -0.5], lambda e: e["success"]),
     }
 
 
@@ -174,7 +180,8 @@ def main() -> None:
              f"camera {args.camera}), {args.steps} decisions, {args.learned_step} m steps, push weight "
              f"{args.push_weight}, path weight {args.push_path_weight}. Pixels at 48x64 (the success radius is "
              f"{summary['radius_px']:.1f} px); medians over episodes. A failed episode is 'stalled' if its object "
-             f"moved less than {STALL_CM} cm over its last {STALL_DECISIONS} decisions.")
+             f"moved less than {STALL_CM} cm over its last {STALL_DECISIONS} decisions. The tool starts on the goal's "
+             "side when the cosine between it and the goal, seen from the object, is over 0.5, behind it under -0.5.")
     write_results("belief", summary, {"by_decision": by_decision, "episodes": episodes,
                                       "config": vars(args)}, table, notes)
 
