@@ -26,8 +26,8 @@ from common import DOCS, markdown_table, suffixed, write_results
 from robonet.control.episode import run_episode
 from robonet.control.policies.base import Choice, Observation, Policy
 from robonet.control.policies.push import PushPolicySpec
-from robonet.control.push_config import LEARNED, push_planner
-from robonet.control.tasks.push import PushScene, push_tasks
+from robonet.control.push_config import LEARNED, ControlBenchConfig, push_planner
+from robonet.control.tasks.push import PushScene
 from robonet.errors import RoboNetError
 from robonet.progress import progress_bar
 from robonet.projection import pixel_rc
@@ -159,9 +159,12 @@ def main() -> None:
     if args.tasks < 1 or args.steps < STALL_DECISIONS:
         raise SystemExit(f"--tasks must be at least 1 and --steps at least {STALL_DECISIONS}")
     try:
-        spec = PushPolicySpec(args.policy, planner=push_planner(step=args.learned_step), ckpt=args.ckpt,
-                              push_weight=args.push_weight, push_path_weight=args.push_path_weight)
-        tasks = push_tasks(args.robots, args.tasks, cameras=(args.camera,))
+        # The benchmark's own config builds the tasks and the policy: these are its episodes.
+        bench = ControlBenchConfig(robots=args.robots, per_robot=args.tasks, steps=args.steps, policies=(args.policy,),
+                                   ckpt=args.ckpt, push_weight=args.push_weight,
+                                   push_path_weight=args.push_path_weight, camera=args.camera,
+                                   learned=push_planner(step=args.learned_step))
+        (spec,), tasks = bench.specs(), bench.tasks()
         torch.set_num_threads(os.cpu_count() or 1)
         episodes = [trace(task, spec, args.steps) for task in progress_bar(tasks, desc="episodes", unit="task")]
     except (RoboNetError, OSError, ValueError) as e:

@@ -23,15 +23,11 @@ from robonet.data.object_samples import load_folders
 from robonet.errors import RoboNetError
 from robonet.models.loading import load_model
 from robonet.models.object_motion import ObjectMotionModel
+from robonet.train.object_motion import predict_tracks
 
 MOVING_PX, MISSED_PX, STILL_PX = 0.5, 0.3, 0.2  # a step that moves; a prediction that does not; a still object
 BINS = ((0.5, 1.0), (1.0, 2.0), (2.0, 4.0), (4.0, float("inf")))
 
-
-@torch.no_grad()
-def predict(model: ObjectMotionModel, start, footprints, glimpse, chunk: int = 4096) -> torch.Tensor:
-    return torch.cat([model(*b) for b in zip(start.split(chunk), footprints.split(chunk), glimpse.split(chunk),
-                                             strict=True)])
 
 
 def main() -> None:
@@ -47,8 +43,7 @@ def main() -> None:
     except (RoboNetError, OSError, ValueError) as e:
         raise SystemExit(f"bench_object_calibration.py: {e}") from None
     start, footprints, glimpse, track = samples.tensors()
-    model.eval()
-    path = predict(model, start, footprints, glimpse)
+    path = predict_tracks(model, start, footprints, glimpse)
     true, pred = track[:, 0] - start, path[:, 0] - start
     true_len, pred_len = true.norm(dim=-1), pred.norm(dim=-1)
     cos = (true * pred).sum(-1) / (true_len * pred_len).clamp_min(1e-6)

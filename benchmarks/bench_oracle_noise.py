@@ -29,7 +29,7 @@ import time
 from pathlib import Path
 
 from common import RESULTS, bar_chart, markdown_table, suffixed, write_results
-from paired_rows import control_of, per_task, resolve, same_tasks
+from paired_rows import config_of, control_of, per_task, resolve, same_tasks
 
 from robonet.control.push_benchmark import run_control_benchmark
 from robonet.control.push_config import ControlBenchConfig
@@ -83,10 +83,7 @@ def kept_runs(config: dict, wanted: list[tuple[float, float]], fixed: bool) -> d
         detail = json.loads(path.read_text())["detail"]
     except (OSError, ValueError, KeyError):
         return {}
-    # A field added to the benchmark's config since reads as its default, as the run then had it.
-    defaults = {f.name: f.default for f in dataclasses.fields(ControlBenchConfig)
-                if f.default is not dataclasses.MISSING}
-    saved = {**defaults, **detail.get("config", {})}
+    saved = config_of(detail)
     if {k: v for k, v in saved.items() if k != "out"} != {k: v for k, v in config.items() if k != "out"}:
         return {}
     keys = {key(mm, deg, fixed) for mm, deg in wanted}

@@ -11,11 +11,14 @@ what tells (docs/models.md, round 31).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 from pathlib import Path
 
 from common import RESULTS
+
+from robonet.control.push_config import ControlBenchConfig
 
 # What makes two runs' tasks of one name the same task: the scene, the camera, the goal.
 TASK_FIELDS = ("robots", "seed", "steps", "camera", "goal_distance", "radius")
@@ -30,9 +33,18 @@ def control_of(path: Path, policy: str) -> dict:
     return control
 
 
+def config_of(control: dict) -> dict:
+    """A run's saved benchmark config as plain JSON values, a field added to
+    :class:`ControlBenchConfig` since read as its default (as the run then had it)."""
+    defaults = {f.name: f.default for f in dataclasses.fields(ControlBenchConfig)
+                if f.default is not dataclasses.MISSING}
+    return {**json.loads(json.dumps(defaults)), **control.get("config", {})}
+
+
 def same_tasks(a: dict, b: dict) -> list[str]:
     """The task-defining config fields in which two runs differ."""
-    return [k for k in TASK_FIELDS if a["config"].get(k) != b["config"].get(k)]
+    ca, cb = config_of(a), config_of(b)
+    return [k for k in TASK_FIELDS if ca.get(k) != cb.get(k)]
 
 
 def per_task(control: dict, policy: str) -> dict[str, tuple[float, float]]:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from torch import Tensor
 
 from robonet.data.object_samples import MotionSamples
 from robonet.errors import ConfigError
@@ -61,15 +62,23 @@ def split(samples: MotionSamples, fraction: float, seed: int) -> tuple[MotionSam
 
 
 @torch.no_grad()
+def predict_tracks(model: ObjectMotionModel, start: Tensor, footprints: Tensor, glimpse: Tensor,
+                   chunk: int = 4096) -> Tensor:
+    """The model's (N, T, 2) tracks of samples' tensors (:meth:`MotionSamples.tensors`), in eval
+    mode and in chunks, so that a whole collection fits in memory."""
+    was_training = model.training
+    model.eval()
+    out = torch.cat([model(*b) for b in zip(start.split(chunk), footprints.split(chunk), glimpse.split(chunk),
+                                             strict=True)])
+    model.train(was_training)
+    return out
+
+
 def evaluate(model: ObjectMotionModel, samples: MotionSamples) -> dict[str, float]:
     """Final-step errors (pixels) on the samples that moved the object and on those that did
     not, beside what leaving the object where it is would be off by."""
-    was_training = model.training
-    model.eval()
     start, footprints, glimpse, track = samples.tensors()
-    predicted = torch.cat([model(*b) for b in zip(start.split(4096), footprints.split(4096), glimpse.split(4096),
-                                                   strict=True)])
-    model.train(was_training)
+    predicted = predict_tracks(model, start, footprints, glimpse)
     error = (predicted[:, -1] - track[:, -1]).norm(dim=-1)
     moved = (track[:, -1] - start).norm(dim=-1)
     pushed = torch.from_numpy(samples.moved())

@@ -19,7 +19,7 @@ from robonet.control.footprints import CommandedFootprints
 from robonet.control.learned import EnsemblePredictor, checkpoint_list, load_predictor, model_count
 from robonet.control.oracle import PoseNoise, SimOracle
 from robonet.control.policies.base import Choice, Observation, Policy
-from robonet.control.push_config import LEARNED, POLICIES
+from robonet.control.push_config import LEARNED, ORACLE, PLANNERS, POLICIES
 from robonet.control.tasks.push import PushScene
 from robonet.errors import ConfigError
 from robonet.planning import PixelMPC, PlannerConfig, expected_pixels, point_maps
@@ -140,16 +140,13 @@ class PushPolicySpec:
             raise ConfigError(f"last_weight must be positive, got {self.last_weight}")
         if self.oracle_noise_fixed and not (self.oracle_noise_mm or self.oracle_noise_deg):
             raise ConfigError("oracle_noise_fixed holds a draw of the oracle's noise: give it one (mm or degrees)")
-        for name in ("oracle_noise_mm", "oracle_noise_deg", "oracle_noise_fixed"):
-            value = getattr(self, name)
-            if value < 0 or (value and self.policy != "oracle"):
-                raise ConfigError(f"{name} must be >= 0 and perturbs the oracle's simulation, got {value} "
-                                  f"for the {self.policy} policy")
-        for name in ("push_weight", "push_path_weight"):
-            value = getattr(self, name)
-            if value < 0 or (value and self.policy == "random"):
-                raise ConfigError(f"{name} must be >= 0 and weighs a planner's cost, got {value} "
-                                  f"for the {self.policy} policy")
+        for names, readers, does in ((("oracle_noise_mm", "oracle_noise_deg", "oracle_noise_fixed"), ORACLE,
+                                      "perturbs the oracle's simulation"),
+                                     (("push_weight", "push_path_weight"), PLANNERS, "weighs a planner's cost")):
+            for name in names:
+                value = getattr(self, name)
+                if value < 0 or (value and self.policy not in readers):
+                    raise ConfigError(f"{name} must be >= 0 and {does}, got {value} for the {self.policy} policy")
 
     def build(self, scene: PushScene) -> Policy:
         if self.policy == "random":
