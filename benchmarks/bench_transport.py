@@ -22,7 +22,7 @@ from bench_planning import DEFAULT_CKPT, camera_of
 from common import markdown_table, write_results
 
 from robonet.control.footprints import CommandedFootprints
-from robonet.control.learned import load_predictor
+from robonet.control.learned import HybridLearnedPredictor, ObjectMotionPredictor, load_predictor
 from robonet.control.policies.base import Observation
 from robonet.control.policies.push import PushPolicySpec
 from robonet.control.push_config import push_planner
@@ -55,14 +55,17 @@ def _open_loop(task, predictor, act) -> tuple[np.ndarray, np.ndarray, np.ndarray
             actions.append(action)
             true.append(pixels())
             hidden.append(not scene.object_visible())
-        out = predictor.predict(torch.stack([first, second])[None], torch.tensor(still[:4])[None, None].float(),
-                                torch.tensor(np.stack(actions))[None].float(),
-                                pixel_maps=point_maps(torch.from_numpy(start), scene.plan_size)[None],
-                                context_states=torch.from_numpy(np.stack(states))[None].float(),
-                                tool_points=CommandedFootprints(scene, 2).from_command(command, [still],
-                                                                                       np.stack(actions)[None]))
-        return (start, np.stack(true), expected_pixels(out.maps[0]).numpy(), np.array(hidden),
-                out.map_mass[0].numpy())
+        with torch.no_grad():
+            out = predictor.predict(torch.stack([first, second])[None], torch.tensor(still[:4])[None, None].float(),
+                                    torch.tensor(np.stack(actions))[None].float(),
+                                    pixel_maps=point_maps(torch.from_numpy(start), scene.plan_size)[None],
+                                    context_states=torch.from_numpy(np.stack(states))[None].float(),
+                                    tool_points=CommandedFootprints(scene, 2).from_command(command, [still],
+                                                                                           np.stack(actions)[None]))
+        # An object model moves points, not maps: it has no mass to keep (NaN in the table).
+        mass = (out.map_mass[0].numpy() if out.map_mass is not None
+                else np.full(out.maps.shape[1:3], np.nan))
+        return start, np.stack(true), expected_pixels(out.maps[0]).numpy(), np.array(hidden), mass
     finally:
         scene.close()
 
@@ -171,6 +174,10 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(os.cpu_count() or 1)
     predictor = load_predictor(args.ckpt)
+    if isinstance(predictor, HybridLearnedPredictor):
+        predictor.objects = 1  # the designated pixels are the object's, then the tool's
+    # An object model moves every designated pixel as an object: its tool figures would say nothing.
+    objects_only = all(isinstance(m, ObjectMotionPredictor) for m in getattr(predictor, "members", [predictor]))
     args.camera = camera_of(args.ckpt, args.camera)
     tasks = push_tasks(args.robots, args.tasks, cameras=(args.camera,))
     rows = [replay(task, predictor, args.steps) for task in progress_bar(tasks, desc="oracle pushes", unit="task")]
@@ -186,14 +193,15 @@ def main() -> None:
     # 1.0 is what a model that moves nothing scores; 0 is perfect transport.
     in_view = [r for r in rows if r["object_hidden_steps"] == 0]  # the arm never in front of the object
     summary = {"object_error_ratio": mean["object_error_px"] / mean["object_true_px"],
-               "tool_error_ratio": mean["tool_error_px"] / mean["tool_true_px"],
+               **({} if objects_only else {"tool_error_ratio": mean["tool_error_px"] / mean["tool_true_px"]}),
                "object_error_ratio_in_view": (float(np.mean([r["object_error_px"] for r in in_view])
                                               / np.mean([r["object_true_px"] for r in in_view])) if in_view
                                               else float("nan")),
                "tasks_in_view": len(in_view),
-               **({"planned_object_error_ratio": mean["planned_object_error_px"] / mean["planned_object_true_px"],
-                   "planned_tool_error_ratio": mean["planned_tool_error_px"] / mean["planned_tool_true_px"]}
+               **({"planned_object_error_ratio": mean["planned_object_error_px"] / mean["planned_object_true_px"]}
                   if plans else {}),
+               **({"planned_tool_error_ratio": mean["planned_tool_error_px"] / mean["planned_tool_true_px"]}
+                  if plans and not objects_only else {}),
                # Backward warping neither keeps nor copies a map's mass by construction; how far
                # from 1 it strays before renormalising says how much the expected pixel is the
                # transport's and how much the division's.
@@ -221,7 +229,11 @@ def main() -> None:
              "model's transported map moved it, *_error_px the distance between the two; the error ratios are "
              "mean error over mean true displacement (1.0 for a model that moves nothing); object_cos_* is the cosine "
              "between the model's displacement of the object's pixel and the true displacement of the object, or of "
-             "the tool (near 1 with the tool: the pixel is dragged by the arm's flow).")
+             "the tool (near 1 with the tool: the pixel is dragged by the arm's flow)."
+             + (" An object model moves every designated pixel as an object, so no tool ratio is given."
+                if objects_only else "")
+             + (" A hybrid's object models move the object's pixel; the tool's moves by its video model's warps."
+                if isinstance(predictor, HybridLearnedPredictor) else ""))
     # How the error grows along the replay: is the first step already wrong, or do errors compound?
     by_step = {k: np.mean([r[k] for r in rows], axis=0).tolist() for k in rows[0] if k.endswith("_by_step")}
     print("mean per step: " + "; ".join(f"{k} " + " ".join(f"{v:.2f}" for v in vals) for k, vals in by_step.items()))

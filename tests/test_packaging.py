@@ -32,7 +32,8 @@ def test_the_wheel_installs_and_runs_without_the_checkout(tmp_path: Path, sample
     names = set(zipfile.ZipFile(wheel).namelist())
     for needed in ("robonet/hub/migrations/env.py", "robonet/hub/migrations/versions/0001_initial.py",
                    "robonet/hub/migrations/versions/0002_admins.py", "robonet/models/weights/push-base.pt",
-                   "robonet/models/weights/push-object.pt", "robonet/models/weights/push-object-ensemble.pt"):
+                   "robonet/models/weights/push-object.pt", "robonet/models/weights/push-object-ensemble.pt",
+                   "robonet/models/weights/push-hybrid.pt"):
         assert needed in names, needed
 
     # A fresh venv holding the wheel. Its dependencies come from this environment through a

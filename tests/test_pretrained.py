@@ -62,6 +62,51 @@ def test_push_object_ensemble_ships_with_its_card_and_plans_as_its_models_mean()
     assert isinstance(load_predictor(pretrained_path(name)), EnsemblePredictor)
 
 
+def test_push_hybrid_ships_the_top_video_model_with_the_object_ensemble_and_its_planner():
+    """The demo's video model: its file holds a video model filmed from the object models'
+    camera and the shipped ensemble's ten models as they are, with the ensemble's planner."""
+    from robonet.control.learned import HybridLearnedPredictor, load_predictor, planner_step
+    from robonet.models.hybrid import HybridVideoPredictor
+
+    name = "push-hybrid"
+    info = card(name)
+    assert pretrained_path(name).stat().st_size < 9e6
+    assert info["kind"] == "hybrid" and info["command"].startswith("robonet model hybrid")
+    assert info["cameras"] == card("push-object-ensemble")["cameras"] == ["workspace-top"]
+    assert info["planner"] == card("push-object-ensemble")["planner"]
+    model = pretrained(name)
+    assert isinstance(model, HybridVideoPredictor) and isinstance(model.video, VideoPredictor)
+    assert model.video.config.tool_points and len(model.members) == 10
+    for ours, shipped in zip(model.members, pretrained("push-object-ensemble").members, strict=True):
+        for x, y in zip(ours.state_dict().values(), shipped.state_dict().values(), strict=True):
+            assert torch.equal(x, y)
+    assert isinstance(load_predictor(pretrained_path(name)), HybridLearnedPredictor)
+    assert planner_step(str(pretrained_path(name)), None) == 0.015
+
+
+@pytest.mark.slow
+def test_the_hybrid_foresees_a_push_its_planner_makes(tmp_path):
+    """Four decisions into a seeded task the planner pushes; the shipped hybrid's rollout of
+    that plan (real frames from a real scene) carries the designated pixel with the object:
+    the object really moves, and the pixel ends within half its displacement of it."""
+    from robonet.control.foresight import foresee
+    from robonet.control.learned import planner_step
+    from robonet.control.policies.push import PushPolicySpec
+    from robonet.control.push_config import push_planner
+    from robonet.errors import ConfigError
+
+    path = str(pretrained_path("push-hybrid"))
+    spec = PushPolicySpec("learned", push_planner(step=planner_step(path, None)), ckpt=path,
+                          **card("push-hybrid")["planner"])
+    seen = foresee(PushTask("sawyer", 0, 0, camera="workspace-top"), spec, tmp_path / "f.gif", after=4)
+    moved = np.linalg.norm(seen.true_px[-1] - seen.start_px)
+    assert moved > 3.0, moved
+    assert seen.error_px[-1] < 0.5 * moved, (seen.error_px, moved)
+    assert (tmp_path / "f.gif").stat().st_size > 10_000
+    with pytest.raises(ConfigError, match="needs a learned planner"):
+        foresee(PushTask("sawyer", 0, 0), PushPolicySpec("random"), tmp_path / "g.gif")
+
+
 def test_the_demos_object_model_pushes_objects_towards_their_goals(tmp_path):
     """The demo's last stage on two seeded tasks per robot (real scenes, the card's planner):
     objects end nearer their goals than they began, one of them within the success radius."""

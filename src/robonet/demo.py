@@ -2,10 +2,11 @@
 
 Collects trajectories in the simulated lab (six robots), catalogs them, saves a GIF of one,
 trains the ``tiny`` video model briefly, evaluates it against copy-last-frame, and ends
-with one pushing task planned (designated-pixel visual MPC) twice: with the video model that
-ships in the package, ``robonet.models.pretrained("push-base")``, then 30 such tasks with the
-ensemble of object models that ships beside it, ``"push-object-ensemble"``, which predicts the
-object's motion in place of the video model's pixel transport (docs/models.md, rounds 20-31).
+with pushing tasks planned by designated-pixel visual MPC: one per robot with the video model
+that ships in the package, ``robonet.models.pretrained("push-hybrid")`` (a video model whose
+designated object moves as object models say, through one more warp; docs/models.md, round
+34), with a GIF of what it foresees; then 30 with the ensemble of those object models alone,
+``"push-object-ensemble"``, which is cheap enough for all 30.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ import argparse
 import shutil
 from pathlib import Path
 
+import numpy as np
+
 from robonet.catalog.catalog import Catalog
 from robonet.catalog.commands import print_summary
 from robonet.errors import RoboNetError
@@ -21,17 +24,13 @@ from robonet.format.hdf5 import TrajectoryFile
 from robonet.media import save_frames
 from robonet.sim.names import ROBOT_NAMES
 
-PUSH_MODEL = "push-base"
+PUSH_MODEL = "push-hybrid"
 OBJECT_MODEL = "push-object-ensemble"
+FORESEEN_AFTER = 6  # decisions before the plan whose foresight the demo shows: by then the tool is at the object
 
 
 def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> None:
-    from robonet.control.policies.push import PushPolicySpec
-    from robonet.control.push_benchmark import push_episode
-    from robonet.control.push_config import push_planner
-    from robonet.control.tasks.push import PushTask
     from robonet.data.splits import split
-    from robonet.models.shipped import card, card_camera, pretrained_path
     from robonet.sim import collect_dataset
     from robonet.train import TrainConfig, train
     from robonet.train.evaluate import evaluate, format_table
@@ -67,21 +66,45 @@ def run_demo(out: Path, n_per_robot: int, train_steps: int, seed: int = 0) -> No
     # A few hundred steps of tiny cannot push: the planner uses the models that ship, trained by
     # benchmarks/bench_train.py and bench_object_seeds.py (their cards say on what), each on the
     # camera it was trained with.
-    info = card(PUSH_MODEL)
-    camera = card_camera(info)
-    print(f"[5/6] pushing an object to a goal by planning with the shipped {PUSH_MODEL!r} video model "
-          f"(trained on {', '.join(info.get('robots', []))}{f', camera {camera}' if camera else ''})")
-    task = PushTask("panda", 0, seed, camera=camera)
-    planner = push_planner(samples=100, horizon=8, iterations=2, seed=seed)
-    result = push_episode(task, PushPolicySpec("learned", planner, ckpt=str(pretrained_path(PUSH_MODEL))),
-                          steps=15, gif=out / "push.gif")
-    print(f"{task.name}: object {result.initial_distance * 100:.1f} cm from its goal at the start, "
-          f"{result.final_distance * 100:.1f} cm at the end (success within {task.radius * 100:.0f} cm: "
-          f"{'yes' if result.success else 'no'}); {result.replan_seconds:.2f} s per replanning step")
-    print(f"wrote {result.gif} (goal green, object blue, the model's belief red, its plan yellow)")
-    print("how often it succeeds over 30 seeded tasks, against the simulator oracle and random actions: "
-          "docs/benchmarks/planning.md")
+    push_with_video_model(out, seed)
     push_objects(out / "push_object", seed)
+
+
+def push_with_video_model(out: Path, seed: int) -> list:
+    """The first seeded pushing task of each robot planned with the shipped hybrid video model,
+    with the planner and cost its object models' card was measured with; then what the model
+    foresees of its first plan on the first task, against what the simulator does with it."""
+    from robonet.control.foresight import foresee
+    from robonet.control.learned import planner_step
+    from robonet.control.policies.push import PushPolicySpec
+    from robonet.control.push_benchmark import push_episode
+    from robonet.control.push_config import ControlBenchConfig, push_planner
+    from robonet.control.tasks.push import PushTask
+    from robonet.models.shipped import card, card_camera, pretrained_path
+
+    info, path = card(PUSH_MODEL), str(pretrained_path(PUSH_MODEL))
+    camera = card_camera(info)
+    print(f"[5/6] pushing an object to its goal on the first seeded task of each robot, planning with the shipped "
+          f"{PUSH_MODEL!r} video model (camera {camera}): its frames are a video model's, and its designated object "
+          f"moves as the {OBJECT_MODEL!r} object models say, through one more warp of the frame")
+    spec = PushPolicySpec("learned", push_planner(step=planner_step(path, None), seed=seed), ckpt=path,
+                          **info.get("planner", {}))
+    results = []
+    for robot in ControlBenchConfig().robots:
+        task = PushTask(robot, 0, seed, camera=camera)
+        result = push_episode(task, spec, steps=15, gif=out / f"push_{task.name}.gif")
+        results.append(result)
+        print(f"{task.name}: object {result.initial_distance * 100:.1f} cm from its goal at the start, "
+              f"{result.final_distance * 100:.1f} cm at the end (success within {task.radius * 100:.0f} cm: "
+              f"{'yes' if result.success else 'no'}); {result.replan_seconds:.2f} s per replanning step")
+    print(f"wrote {out}/push_*.gif (goal green, object blue, the model's belief red, its plan yellow)")
+    seen = foresee(PushTask(ControlBenchConfig().robots[0], 0, seed, camera=camera), spec, out / "foresight.gif",
+                   after=FORESEEN_AFTER)
+    moved = float(np.linalg.norm(seen.true_px[-1] - seen.start_px))
+    print(f"wrote {seen.gif}: the model's plan on {seen.task} after {FORESEEN_AFTER} steps, executed (left) and "
+          f"foreseen (right); over its {len(seen.error_px)} steps the object moved {moved:.1f} px and the model's "
+          f"pixel ended {seen.error_px[-1]:.1f} px from it")
+    return results
 
 
 def push_objects(out: Path, seed: int, per_robot: int = 10) -> dict:

@@ -13,7 +13,8 @@ from robonet.control.push_config import PUSH_STEP
 from robonet.errors import ConfigError
 from robonet.models.ensemble import ModelEnsemble
 from robonet.models.exceptions import ModelError
-from robonet.models.object_motion import ObjectMotionModel, object_glimpse
+from robonet.models.hybrid import HybridVideoPredictor
+from robonet.models.object_motion import ObjectMotionModel
 from robonet.models.pixel_maps import expected_pixels, point_maps
 from robonet.models.precision import autocast
 from robonet.models.predictor import VideoPredictor
@@ -73,6 +74,29 @@ class LearnedPredictor(_OneModel):
         return LearnedRollout(out.frames, out.maps.float(), out.map_mass.float())
 
 
+class HybridLearnedPredictor(LearnedPredictor):
+    """A :class:`~robonet.models.hybrid.HybridVideoPredictor` as the planner's predictor: the
+    video model's frames and maps, with its designated objects moved by the object models.
+    ``objects``: how many of the leading designated pixels are objects (None: all); the others
+    (a point on the tool) move by the video model's warps."""
+
+    def __init__(self, model: HybridVideoPredictor, precision: str = "auto", objects: int | None = None):
+        super().__init__(model, precision)  # type: ignore[arg-type]
+        self.objects = objects
+
+    @property
+    def reads_tool_points(self) -> bool:
+        return True
+
+    def predict(self, context_frames: Tensor, context_actions: Tensor, future_actions: Tensor,
+                pixel_maps: Tensor | None = None, context_states: Tensor | None = None,
+                tool_points: Tensor | None = None) -> LearnedRollout:
+        with autocast(self.precision):
+            out = self.model.predict(context_frames, context_actions, future_actions, pixel_maps, tool_points,
+                                     context_states if self.model.config.use_state else None, self.objects)
+        return LearnedRollout(out.frames, out.maps.float(), out.map_mass.float())
+
+
 class ObjectMotionPredictor(_OneModel):
     """An :class:`~robonet.models.object_motion.ObjectMotionModel` as the planner's predictor:
     each designated pixel's track from the commanded footprints of every sampled sequence and
@@ -84,6 +108,7 @@ class ObjectMotionPredictor(_OneModel):
 
     reads_tool_points = True
 
+    @torch.no_grad()
     def predict(self, context_frames: Tensor, context_actions: Tensor, future_actions: Tensor,
                 pixel_maps: Tensor | None = None, context_states: Tensor | None = None,
                 tool_points: Tensor | None = None) -> LearnedRollout:
@@ -92,14 +117,9 @@ class ObjectMotionPredictor(_OneModel):
         (:data:`~robonet.data.tracks.FOOTPRINT_COLUMNS`)."""
         if pixel_maps is None or tool_points is None:
             raise ModelError("the object model needs the designated pixels' maps and the tool's footprints")
-        n, horizon = future_actions.shape[:2]
-        starts = expected_pixels(pixel_maps[0].float())  # (M, 2)
-        m = starts.shape[0]
-        glimpses = object_glimpse(context_frames[0, -1:].float().expand(m, -1, -1, -1), starts,
-                                  self.model.config.glimpse)
-        path = tool_points[:, -(horizon + 1):].float()  # now, then after each step
-        track = self.model(starts.repeat(n, 1), path.repeat_interleave(m, dim=0), glimpses)
-        track = track.view(n, m, horizon, 2).transpose(1, 2)
+        horizon = future_actions.shape[1]
+        track = self.model.track(context_frames[0, -1], expected_pixels(pixel_maps[0].float()),
+                                 tool_points[:, -(horizon + 1):])  # the path now, then after each step
         return LearnedRollout(None, point_maps(track, self.image_size))
 
 
@@ -163,17 +183,16 @@ def model_count(ckpts: str | os.PathLike) -> int:
 
 def planner_step(ckpt: str | None, given: float | None, default: float = PUSH_STEP) -> float:
     """The learned planner's largest step in x and y: ``given``, else the one the checkpoint's
-    object model records (``ObjectMotionConfig.planner_step``; an ensemble's must agree), else
+    object model records (``ObjectMotionConfig.planner_step``; an ensemble's or a hybrid's must agree), else
     ``default``, the benchmark's (a video model records none)."""
-    from robonet.models.loading import kind, member_states, model_config, read_state
+    from robonet.models.loading import model_config, object_states, read_state
 
     if given is not None or not ckpt:
         return default if given is None else given
     steps = set()
     for name in checkpoint_list(ckpt):
-        for state in member_states(read_state(name), name):
-            if kind(state) == "object":
-                steps.add(model_config(state, name).planner_step)
+        for state in object_states(read_state(name), name):
+            steps.add(model_config(state, name).planner_step)
     if len(steps) > 1:
         listed = ", ".join(map(str, sorted(steps)))
         raise ConfigError(f"the ensemble's object models plan with different steps ({listed} m): name one")
@@ -197,14 +216,21 @@ def load_predictor(ckpt: str | os.PathLike, precision: str = "auto", gate_sharpn
 def predictor_of(model: torch.nn.Module, source: str, precision: str = "auto",
                  gate_sharpness: float = 1.0) -> LearnedPredictor | ObjectMotionPredictor:
     """One loaded model as the planner's predictor (``source`` names it in errors)."""
+    if isinstance(model, HybridVideoPredictor):
+        _sharpen(model.video, source, gate_sharpness)
+        return HybridLearnedPredictor(model, precision)
     if isinstance(model, ObjectMotionModel):
         if gate_sharpness != 1.0:
             raise ModelError(f"{source}: an object model has no contact gate to sharpen")
         return ObjectMotionPredictor(model)
     if not isinstance(model, VideoPredictor):
         raise ModelError(f"{source}: an inverse model; the planner needs a video model")
+    _sharpen(model, source, gate_sharpness)
+    return LearnedPredictor(model, precision)
+
+
+def _sharpen(model: VideoPredictor, source: str, gate_sharpness: float) -> None:
     if gate_sharpness != 1.0:
         if model.map_gate is None:
             raise ModelError(f"{source}: the model has no contact gate to sharpen (trained without --gate-weight)")
         model.map_gate.sharpness = gate_sharpness
-    return LearnedPredictor(model, precision)

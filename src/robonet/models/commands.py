@@ -1,5 +1,7 @@
 """``robonet model info CONFIG`` and ``robonet model list``: what each model config costs;
-``robonet model ensemble CKPT... --out FILE``: several trained models kept as one file."""
+``robonet model ensemble CKPT... --out FILE``: several trained models kept as one file;
+``robonet model hybrid --video CKPT --objects CKPT --out FILE``: a video model whose designated
+objects move as object models say."""
 
 from __future__ import annotations
 
@@ -84,6 +86,31 @@ def _ensemble(args: argparse.Namespace) -> int:
     return 0
 
 
+def _hybrid(args: argparse.Namespace) -> int:
+    from robonet.models.shipped import checkpoint_card, write_hybrid
+
+    out = Path(args.out)
+    if out.is_dir():
+        raise ModelError(f"--out {out}: a folder; name the hybrid's file")
+    cards = [checkpoint_card(args.video), checkpoint_card(args.objects)]
+    cameras = {tuple(c.get("cameras") or ()) for c in cards} - {()}
+    if len(cameras) > 1:  # the object models' pixels are the video model's only when both saw one camera
+        raise ModelError(f"{args.video} was trained with camera {', '.join(cards[0]['cameras'])} and {args.objects} "
+                         f"with {', '.join(cards[1]['cameras'])}: a hybrid needs both on one camera")
+    info = {"name": out.stem, "kind": "hybrid", "radius": args.radius,
+            "parts": {"video": {"file": args.video, "card": cards[0]},
+                      "objects": {"file": args.objects, "card": cards[1]}},
+            # The planner's cost weights its object models were measured with (their card's).
+            **({"planner": cards[1]["planner"]} if "planner" in cards[1] else {}),
+            "command": shlex.join(["robonet", "model", "hybrid", "--video", args.video, "--objects", args.objects,
+                                   "--radius", str(args.radius), "--out", args.out]),
+            **({"cameras": list(cameras.pop())} if len(cameras) == 1 else {})}
+    write_hybrid(args.video, args.objects, out, info, args.radius)
+    print(f"wrote {out}: {args.video}'s frames with its objects moved by {args.objects} "
+          f"(robonet bench push --learned-policies learned --ckpt {shlex.quote(args.out)})")
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     model = sub.add_parser("model", help="model configs (video predictors, inverse and object models)")
     model_sub = model.add_subparsers(dest="model_command", required=True, metavar="ACTION")
@@ -96,3 +123,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("ckpts", nargs="+", metavar="CKPT", help="checkpoints of models of one kind (RUN/last.pt)")
     p.add_argument("--out", required=True, help="the ensemble's file (written atomically)")
     p.set_defaults(func=_ensemble)
+    p = model_sub.add_parser("hybrid", help="a video model whose designated objects move as object models say, "
+                             "through the same warps")
+    p.add_argument("--video", required=True, metavar="CKPT", help="a video model's checkpoint")
+    p.add_argument("--objects", required=True, metavar="CKPT", help="an object model's checkpoint or an ensemble's")
+    p.add_argument("--radius", type=float, default=3.0,
+                   help="pixels round each object that move with it (default 3)")
+    p.add_argument("--out", required=True, help="the hybrid's file (written atomically)")
+    p.set_defaults(func=_hybrid)

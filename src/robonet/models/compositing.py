@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import torch
 from torch import Tensor
+
+from robonet.models.warping import flow_to_grid, sample
 
 
 def composite(candidates: Tensor, masks: Tensor) -> Tensor:
@@ -11,3 +14,42 @@ def composite(candidates: Tensor, masks: Tensor) -> Tensor:
     The same masks composite the frame and any maps transported alongside it.
     """
     return (candidates * masks.unsqueeze(2)).sum(dim=1)
+
+
+def object_masks(now: Tensor, after: Tensor, size: tuple[int, int], radius: float) -> Tensor:
+    """(B, K, H, W) masks of what each object's step sweeps: every pixel within ``radius`` of
+    the segment from ``now`` to ``after`` ((B, K, 2) row and column pixels) is one, a pixel
+    beyond zero, linear between (an edge at sub-pixel positions). The swept part behind the
+    object is in it, so the mass a map left there goes with the object instead of staying."""
+    h, w = size
+    rows = torch.arange(h, device=now.device, dtype=torch.float32).view(1, 1, h, 1)
+    cols = torch.arange(w, device=now.device, dtype=torch.float32).view(1, 1, 1, w)
+    a, step = now.float()[..., None, None, :], (after - now).float()[..., None, None, :]
+    p = torch.stack(torch.broadcast_tensors(rows, cols), dim=-1)  # (1, 1, H, W, 2)
+    along = (((p - a) * step).sum(-1) / (step * step).sum(-1).clamp_min(1e-12)).clamp(0.0, 1.0)
+    distance = (p - a - along[..., None] * step).norm(dim=-1)
+    return (radius + 0.5 - distance).clamp(0.0, 1.0)
+
+
+def composite_objects(previous: Tensor, predicted: Tensor, now: Tensor, after: Tensor, radius: float,
+                      padding_mode: str, own_maps: bool = False) -> Tensor:
+    """``predicted`` (B, C, H, W) with one more source per object mixed over it: ``previous``
+    (B, C, H, W) translated by the object's step, from ``now`` to ``after`` ((B, K, 2) row and
+    column pixels), over what the step sweeps within ``radius`` (:func:`object_masks`).
+
+    Frames and designated-pixel maps go through the same call. With ``own_maps`` the first K
+    channels are the K objects' own maps, which move by their object's source alone: a video
+    model whose warps drag part of an object's pixel away with the arm (rounds 1-19) would
+    otherwise leave that part beyond the sweep, pulling the map's expected pixel off the object."""
+    h, w = predicted.shape[-2:]
+    masks = object_masks(now, after, (h, w), radius).to(predicted.dtype)
+    # Backward warping samples the previous image at p - step (warping.py: flow is x, y).
+    flows = -(after - now).flip(-1).float()
+    for k in range(flows.shape[1]):
+        moved = sample(previous, flow_to_grid(flows[:, k, :, None, None].expand(-1, -1, h, w)), padding_mode)
+        mask = masks[:, k : k + 1]
+        if own_maps:
+            mask = mask.repeat(1, predicted.shape[1], 1, 1)
+            mask[:, k] = 1.0
+        predicted = torch.lerp(predicted, moved.to(predicted.dtype), mask)
+    return predicted

@@ -4,7 +4,9 @@ model part).
 A checkpoint holds ``model_kind`` ("video", "inverse" or "object"; absent in the first ones, which
 are all video predictors), ``model_config`` (the config's fields) and ``model`` (the state
 dict); training adds its own state beside them, which loading ignores. An ensemble's file
-(``model_kind`` "ensemble") holds ``members``, a list of such checkpoints' model parts.
+(``model_kind`` "ensemble") holds ``members``, a list of such checkpoints' model parts; a
+hybrid's (``model_kind`` "hybrid", :mod:`robonet.models.hybrid`) a ``video`` model's part, its
+``objects`` (an object model's part or an ensemble's) and the objects' ``radius``.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from robonet.models.configs import (
 )
 from robonet.models.ensemble import ModelEnsemble
 from robonet.models.exceptions import ModelError
+from robonet.models.hybrid import HybridVideoPredictor
 from robonet.models.inputs import TOOL_CHANNELS
 from robonet.models.inverse import InverseModel
 from robonet.models.object_motion import ObjectMotionModel
@@ -35,6 +38,7 @@ from robonet.models.predictor import VideoPredictor
 # Kind -> model class (its config class: ``CONFIG_CLASSES``).
 MODELS: dict[str, type[nn.Module]] = {"video": VideoPredictor, "inverse": InverseModel, "object": ObjectMotionModel}
 ENSEMBLE = "ensemble"  # a file of several models' parts (ModelEnsemble), of no config of its own
+HYBRID = "hybrid"  # a video model's part and object models' (HybridVideoPredictor)
 
 
 def build(config: str | ModelConfig) -> nn.Module:
@@ -69,12 +73,22 @@ def member_states(state: dict[str, Any], source: str = "the checkpoint") -> list
     return members
 
 
+def object_states(state: dict[str, Any], source: str = "the checkpoint") -> list[dict[str, Any]]:
+    """The object models' parts a checkpoint holds: its own, an ensemble's or a hybrid's."""
+    if kind(state) == HYBRID:
+        objects = state.get("objects")
+        return object_states(objects, f"{source} (objects)") if isinstance(objects, dict) else []
+    return [m for m in member_states(state, source) if kind(m) == "object"]
+
+
 def model_config(state: dict[str, Any], source: str = "the checkpoint") -> ModelConfig:
     """The config a checkpoint was saved with; :class:`ModelError` (naming ``source``) for
     settings this version does not know, as a newer version's checkpoint may hold."""
     if kind(state) == ENSEMBLE:
         raise ModelError(f"{source}: an ensemble of {len(member_states(state, source))} models, where one model "
                          "is needed")
+    if kind(state) == HYBRID:
+        raise ModelError(f"{source}: a hybrid of a video model and object models, where one model is needed")
     if kind(state) not in CONFIG_CLASSES:
         raise ModelError(f"{source}: a model of unknown kind {kind(state)!r}; it was saved by another version "
                          "of robonet")
@@ -117,6 +131,14 @@ def from_state(state: dict[str, Any], source: str = "the checkpoint") -> nn.Modu
     if kind(state) == ENSEMBLE:
         return ModelEnsemble([from_state(m, f"{source} (model {i})")
                               for i, m in enumerate(member_states(state, source))]).eval()
+    if kind(state) == HYBRID:
+        parts = {k: state.get(k) for k in ("video", "objects")}
+        if not all(isinstance(v, dict) for v in parts.values()) or not isinstance(state.get("radius"), int | float):
+            raise ModelError(f"{source}: a hybrid's file without its video model, object models or radius")
+        if kind(parts["video"]) != "video" or kind(parts["objects"]) not in ("object", ENSEMBLE):
+            raise ModelError(f"{source}: a hybrid's parts must be a video model and object models")
+        return HybridVideoPredictor(from_state(parts["video"], f"{source} (video)"),
+                                    from_state(parts["objects"], f"{source} (objects)"), state["radius"]).eval()
     config = model_config(state, source)
     model = MODELS[kind(state)](config)
     try:

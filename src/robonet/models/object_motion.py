@@ -103,3 +103,12 @@ class ObjectMotionModel(nn.Module):
             position = position + last
             out.append(position)
         return torch.stack(out, dim=1)
+
+    def track(self, frame: Tensor, starts: Tensor, footprints: Tensor) -> Tensor:
+        """(N, T, M, 2): where each of M objects at ``starts`` (M, 2) in ``frame`` (C, H, W) is
+        after each step of N commanded paths ``footprints`` (N, T + 1, 4); the M glimpses are
+        taken once and shared by every path."""
+        n, m = footprints.shape[0], starts.shape[0]
+        glimpses = object_glimpse(frame[None].float().expand(m, -1, -1, -1), starts, self.config.glimpse)
+        out = self(starts.repeat(n, 1), footprints.float().repeat_interleave(m, dim=0), glimpses)
+        return out.view(n, m, -1, 2).transpose(1, 2)

@@ -10,6 +10,8 @@ frame warped, each context frame warped, the previous frame as it was, optional 
 transforms of the previous frame, and the generated pixels. Designated-pixel maps go through
 the same warps, kernels and masks (with nothing in the generated slot) and are renormalised;
 with ``map_gate`` each map then moves only by its gate's share, the rest staying put.
+Where an object's motion is known from elsewhere (an object model, :mod:`robonet.models.hybrid`),
+each step composites one more source per object over the rest, frames and maps alike.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from robonet.models.cdna import apply_cdna, normalize_kernels
-from robonet.models.compositing import composite
+from robonet.models.compositing import composite, composite_objects
 from robonet.models.configs import PredictorConfig
 from robonet.models.contact_gate import ContactGate
 from robonet.models.convlstm import ConvLSTMCell, LSTMState
@@ -173,6 +175,8 @@ class VideoPredictor(nn.Module):
         context_states: Tensor | None = None,
         chunk_size: int | None = None,
         tool_points: Tensor | None = None,
+        object_tracks: Tensor | None = None,
+        object_radius: float = 3.0,
     ) -> Rollout:
         """Roll out one future per action sequence in ``future_actions`` (N, T, A).
 
@@ -183,7 +187,11 @@ class VideoPredictor(nn.Module):
         (N or 1, context_frames, M, H, W) at each context frame. ``context_states``
         (N or 1, context_frames, S) is required when the config uses states, ``tool_points``
         (N or 1, context_frames + T, 3), the commanded tool's footprint at every context and
-        predicted frame, when it reads them.
+        predicted frame, when it reads them. ``object_tracks`` (N or 1, T + 1, K, 2): where each
+        of K objects is (row, col) now and after each step; each step then mixes in the previous
+        frame (and maps) moved by an object's step over what the step sweeps within
+        ``object_radius`` pixels (:func:`~robonet.models.compositing.composite_objects`); the
+        first K designated pixels are the objects, whose maps move by their object's step alone.
         Sequences are rolled out ``chunk_size`` at a time (default: 64 on a CPU, where a
         working set that stays in cache made 600 sequences 1.3-1.6x faster than one batch;
         all at once elsewhere). Returns the N predicted futures of T frames, with the
@@ -194,6 +202,10 @@ class VideoPredictor(nn.Module):
         check_predict_inputs(cfg, context_frames, context_actions, future_actions, context_states)
         batch = future_actions.shape[0]
         check_tool_points(cfg, tool_points, batch, n + future_actions.shape[1])
+        if object_tracks is not None and (object_tracks.dim() != 4 or object_tracks.shape[1] != future_actions.shape[1]
+                                          + 1 or object_tracks.shape[-1] != 2):
+            raise ModelError(f"object_tracks must be (N, {future_actions.shape[1] + 1}, K, 2), "
+                             f"got {tuple(object_tracks.shape)}")
         maps = None if pixel_maps is None else context_maps(pixel_maps, n, context_frames.shape[-2:])
         # The context's footprints are history, the same for every sequence.
         lstm = self._warm_up(context_frames, context_actions, context_states,
@@ -217,6 +229,8 @@ class VideoPredictor(nn.Module):
                 else shared_rows(context_states[:, -1], rows, batch),
                 context_maps=None if maps is None else shared_rows(maps, rows, batch),
                 tool_points=None if tool_points is None else shared_rows(tool_points[:, n:], rows, batch),
+                object_tracks=None if object_tracks is None else shared_rows(object_tracks, rows, batch),
+                object_radius=object_radius,
             ))
         return Rollout(
             frames=torch.cat([c.frames.float() for c in chunks]),
@@ -262,9 +276,12 @@ class VideoPredictor(nn.Module):
         target_states: Tensor | None = None,
         ground_truth_prob: float = 0.0,
         tool_points: Tensor | None = None,
+        object_tracks: Tensor | None = None,
+        object_radius: float = 3.0,
     ) -> Rollout:
         """Predict one frame per action, starting from the last context frame; ``tool_points``
-        (B, T, 3) are the footprints each action leads to."""
+        (B, T, 3) are the footprints each action leads to, ``object_tracks`` (B, T + 1, K, 2)
+        where objects whose motion is known go (:meth:`predict`)."""
         frame = context[:, -1].contiguous()
         maps = None if context_maps is None else context_maps[:, -1].contiguous()
         frames, all_maps, all_states, all_mass, all_gates = [], [], [], [], []
@@ -273,6 +290,7 @@ class VideoPredictor(nn.Module):
             frame, maps, mass, gate, state_delta, lstm = self._step(
                 frame, cond, lstm, context, maps, context_maps,
                 None if tool_points is None else tool_points[:, t],
+                None if object_tracks is None else (object_tracks[:, t], object_tracks[:, t + 1], object_radius),
             )
             frames.append(frame)
             if state_delta is not None:
@@ -305,12 +323,17 @@ class VideoPredictor(nn.Module):
         maps: Tensor | None,
         context_maps: Tensor | None,
         guide: Tensor | None = None,
+        objects: tuple[Tensor, Tensor, float] | None = None,
     ) -> tuple[Tensor, Tensor | None, Tensor | None, Tensor | None, Tensor | None, list[LSTMState | None]]:
         """One predicted frame, the maps moved alike, their mass before renormalising and
-        their gates (with ``map_gate``), the state change and the LSTM states."""
+        their gates (with ``map_gate``), the state change and the LSTM states. ``objects``: where
+        known objects are now and after the step (B, K, 2 each), and the radius of their sources."""
         levels, lstm = self._trunk(frame, cond, lstm, guide)
         tf = self._transforms(levels, frame, cond, with_maps=maps is not None)
         predicted = self._render(tf, frame, context, tf.generated, "border")
+        if objects is not None:
+            predicted = composite_objects(frame, predicted, *objects, "border")
+        before = maps
         mass = gate = None
         if maps is not None:
             moved = tf if tf.map_masks is None else replace(tf, masks=tf.map_masks)
@@ -323,6 +346,8 @@ class VideoPredictor(nn.Module):
                 share = gate[..., None, None]
                 mass = gate * mass + (1 - gate) * maps.sum(dim=(-2, -1))
                 maps = normalize_maps(share * normalize_maps(rendered) + (1 - share) * maps)
+            if objects is not None:
+                maps = normalize_maps(composite_objects(before, maps, *objects, "zeros", own_maps=True))
         return predicted, maps, mass, gate, tf.state_delta, lstm
 
     def _condition(self, action: Tensor, state: Tensor | None) -> Tensor:

@@ -4,7 +4,7 @@ Each file in ``robonet/models/weights/`` holds a model's kind, config and weight
 optimiser state of training is dropped) and a ``card``: what it was trained on (robots,
 camera, data), the exact command, and what it scored. ``benchmarks/bench_train.py --ship``
 and ``benchmarks/bench_object_seeds.py --ship`` write them; an ensemble's file holds several
-models (:func:`write_pretrained`).
+models (:func:`write_pretrained`), a hybrid's a video model and object models (:func:`write_hybrid`).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import torch
 
 from robonet.atomic import atomic_path
 from robonet.models.exceptions import ModelError
-from robonet.models.loading import ENSEMBLE, from_state, kind, member_states, read_state
+from robonet.models.loading import ENSEMBLE, HYBRID, from_state, kind, member_states, read_state
 
 WEIGHTS = "weights"
 _SUFFIX = ".pt"
@@ -84,6 +84,28 @@ def write_pretrained(checkpoints: str | os.PathLike | Sequence[str | os.PathLike
         slim = {**models[0], "card": {**info, **runs[0]}}
     else:
         slim = {"model_kind": ENSEMBLE, "members": models, "card": {**info, "members": runs}}
+    dest = Path(dest)
+    with atomic_path(dest) as tmp:
+        torch.save(slim, tmp)
+    return dest
+
+
+def _model_part(state: dict[str, Any]) -> dict[str, Any]:
+    """A checkpoint's model (an ensemble's members), without training's state or a card."""
+    if kind(state) == ENSEMBLE:
+        return {"model_kind": ENSEMBLE, "members": [_model_part(m) for m in member_states(state)]}
+    return {k: state[k] for k in ("model_kind", "model_config", "model") if k in state}
+
+
+def write_hybrid(video: str | os.PathLike, objects: str | os.PathLike, dest: str | os.PathLike,
+                 info: dict[str, Any], radius: float) -> Path:
+    """Write a video model's checkpoint and an object model's (or an ensemble's file) as one
+    :class:`~robonet.models.hybrid.HybridVideoPredictor` with the card ``info`` to ``dest``,
+    atomically; each part is checked by building the hybrid before anything is written."""
+    parts = {"video": read_state(video), "objects": read_state(objects)}
+    slim = {"model_kind": HYBRID, "video": _model_part(parts["video"]), "objects": _model_part(parts["objects"]),
+            "radius": float(radius), "card": info}
+    from_state(slim, f"{video} + {objects}")
     dest = Path(dest)
     with atomic_path(dest) as tmp:
         torch.save(slim, tmp)
