@@ -135,5 +135,11 @@ def test_robonet_model_hybrid_writes_one_file_that_plans_and_refuses_what_cannot
         err = capsys.readouterr().err.strip()
         assert err.count("\n") == 0 and says in err, err
         assert not (tmp_path / "bad.pt").exists()
+    assert main(["model", "ensemble", str(out), str(out), "--out", str(tmp_path / "bad.pt")]) == 2
+    assert "a hybrid; an ensemble holds video or object models" in capsys.readouterr().err
+    assert main(["finetune", "--ckpt", str(out), "--data", str(tmp_path), "--out", str(tmp_path / "ft")]) == 2
+    assert "a hybrid's file holds a video model and object models, trained apart" in capsys.readouterr().err
+    assert main(["evaluate", "--ckpt", str(out)]) == 2
+    assert "a hybrid model; evaluate scores video models" in capsys.readouterr().err
     with pytest.raises(ModelError, match="needs the tool's footprints"):
         model.predict(frames, still, actions, point_maps(obj, (48, 64))[None], tool[..., :3])

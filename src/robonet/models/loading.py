@@ -50,6 +50,8 @@ def build(config: str | ModelConfig) -> nn.Module:
 def kind_of(model: nn.Module) -> str:
     if isinstance(model, ModelEnsemble):
         return ENSEMBLE
+    if isinstance(model, HybridVideoPredictor):
+        return HYBRID
     for kind, cls in MODELS.items():
         if isinstance(model, cls):
             return kind

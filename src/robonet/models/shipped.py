@@ -75,6 +75,9 @@ def write_pretrained(checkpoints: str | os.PathLike | Sequence[str | os.PathLike
     models, runs = [], []
     for path in paths:
         state = read_state(path)
+        if kind(state) == HYBRID:
+            raise ModelError(f"{path}: a hybrid; an ensemble holds video or object models (a hybrid's objects may "
+                             "be an ensemble: robonet model hybrid --objects ENSEMBLE.pt)")
         parts = member_states(state, str(path))
         models += [{k: part[k] for k in ("model_kind", "model_config", "model") if k in part} for part in parts]
         made = (state.get("card") or {}).get("members") if kind(state) == ENSEMBLE else None

@@ -32,8 +32,9 @@ def evaluate(ckpt: str | os.PathLike, data: str | None = None, split: str = "tes
     """
     model, state = checkpoint.load_model(ckpt)
     if checkpoint.kind(state) != "video":
-        raise RoboNetError(f"{ckpt}: an {checkpoint.kind(state)} model; evaluate scores video models "
-                           "(robonet bench reach runs inverse models)")
+        raise RoboNetError(f"{ckpt}: {'an' if checkpoint.kind(state)[0] in 'aeiou' else 'a'} "
+                           f"{checkpoint.kind(state)} model; evaluate scores video models (robonet bench reach runs "
+                           "inverse models)")
     cfg = TrainConfig.from_dict(state["train_config"])
     if data is not None:
         cfg.data = data

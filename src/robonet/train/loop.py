@@ -24,7 +24,7 @@ from robonet.data.sampler import BalancedSampler
 from robonet.errors import RoboNetError
 from robonet.media import save_gif
 from robonet.models.configs import get_config, kind_of_config
-from robonet.models.loading import ENSEMBLE, from_state
+from robonet.models.loading import ENSEMBLE, HYBRID, from_state
 from robonet.models.precision import to_channels_last
 from robonet.progress import progress_bar
 from robonet.train import checkpoint, distributed
@@ -62,6 +62,9 @@ TASKS: dict[str, type[Task]] = {"video": VideoTask, "inverse": InverseTask}
 def _trainable(kind: str) -> str:
     if kind == ENSEMBLE:
         raise RoboNetError("an ensemble's file holds several models: fine-tune from one model's checkpoint")
+    if kind == HYBRID:
+        raise RoboNetError("a hybrid's file holds a video model and object models, trained apart: fine-tune the "
+                           "video model's checkpoint, then make the hybrid again (robonet model hybrid)")
     if kind not in TASKS:
         raise RoboNetError(f"the {kind} model does not train on a catalog selection: use `robonet {kind} train`")
     return kind
