@@ -31,16 +31,20 @@ from robonet.planning import expected_pixels, point_maps
 from robonet.progress import progress_bar
 from robonet.projection import pixel_rc
 from robonet.sim.names import robot_list
+from robonet.train.metrics import psnr
 
 
-def _open_loop(task, predictor, act) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _open_loop(task, predictor, act
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
     """Execute ``act(scene, frames, actions, states)`` (it steps the robot from the task's start,
     yielding each action as executed) in the task's scene, then replay those actions
     open-loop through the model from the same start: the start (M, 2), true (T, M, 2) and
     predicted (T, M, 2) pixels of the object and of the tool, and whether the arm hid the
     object's centre from the camera after each step (T,): a pixel then on the arm moves
     with the arm in any model of the image; and each map's mass before the model
-    renormalised it (T, M): 1 where its warps and masks kept the mass."""
+    renormalised it (T, M): 1 where its warps and masks kept the mass; and the PSNR (dB) of
+    the predicted frames against the real ones (T, 2), the model's, then the last context
+    frame's (copying it), or None from a model that predicts no frames."""
     scene = PushScene(task)
     try:
         tracked = [scene.body, int(scene.robot.scene.tool_body)]
@@ -50,11 +54,12 @@ def _open_loop(task, predictor, act) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
         (first, second), (still,), states = scene.start()
         start, command = pixels(), scene.robot.commanded_pose
-        actions, true, hidden = [], [], []
+        actions, true, hidden, real = [], [], [], []
         for action in act(scene, [first, second], [still], list(states)):
             actions.append(action)
             true.append(pixels())
             hidden.append(not scene.object_visible())
+            real.append(scene.observe())
         with torch.no_grad():
             out = predictor.predict(torch.stack([first, second])[None], torch.tensor(still[:4])[None, None].float(),
                                     torch.tensor(np.stack(actions))[None].float(),
@@ -65,7 +70,12 @@ def _open_loop(task, predictor, act) -> tuple[np.ndarray, np.ndarray, np.ndarray
         # An object model moves points, not maps: it has no mass to keep (NaN in the table).
         mass = (out.map_mass[0].numpy() if out.map_mass is not None
                 else np.full(out.maps.shape[1:3], np.nan))
-        return start, np.stack(true), expected_pixels(out.maps[0]).numpy(), np.array(hidden), mass
+        quality = None
+        if out.frames is not None:
+            truth = torch.stack(real)[None]
+            quality = torch.stack([psnr(out.frames[:1].float(), truth)[0],
+                                   psnr(second[None, None].expand_as(truth), truth)[0]], dim=1).numpy()
+        return start, np.stack(true), expected_pixels(out.maps[0]).numpy(), np.array(hidden), mass, quality
     finally:
         scene.close()
 
@@ -106,9 +116,12 @@ def replay(task, predictor, steps: int) -> dict[str, float]:
             obs.t = t
             yield scene.step(oracle.act(obs).action, t)[:4]
 
-    start, true, predicted, hidden, mass = _open_loop(task, predictor, push)
+    start, true, predicted, hidden, mass, quality = _open_loop(task, predictor, push)
+    frames = {} if quality is None else {"frame_psnr_gain_db": float(quality[-1, 0] - quality[-1, 1]),
+                                         "frame_psnr_db_by_step": quality[:, 0].tolist(),
+                                         "copy_psnr_db_by_step": quality[:, 1].tolist()}
     return {"task": task.name, **_moves("", start, true, predicted), "object_hidden_steps": int(hidden.sum()),
-            "object_hidden_by_step": hidden.astype(float).tolist(),
+            **frames, "object_hidden_by_step": hidden.astype(float).tolist(),
             "object_map_mass_by_step": mass[:, 0].tolist(), "tool_map_mass_by_step": mass[:, 1].tolist()}
 
 
@@ -135,7 +148,7 @@ def planned(task, predictor, steps: int, ckpt: str) -> dict[str, float]:
                             100 * (start[1] - float(scene.object_position()[2]))))
             yield action[:4]
 
-    start, true, predicted, hidden, _ = _open_loop(task, predictor, plan)
+    start, true, predicted, hidden, _, _ = _open_loop(task, predictor, plan)
     goal = goals[0]
     return {"task": task.name, **_moves("planned_", start, true, predicted),
             "planned_goal_px_start": float(np.linalg.norm(start[0] - goal)),

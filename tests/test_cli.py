@@ -149,3 +149,26 @@ def test_building_the_command_line_loads_neither_torch_nor_mujoco():
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     assert run.stdout.strip() == "[]"
+
+
+def test_a_gif_keeps_the_colours_of_markers_drawn_on_real_frames(samples, tmp_path):
+    """A planner's GIF marks the goal and the designated pixel with a few pixels of pure colour
+    on a camera frame of many shades; the GIF's palette must keep them (PIL's default median
+    cut turned them grey)."""
+    from robonet.format.hdf5 import TrajectoryFile
+    from robonet.media import draw_points, save_gif
+
+    widowx = next(p for p in samples if "widowx" in p.name)
+    with TrajectoryFile(widowx) as f:
+        frames = np.asarray(f.frames(2))[:4]
+    marks = {(40, 220, 40): (60, 80), (40, 120, 255): (120, 200), (255, 220, 0): (200, 40)}
+    drawn = frames
+    for colour, point in marks.items():
+        drawn = np.stack([draw_points(frame, np.array([point], float), colour, radius=2) for frame in drawn])
+    path = save_gif(drawn, tmp_path / "marked.gif")
+    with Image.open(path) as gif:
+        for i in range(gif.n_frames):
+            gif.seek(i)
+            rgb = np.asarray(gif.convert("RGB"))
+            for colour, (r, c) in marks.items():
+                assert tuple(rgb[r, c]) == colour, (i, colour, rgb[r, c])

@@ -14,8 +14,13 @@ from robonet.format.video import DEFAULT_FPS, encode_mp4
 
 
 def save_gif(frames: np.ndarray, path: str | os.PathLike, fps: int = DEFAULT_FPS) -> Path:
-    """Write frames as a looping GIF."""
-    images = [Image.fromarray(np.ascontiguousarray(f)) for f in frames]
+    """Write frames as a looping GIF.
+
+    Each frame gets its own 256 colours by octree: PIL's default (median cut) splits colours by
+    how many pixels have them, and folded the few pixels of a marker (a goal, a designated
+    pixel) into the shades around them, so the markers came out grey."""
+    images = [Image.fromarray(np.ascontiguousarray(f)).quantize(256, method=Image.Quantize.FASTOCTREE)
+              for f in frames]
     with atomic_path(path, ".gif") as tmp:
         images[0].save(tmp, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
     return Path(path)
