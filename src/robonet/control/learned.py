@@ -17,7 +17,7 @@ from robonet.models.hybrid import HybridVideoPredictor
 from robonet.models.object_motion import ObjectMotionModel
 from robonet.models.pixel_maps import expected_pixels, point_maps
 from robonet.models.precision import autocast
-from robonet.models.predictor import VideoPredictor
+from robonet.models.predictor import Rollout, VideoPredictor
 
 
 @dataclass
@@ -63,15 +63,18 @@ class LearnedPredictor(_OneModel):
         """``context_states`` and ``tool_points`` go to a model that reads them (it raises
         without them) and are dropped for one that does not; of the footprints the video model
         reads (row, col, lowness), not the heading."""
-        config = self.model.config
-        points = tool_points[..., :3] if config.tool_points and tool_points is not None else None
         with autocast(self.precision):
-            out = self.model.predict(context_frames, context_actions, future_actions, pixel_maps=pixel_maps,
-                                     context_states=context_states if config.use_state else None,
-                                     tool_points=points)
+            out = self._rollout(context_frames, context_actions, future_actions, pixel_maps,
+                                context_states if self.model.config.use_state else None, tool_points)
         if out.maps is None:
             return LearnedRollout(out.frames, None)
         return LearnedRollout(out.frames, out.maps.float(), out.map_mass.float())
+
+    def _rollout(self, context_frames: Tensor, context_actions: Tensor, future_actions: Tensor,
+                 pixel_maps: Tensor | None, context_states: Tensor | None, tool_points: Tensor | None) -> Rollout:
+        points = tool_points[..., :3] if self.model.config.tool_points and tool_points is not None else None
+        return self.model.predict(context_frames, context_actions, future_actions, pixel_maps=pixel_maps,
+                                  context_states=context_states, tool_points=points)
 
 
 class HybridLearnedPredictor(LearnedPredictor):
@@ -88,13 +91,11 @@ class HybridLearnedPredictor(LearnedPredictor):
     def reads_tool_points(self) -> bool:
         return True
 
-    def predict(self, context_frames: Tensor, context_actions: Tensor, future_actions: Tensor,
-                pixel_maps: Tensor | None = None, context_states: Tensor | None = None,
-                tool_points: Tensor | None = None) -> LearnedRollout:
-        with autocast(self.precision):
-            out = self.model.predict(context_frames, context_actions, future_actions, pixel_maps, tool_points,
-                                     context_states if self.model.config.use_state else None, self.objects)
-        return LearnedRollout(out.frames, out.maps.float(), out.map_mass.float())
+    def _rollout(self, context_frames: Tensor, context_actions: Tensor, future_actions: Tensor,
+                 pixel_maps: Tensor | None, context_states: Tensor | None, tool_points: Tensor | None) -> Rollout:
+        # The object models read the footprints' heading too, so they go whole.
+        return self.model.predict(context_frames, context_actions, future_actions, pixel_maps, tool_points,
+                                  context_states, self.objects)
 
 
 class ObjectMotionPredictor(_OneModel):

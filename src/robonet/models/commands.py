@@ -10,6 +10,7 @@ import importlib.util
 import shlex
 from pathlib import Path
 
+from robonet.models.choices import OBJECT_RADIUS
 from robonet.models.configs import config_names, get_config, kind_of_config
 from robonet.models.exceptions import ModelError
 
@@ -127,7 +128,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                              "through the same warps")
     p.add_argument("--video", required=True, metavar="CKPT", help="a video model's checkpoint")
     p.add_argument("--objects", required=True, metavar="CKPT", help="an object model's checkpoint or an ensemble's")
-    p.add_argument("--radius", type=float, default=3.0,
-                   help="pixels round each object that move with it (default 3)")
+    p.add_argument("--radius", type=float, default=OBJECT_RADIUS,
+                   help=f"pixels round each object's step that move with it (default {OBJECT_RADIUS:g})")
     p.add_argument("--out", required=True, help="the hybrid's file (written atomically)")
     p.set_defaults(func=_hybrid)

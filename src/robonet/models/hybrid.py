@@ -16,14 +16,12 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
+from robonet.models.choices import OBJECT_RADIUS
 from robonet.models.ensemble import ModelEnsemble
 from robonet.models.exceptions import ModelError
 from robonet.models.object_motion import ObjectMotionModel
 from robonet.models.pixel_maps import expected_pixels
 from robonet.models.predictor import Rollout, VideoPredictor
-
-# An object at 48x64 from the pushing cameras is 4-8 pixels across.
-DEFAULT_RADIUS = 3.0
 
 
 class HybridVideoPredictor(nn.Module):
@@ -31,7 +29,7 @@ class HybridVideoPredictor(nn.Module):
     or an ensemble's mean track) inside ``radius`` pixels of it."""
 
     def __init__(self, video: VideoPredictor, objects: ObjectMotionModel | ModelEnsemble,
-                 radius: float = DEFAULT_RADIUS):
+                 radius: float = OBJECT_RADIUS):
         super().__init__()
         members = list(objects.members) if isinstance(objects, ModelEnsemble) else [objects]
         if not isinstance(video, VideoPredictor) or not all(isinstance(m, ObjectMotionModel) for m in members):

@@ -23,6 +23,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from robonet.models.cdna import apply_cdna, normalize_kernels
+from robonet.models.choices import OBJECT_RADIUS
 from robonet.models.compositing import composite, composite_objects
 from robonet.models.configs import PredictorConfig
 from robonet.models.contact_gate import ContactGate
@@ -176,7 +177,7 @@ class VideoPredictor(nn.Module):
         chunk_size: int | None = None,
         tool_points: Tensor | None = None,
         object_tracks: Tensor | None = None,
-        object_radius: float = 3.0,
+        object_radius: float = OBJECT_RADIUS,
     ) -> Rollout:
         """Roll out one future per action sequence in ``future_actions`` (N, T, A).
 
@@ -277,7 +278,7 @@ class VideoPredictor(nn.Module):
         ground_truth_prob: float = 0.0,
         tool_points: Tensor | None = None,
         object_tracks: Tensor | None = None,
-        object_radius: float = 3.0,
+        object_radius: float = OBJECT_RADIUS,
     ) -> Rollout:
         """Predict one frame per action, starting from the last context frame; ``tool_points``
         (B, T, 3) are the footprints each action leads to, ``object_tracks`` (B, T + 1, K, 2)
