@@ -1,9 +1,9 @@
-"""What a video model foresees of its planner's first plan, beside what the world does with it.
+"""What a video model foresees of a plan its planner makes, beside what the world does with it.
 
-Visual foresight plans on imagined videos; this puts one of them next to the real one. At a
-task's start the learned planner makes its first decision; its model's rollout of the whole
-chosen plan is then compared, frame by frame, with the simulator executing the same actions
-open-loop: a GIF (the real frames left, the predicted right, the object's true centre blue
+Visual foresight plans on imagined videos; this puts one of them next to the real one. The
+learned planner acts on a task for a few decisions, as in an episode; its model's rollout of
+the whole plan it then chooses is compared, frame by frame, with the simulator executing the
+same actions open-loop: a GIF (the real frames left, the predicted right, the object's true centre blue
 and the model's designated pixel yellow in both) and the designated pixel's error at every step.
 """
 

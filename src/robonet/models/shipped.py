@@ -79,7 +79,7 @@ def write_pretrained(checkpoints: str | os.PathLike | Sequence[str | os.PathLike
             raise ModelError(f"{path}: a hybrid; an ensemble holds video or object models (a hybrid's objects may "
                              "be an ensemble: robonet model hybrid --objects ENSEMBLE.pt)")
         parts = member_states(state, str(path))
-        models += [{k: part[k] for k in ("model_kind", "model_config", "model") if k in part} for part in parts]
+        models += [_model_part(part) for part in parts]
         made = (state.get("card") or {}).get("members") if kind(state) == ENSEMBLE else None
         runs += made if isinstance(made, list) and len(made) == len(parts) else \
             [{"train_config": part.get("train_config"), "step": part.get("step")} for part in parts]
