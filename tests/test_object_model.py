@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import json
 import zipfile
 
 import numpy as np
@@ -262,6 +263,20 @@ def test_the_planner_plans_with_an_object_model_from_simulator_samples(tmp_path)
     again = collect_motion_samples(tmp_path / "motion", ["panda"], 2, planner=planner, camera="workspace-top",
                                    workers=1, progress=False)  # from the files: nothing simulated again
     np.testing.assert_array_equal(again.track, samples.track)
+    # Resumed with other settings, the folder would mix two collections: refused, naming them.
+    manifest = tmp_path / "motion" / "collection.json"
+    assert json.loads(manifest.read_text())["camera"] == "workspace-top"
+    for other, says in (({"planner": push_planner(samples=8, horizon=3, iterations=2)}, r"\(planner differ"),
+                        ({"planner": planner, "camera": "workspace-close"}, r"\(camera differ"),
+                        ({"planner": planner, "seed": 5}, r"\(seed differ")):
+        with pytest.raises(ConfigError, match=says):
+            collect_motion_samples(tmp_path / "motion", ["panda"], 2, **{"camera": "workspace-top", **other},
+                                   workers=1, progress=False)
+    # More starts with the same settings are a resumption; a folder from before manifests resumes unchecked.
+    manifest.unlink()
+    collect_motion_samples(tmp_path / "motion", ["panda"], 2, planner=planner, camera="workspace-top",
+                           workers=1, progress=False)
+    assert not manifest.exists()
 
     _, _ = train_object_model(samples, tmp_path / "model", ObjectMotionConfig(hidden=16, layers=1),
                               ObjectTrainConfig(steps=5, batch_size=8, val_fraction=0.5))
@@ -304,6 +319,9 @@ def test_the_planner_plans_with_an_object_model_from_simulator_samples(tmp_path)
     episodes = collect_motion_samples(tmp_path / "episodes", ["panda"], 1, planner=planner, camera="workspace-top",
                                       workers=1, progress=False, ckpt=ckpt, steps=2)
     assert len(episodes) == 12 and episodes.track.shape == (12, 3, 2)
+    with pytest.raises(ConfigError, match=r"\(episodes differ"):  # another planner's episodes, same folder
+        collect_motion_samples(tmp_path / "episodes", ["panda"], 1, planner=planner, camera="workspace-top",
+                               workers=1, progress=False, ckpt=ckpt, steps=2, push_weight=1.0)
     # The benchmark's learned planner charges for the push point; its episodes are another planner's.
     pushing = collect_motion_samples(tmp_path / "pushing", ["panda"], 1, planner=planner, camera="workspace-top",
                                      workers=1, progress=False, ckpt=ckpt, steps=2, push_weight=1.0,

@@ -12,6 +12,9 @@ sequences it believes best, which a model trained only on first decisions never 
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 import os
 import warnings
 from collections.abc import Sequence
@@ -21,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from robonet.atomic import atomic_path
 from robonet.control.candidates import Recording, first_decision
 from robonet.control.episode import run_episode
 from robonet.control.footprints import CommandedFootprints
@@ -30,7 +34,7 @@ from robonet.control.policies.base import Choice, Observation, Policy
 from robonet.control.policies.push import PixelPlanner, PushPolicySpec
 from robonet.control.push_config import LEARNED, MOTION_DATA_SEED, push_planner
 from robonet.control.tasks.push import PushScene, PushTask
-from robonet.data.object_samples import MotionSamples, load_files, start_file
+from robonet.data.object_samples import PATTERN, MotionSamples, load_files, start_file
 from robonet.errors import ConfigError
 from robonet.models.configs import ObjectMotionConfig
 from robonet.models.object_motion import object_glimpse
@@ -132,6 +136,41 @@ def _collect(job: _Job) -> str:
     return job.path
 
 
+MANIFEST = "collection.json"
+
+
+def _settings(planner: PlannerConfig, seed: int, camera: str | None, glimpse: int, spec: PushPolicySpec | None,
+              steps: int) -> dict:
+    """What decides a start's samples besides its robot and index: a folder resumed with other
+    settings would mix two collections. Checkpoints are named by their bytes, not their paths."""
+    labelled = None if spec is None else {
+        "policy": spec.policy, "steps": steps, "push_weight": spec.push_weight,
+        "push_path_weight": spec.push_path_weight,
+        "checkpoints": [hashlib.sha256(Path(name).read_bytes()).hexdigest() for name in checkpoint_list(spec.ckpt)]}
+    return {"planner": json.loads(json.dumps(dataclasses.asdict(planner))), "seed": seed, "camera": camera,
+            "glimpse": glimpse, "episodes": labelled}
+
+
+def _check_manifest(out: Path, settings: dict) -> None:
+    """Refuse to resume ``out`` with other settings than it was collected with; write them where
+    it is new. A folder collected before manifests existed is resumed unchecked, as it was."""
+    manifest = out / MANIFEST
+    if manifest.exists():
+        try:
+            before = json.loads(manifest.read_text())
+        except (OSError, ValueError) as exc:
+            raise ConfigError(f"{manifest}: not a readable manifest ({exc})") from None
+        if not isinstance(before, dict):
+            raise ConfigError(f"{manifest}: not a readable manifest (no settings in it)")
+        differ = sorted(k for k in settings.keys() | before.keys() if before.get(k) != settings.get(k))
+        if differ:
+            raise ConfigError(f"{out}: collected with other settings ({', '.join(differ)} differ: {manifest}); "
+                              "collect into a new folder")
+    elif not any(out.glob(PATTERN)):
+        with atomic_path(manifest, ".json") as tmp:
+            Path(tmp).write_text(json.dumps(settings, indent=2) + "\n")
+
+
 def collect_motion_samples(out_dir: str | os.PathLike, robots: Sequence[str], n_per_robot: int | Sequence[int],
                            planner: PlannerConfig | None = None, seed: int = MOTION_DATA_SEED,
                            camera: str | None = None, config: ObjectMotionConfig | None = None,
@@ -141,7 +180,9 @@ def collect_motion_samples(out_dir: str | os.PathLike, robots: Sequence[str], n_
     """The samples of ``n_per_robot`` pushing starts per robot (tasks of ``seed``; given a
     sequence, the starts of those indices), one file per start in ``out_dir``
     (``motion_<robot>_<i>.npz``): a collection stopped midway resumes, and one already made
-    costs only reading. The default planner is the benchmark's.
+    costs only reading; resumed with other settings (the planner, seed, camera, glimpse, or the
+    labelled planner's checkpoints and weights: ``collection.json`` in the folder) it is refused.
+    The default planner is the benchmark's.
 
     Without ``ckpt`` a start's samples are the oracle planner's first decision. With it, they
     are a whole episode of ``steps`` decisions of the learned ``policy`` planning with that
@@ -162,11 +203,12 @@ def collect_motion_samples(out_dir: str | os.PathLike, robots: Sequence[str], n_
     for name in checkpoint_list(ckpt) if ckpt else []:
         load_predictor(name)  # a wrong checkpoint stops here, before any folder or worker
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     threads = threads_per_worker(workers)
     starts = range(n_per_robot) if isinstance(n_per_robot, int) else list(n_per_robot)
     if not starts or min(starts) < 0:
         raise ConfigError(f"starts to collect must be at least one, each index >= 0, got {n_per_robot}")
+    out.mkdir(parents=True, exist_ok=True)
+    _check_manifest(out, _settings(planner, seed, camera, glimpse, spec, steps))
     span = max(starts) + 1  # a start's group is unique across the robots
     jobs = [_Job(PushTask(robot, i, seed, camera=camera), str(out / start_file(robot, i)),
                  k * span + i, planner, glimpse, threads, spec, steps)
