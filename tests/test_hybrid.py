@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from robonet.models.compositing import composite_objects, object_masks
+from robonet.models.compositing import composite_objects, object_masks, object_sources
 from robonet.models.exceptions import ModelError
 from robonet.models.pixel_maps import expected_pixels, point_maps
 
@@ -21,23 +21,25 @@ def test_an_objects_source_moves_a_map_by_its_step_and_leaves_the_rest_as_predic
     torch.manual_seed(0)
     now, after = torch.tensor([[[20.3, 30.6]]]), torch.tensor([[[21.1, 33.2]]])
     previous = point_maps(now[0], (48, 64))[None]  # (1, 1, H, W)
+    step = object_sources(now, after, (48, 64), 3.0)
     # A video model that copies leaves the map where it was: swept, so it goes with the object.
-    copied = composite_objects(previous, previous, now, after, 3.0, "zeros")
+    copied = composite_objects(previous, previous, step, "zeros")
     torch.testing.assert_close(copied.sum(), torch.tensor(1.0))
     torch.testing.assert_close(expected_pixels(copied)[0, 0], after[0, 0], atol=1e-4, rtol=0)
     predicted = torch.rand(1, 1, 48, 64)  # whatever the video model put there
-    out = composite_objects(previous, predicted, now, after, 3.0, "zeros")
+    out = composite_objects(previous, predicted, step, "zeros")
     masks = object_masks(now, after, (48, 64), 3.0)[0, 0]
     assert masks[20, 30] == 1 and masks[21, 33] == 1 and masks[20, 32] == 1  # both ends and the swept path
     outside = masks == 0
     assert outside.sum() > 48 * 64 - 80  # a capsule about 6 px wide and 9 long
     torch.testing.assert_close(out[0, 0][outside], predicted[0, 0][outside], rtol=0, atol=0)
     # The object's own map moves by its step alone, whatever the video model did with it.
-    own = composite_objects(previous, predicted, now, after, 3.0, "zeros", own_maps=True)
+    own = composite_objects(previous, predicted, step, "zeros", own_maps=True)
     torch.testing.assert_close(own, copied, rtol=0, atol=0)
     # An object that stays keeps its map, and a frame's source is the previous frame moved.
     image = torch.rand(1, 3, 48, 64)
-    torch.testing.assert_close(composite_objects(image, torch.zeros_like(image), now, now, 3.0, "border")
+    torch.testing.assert_close(composite_objects(image, torch.zeros_like(image),
+                                                 object_sources(now, now, (48, 64), 3.0), "border")
                                [..., 19:23, 29:33], image[..., 19:23, 29:33])
 
 

@@ -88,25 +88,14 @@ def _ensemble(args: argparse.Namespace) -> int:
 
 
 def _hybrid(args: argparse.Namespace) -> int:
-    from robonet.models.shipped import checkpoint_card, write_hybrid
+    from robonet.models.shipped import write_hybrid
 
     out = Path(args.out)
     if out.is_dir():
         raise ModelError(f"--out {out}: a folder; name the hybrid's file")
-    cards = [checkpoint_card(args.video), checkpoint_card(args.objects)]
-    cameras = {tuple(c.get("cameras") or ()) for c in cards} - {()}
-    if len(cameras) > 1:  # the object models' pixels are the video model's only when both saw one camera
-        raise ModelError(f"{args.video} was trained with camera {', '.join(cards[0]['cameras'])} and {args.objects} "
-                         f"with {', '.join(cards[1]['cameras'])}: a hybrid needs both on one camera")
-    info = {"name": out.stem, "kind": "hybrid", "radius": args.radius,
-            "parts": {"video": {"file": args.video, "card": cards[0]},
-                      "objects": {"file": args.objects, "card": cards[1]}},
-            # The planner's cost weights its object models were measured with (their card's).
-            **({"planner": cards[1]["planner"]} if "planner" in cards[1] else {}),
-            "command": shlex.join(["robonet", "model", "hybrid", "--video", args.video, "--objects", args.objects,
-                                   "--radius", str(args.radius), "--out", args.out]),
-            **({"cameras": list(cameras.pop())} if len(cameras) == 1 else {})}
-    write_hybrid(args.video, args.objects, out, info, args.radius)
+    command = shlex.join(["robonet", "model", "hybrid", "--video", args.video, "--objects", args.objects,
+                          "--radius", str(args.radius), "--out", args.out])
+    write_hybrid(args.video, args.objects, out, args.radius, {"name": out.stem, "command": command})
     print(f"wrote {out}: {args.video}'s frames with its objects moved by {args.objects} "
           f"(robonet bench push --learned-policies learned --ckpt {shlex.quote(args.out)})")
     return 0

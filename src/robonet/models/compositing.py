@@ -31,22 +31,33 @@ def object_masks(now: Tensor, after: Tensor, size: tuple[int, int], radius: floa
     return (radius + 0.5 - distance).clamp(0.0, 1.0)
 
 
-def composite_objects(previous: Tensor, predicted: Tensor, now: Tensor, after: Tensor, radius: float,
-                      padding_mode: str, own_maps: bool = False) -> Tensor:
-    """``predicted`` (B, C, H, W) with one more source per object mixed over it: ``previous``
-    (B, C, H, W) translated by the object's step, from ``now`` to ``after`` ((B, K, 2) row and
-    column pixels), over what the step sweeps within ``radius`` (:func:`object_masks`).
+def object_sources(now: Tensor, after: Tensor, size: tuple[int, int], radius: float) -> tuple[Tensor, Tensor]:
+    """One step's object sources: the sampling grids (B, K, H, W, 2) that translate an image by
+    each object's step, from ``now`` to ``after`` ((B, K, 2) row and column pixels), and the
+    masks of what the steps sweep (:func:`object_masks`). Built once, they move the frame and
+    the maps alike (:func:`composite_objects`)."""
+    h, w = size
+    # Backward warping samples the previous image at p - step (warping.py: flow is x, y).
+    flows = -(after - now).flip(-1).float()
+    b, k = flows.shape[:2]
+    grids = flow_to_grid(flows.reshape(b * k, 2, 1, 1).expand(-1, -1, h, w)).view(b, k, h, w, 2)
+    return grids, object_masks(now, after, size, radius)
 
-    Frames and designated-pixel maps go through the same call. With ``own_maps`` the first K
+
+def composite_objects(previous: Tensor, predicted: Tensor, sources: tuple[Tensor, Tensor], padding_mode: str,
+                      own_maps: bool = False) -> Tensor:
+    """``predicted`` (B, C, H, W) with one more source per object mixed over it: ``previous``
+    (B, C, H, W) translated by the object's step over what the step sweeps (``sources``, from
+    :func:`object_sources`).
+
+    Frames and designated-pixel maps go through the same sources. With ``own_maps`` the first K
     channels are the K objects' own maps, which move by their object's source alone: a video
     model whose warps drag part of an object's pixel away with the arm (rounds 1-19) would
     otherwise leave that part beyond the sweep, pulling the map's expected pixel off the object."""
-    h, w = predicted.shape[-2:]
-    masks = object_masks(now, after, (h, w), radius).to(predicted.dtype)
-    # Backward warping samples the previous image at p - step (warping.py: flow is x, y).
-    flows = -(after - now).flip(-1).float()
-    for k in range(flows.shape[1]):
-        moved = sample(previous, flow_to_grid(flows[:, k, :, None, None].expand(-1, -1, h, w)), padding_mode)
+    grids, masks = sources
+    masks = masks.to(predicted.dtype)
+    for k in range(grids.shape[1]):
+        moved = sample(previous, grids[:, k], padding_mode)
         mask = masks[:, k : k + 1]
         if own_maps:
             mask = mask.repeat(1, predicted.shape[1], 1, 1)

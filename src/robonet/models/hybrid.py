@@ -24,6 +24,10 @@ from robonet.models.pixel_maps import expected_pixels
 from robonet.models.predictor import Rollout, VideoPredictor
 
 
+def _members(objects: nn.Module) -> list[nn.Module]:
+    return list(objects.members) if isinstance(objects, ModelEnsemble) else [objects]
+
+
 class HybridVideoPredictor(nn.Module):
     """``video``'s rollouts with each designated object moved by ``objects`` (one object model,
     or an ensemble's mean track) inside ``radius`` pixels of it."""
@@ -31,7 +35,7 @@ class HybridVideoPredictor(nn.Module):
     def __init__(self, video: VideoPredictor, objects: ObjectMotionModel | ModelEnsemble,
                  radius: float = OBJECT_RADIUS):
         super().__init__()
-        members = list(objects.members) if isinstance(objects, ModelEnsemble) else [objects]
+        members = _members(objects)
         if not isinstance(video, VideoPredictor) or not all(isinstance(m, ObjectMotionModel) for m in members):
             raise ModelError("a hybrid needs a video model and object models")
         if any(tuple(m.config.image_size) != tuple(video.config.image_size) for m in members):
@@ -41,7 +45,11 @@ class HybridVideoPredictor(nn.Module):
         if not radius > 0:
             raise ModelError(f"an object's radius must be positive, got {radius}")
         self.video, self.objects, self.radius = video, objects, float(radius)
-        self.members = members
+
+    @property
+    def members(self) -> list[ObjectMotionModel]:
+        """The object models whose mean track moves the objects."""
+        return _members(self.objects)
 
     @property
     def config(self):  # noqa: ANN201 - the video model's: frame size, context, what it reads

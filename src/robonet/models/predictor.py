@@ -24,7 +24,7 @@ from torch import Tensor, nn
 
 from robonet.models.cdna import apply_cdna, normalize_kernels
 from robonet.models.choices import OBJECT_RADIUS
-from robonet.models.compositing import composite, composite_objects
+from robonet.models.compositing import composite, composite_objects, object_sources
 from robonet.models.configs import PredictorConfig
 from robonet.models.contact_gate import ContactGate
 from robonet.models.convlstm import ConvLSTMCell, LSTMState
@@ -332,8 +332,9 @@ class VideoPredictor(nn.Module):
         levels, lstm = self._trunk(frame, cond, lstm, guide)
         tf = self._transforms(levels, frame, cond, with_maps=maps is not None)
         predicted = self._render(tf, frame, context, tf.generated, "border")
-        if objects is not None:
-            predicted = composite_objects(frame, predicted, *objects, "border")
+        sources = None if objects is None else object_sources(objects[0], objects[1], frame.shape[-2:], objects[2])
+        if sources is not None:
+            predicted = composite_objects(frame, predicted, sources, "border")
         before = maps
         mass = gate = None
         if maps is not None:
@@ -347,8 +348,8 @@ class VideoPredictor(nn.Module):
                 share = gate[..., None, None]
                 mass = gate * mass + (1 - gate) * maps.sum(dim=(-2, -1))
                 maps = normalize_maps(share * normalize_maps(rendered) + (1 - share) * maps)
-            if objects is not None:
-                maps = normalize_maps(composite_objects(before, maps, *objects, "zeros", own_maps=True))
+            if sources is not None:
+                maps = normalize_maps(composite_objects(before, maps, sources, "zeros", own_maps=True))
         return predicted, maps, mass, gate, tf.state_delta, lstm
 
     def _condition(self, action: Tensor, state: Tensor | None) -> Tensor:

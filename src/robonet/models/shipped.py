@@ -100,14 +100,28 @@ def _model_part(state: dict[str, Any]) -> dict[str, Any]:
     return {k: state[k] for k in ("model_kind", "model_config", "model") if k in state}
 
 
-def write_hybrid(video: str | os.PathLike, objects: str | os.PathLike, dest: str | os.PathLike,
-                 info: dict[str, Any], radius: float) -> Path:
+def write_hybrid(video: str | os.PathLike, objects: str | os.PathLike, dest: str | os.PathLike, radius: float,
+                 info: dict[str, Any] | None = None) -> Path:
     """Write a video model's checkpoint and an object model's (or an ensemble's file) as one
-    :class:`~robonet.models.hybrid.HybridVideoPredictor` with the card ``info`` to ``dest``,
-    atomically; each part is checked by building the hybrid before anything is written."""
-    parts = {"video": read_state(video), "objects": read_state(objects)}
-    slim = {"model_kind": HYBRID, "video": _model_part(parts["video"]), "objects": _model_part(parts["objects"]),
-            "radius": float(radius), "card": info}
+    :class:`~robonet.models.hybrid.HybridVideoPredictor` to ``dest``, atomically, each file read
+    once. Its card holds ``info`` (a name, the command), the parts' files and cards, the camera
+    they share, the object models' planner weights and the radius. Parts whose cards name
+    different cameras are refused (the object models' pixels are the video model's only on one
+    camera), and each part is checked by building the hybrid before anything is written."""
+    states = {"video": read_state(video), "objects": read_state(objects)}
+    cards = {part: dict(state.get("card") or {}) for part, state in states.items()}
+    cameras = {tuple(c.get("cameras") or ()) for c in cards.values()} - {()}
+    if len(cameras) > 1:
+        raise ModelError(f"{video} was trained with camera {', '.join(cards['video']['cameras'])} and {objects} "
+                         f"with {', '.join(cards['objects']['cameras'])}: a hybrid needs both on one camera")
+    card = {**(info or {}), "kind": HYBRID, "radius": float(radius),
+            "parts": {"video": {"file": str(video), "card": cards["video"]},
+                      "objects": {"file": str(objects), "card": cards["objects"]}},
+            # The planner's cost weights its object models were measured with (their card's).
+            **({"planner": cards["objects"]["planner"]} if "planner" in cards["objects"] else {}),
+            **({"cameras": list(cameras.pop())} if cameras else {})}
+    slim = {"model_kind": HYBRID, "video": _model_part(states["video"]), "objects": _model_part(states["objects"]),
+            "radius": float(radius), "card": card}
     from_state(slim, f"{video} + {objects}")
     dest = Path(dest)
     with atomic_path(dest) as tmp:
