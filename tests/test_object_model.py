@@ -69,15 +69,12 @@ def test_a_bounded_step_cannot_run_away_and_the_bound_is_off_in_older_checkpoint
     assert np.isfinite(val["pushed_error_px"])
 
 
-def _pushes(n: int, seed: int, turn: float | None = None, offset: float | None = None,
-            lost: float = 0.0) -> MotionSamples:
+def _pushes(n: int, seed: int, turn: float | None = None, offset: float | None = None) -> MotionSamples:
     """A world whose physics is known: the tool sweeps a straight low line; an object it passes
     within the tool's half-width of is carried to 2.5 px beyond the tool's end, along the sweep,
     else it stays. The tool is a paddle, 0.5 px wide along its heading and 3 px across it: the
     angle ``turn`` of the sweep from the heading (random unless given) decides what it catches.
-    ``offset``: the object's distance across the sweep, px (random in +-5 unless given).
-    ``lost``: the chance that an object the sweep catches slips away and stays, decided by
-    nothing the samples show."""
+    ``offset``: the object's distance across the sweep, px (random in +-5 unless given)."""
     rng = np.random.default_rng(seed)
     start = rng.uniform([15, 20], [33, 44], (n, 2))
     angle = rng.uniform(0, 2 * np.pi, n)
@@ -92,7 +89,6 @@ def _pushes(n: int, seed: int, turn: float | None = None, offset: float | None =
     footprints = np.concatenate([tool, np.ones((5, n, 1)), np.broadcast_to(heading[None, :, None], (5, n, 1))],
                                 -1).transpose(1, 0, 2)
     hit = np.abs(across) < 0.5 + 2.5 * np.abs(np.sin(turns))
-    hit &= rng.random(n) >= lost
     track = np.repeat(start[:, None], 4, 1)
     for t in range(4):
         along = ((tool[t + 1] - start) * direction).sum(-1)  # the tool's front, along the sweep
@@ -148,52 +144,6 @@ def test_object_model_learns_which_sweeps_push_and_resumes(tmp_path):
     with pytest.raises(ConfigError, match="fine-tuning keeps the architecture"):
         train_object_model(few, tmp_path / "narrow", config.replace(hidden=32), short,
                            init_from=tmp_path / "run" / "last.pt")
-
-
-def test_a_model_of_two_modes_learns_a_push_held_or_lost_and_the_planner_pays_for_both(tmp_path):
-    """Where a caught object slips away half the time, by nothing the samples show, one track
-    (the squared loss's mean) puts it halfway, where it never is; two modes put one track where
-    it is pushed and one where it stays, each about half likely. The planner's map of such a
-    model gives each track its probability's share, so a plan's cost is the expected one."""
-    from robonet.control.learned import ObjectMotionPredictor
-    from robonet.models.pixel_maps import expected_pixels
-
-    samples = _pushes(6000, 0, lost=0.5)
-    train = ObjectTrainConfig(steps=2000, batch_size=128, lr=5e-3, save_every=2000)
-    models = {k: train_object_model(samples, tmp_path / f"k{k}", ObjectMotionConfig(hidden=64, layers=2, modes=k),
-                                    train, progress=False)[0] for k in (1, 2)}
-    probe = _pushes(200, 5, turn=np.pi / 2, offset=0.0)  # every sweep catches its object: pushed 8.5 px
-    start, footprints, glimpse, track = probe.tensors()
-    pushed = track[:, -1] - start
-    assert float(pushed.norm(dim=1).min()) > 8.0
-    with torch.no_grad():
-        one = models[1](start, footprints, glimpse)[:, -1] - start
-        tracks, weights = models[2].mixture(start, footprints, glimpse)
-    # The one track splits the two outcomes: about half the push.
-    assert 0.3 < float((one * pushed).sum(1).median() / pushed.square().sum(1).median()) < 0.7
-    moved = (tracks[:, -1] - start[:, None]).norm(dim=-1)  # (N, 2)
-    held, slipped = moved.max(1).values, moved.min(1).values
-    assert float((held - pushed.norm(dim=1)).abs().median()) < 0.3 * float(pushed.norm(dim=1).median())
-    assert float(slipped.median()) < 0.2 * float(pushed.norm(dim=1).median())
-    share = weights.gather(1, moved.argmax(1, keepdim=True))[:, 0]
-    assert 0.35 < float(share.median()) < 0.75
-    # A sweep that passes the object by is held in no world: its pushed mode is given nothing.
-    miss = _pushes(200, 5, turn=np.pi / 2, offset=4.5)
-    with torch.no_grad():
-        tracks, weights = models[2].mixture(*miss.tensors()[:3])
-    moved = (tracks[:, -1] - miss.start[:, None]).norm(dim=-1)
-    assert float(weights.gather(1, moved.argmax(1, keepdim=True)).median()) < 0.1
-    # The planner's maps: each track its share, their expected pixel the modes' mean.
-    frame = torch.full((1, 1, 3, 48, 64), 128 / 255)
-    first = torch.zeros(1, 1, 48, 64)
-    first[0, 0, int(start[0, 0]), int(start[0, 1])] = 1
-    maps = ObjectMotionPredictor(models[2]).predict(frame, torch.zeros(1, 0, 4), torch.zeros(1, 4, 4),
-                                                    first, tool_points=footprints[:1]).maps
-    with torch.no_grad():
-        mine, mine_w = models[2].mixture(start[:1].floor(), footprints[:1], glimpse[:1])
-    assert float(maps[0, -1, 0].sum()) == pytest.approx(1.0, abs=1e-5)
-    mean = (mine[0, -1] * mine_w[0, :, None]).sum(0)
-    np.testing.assert_allclose(expected_pixels(maps[0, -1, 0]).numpy(), mean.numpy(), atol=1e-3)
 
 
 def test_the_samples_digest_names_their_values_and_nothing_else(tmp_path):

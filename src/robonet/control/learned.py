@@ -101,9 +101,8 @@ class HybridLearnedPredictor(LearnedPredictor):
 class ObjectMotionPredictor(_OneModel):
     """An :class:`~robonet.models.object_motion.ObjectMotionModel` as the planner's predictor:
     each designated pixel's track from the commanded footprints of every sampled sequence and
-    a glimpse of the current frame, returned as point maps so the planner's cost is the same
-    (a model of several modes: each mode's point weighted by its probability). It predicts no
-    frames."""
+    a glimpse of the current frame, returned as point maps so the planner's cost is the same.
+    It predicts no frames."""
 
     def __init__(self, model: ObjectMotionModel):
         self.model = model.eval()
@@ -120,12 +119,9 @@ class ObjectMotionPredictor(_OneModel):
         if pixel_maps is None or tool_points is None:
             raise ModelError("the object model needs the designated pixels' maps and the tool's footprints")
         horizon = future_actions.shape[1]
-        tracks, weights = self.model.track_modes(context_frames[0, -1], expected_pixels(pixel_maps[0].float()),
-                                                 tool_points[:, -(horizon + 1):])  # the path now, then after each step
-        # A model of several modes gives each its share of the map: the cost is then the
-        # expected one over its outcomes, not that of their mean.
-        maps = (point_maps(tracks, self.image_size) * weights[:, None, :, :, None, None]).sum(3)
-        return LearnedRollout(None, maps)
+        track = self.model.track(context_frames[0, -1], expected_pixels(pixel_maps[0].float()),
+                                 tool_points[:, -(horizon + 1):])  # the path now, then after each step
+        return LearnedRollout(None, point_maps(track, self.image_size))
 
 
 class EnsemblePredictor:

@@ -51,10 +51,8 @@ def _train(args: argparse.Namespace) -> int:
     from robonet.data.object_samples import load_folders
     from robonet.train.object_motion import ObjectTrainConfig, train_object_model
 
-    config = ObjectMotionConfig(hidden=args.hidden, layers=args.layers, planner_step=args.planner_step,
-                                modes=args.modes)
-    sigma = {} if args.mode_sigma is None else {"mode_sigma": args.mode_sigma}
-    train = ObjectTrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed, **sigma)
+    config = ObjectMotionConfig(hidden=args.hidden, layers=args.layers, planner_step=args.planner_step)
+    train = ObjectTrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed)
     samples = load_folders(args.samples)
     _, val = train_object_model(samples, args.out, config, train)
     print(f"validation, last step: pushed objects off by {val['pushed_error_px']:.2f} px (median; they moved "
@@ -95,11 +93,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--hidden", type=int, default=256)
     t.add_argument("--layers", type=int, default=3)
     t.add_argument("--seed", type=int, default=0)
-    t.add_argument("--modes", type=int, default=1,
-                   help="tracks per sample, each with its probability: the planner's cost is their expected one")
-    t.add_argument("--mode-sigma", type=float, default=None,
-                   help="with --modes over 1: each track's spread in the likelihood trained on, pixels "
-                        "(default: ObjectTrainConfig's)")
     t.add_argument("--planner-step", type=float, default=ObjectMotionConfig.planner_step,
                    help="recorded in the model: its pushing planner's largest step in x and y unless told "
                         "otherwise, metres")

@@ -165,9 +165,6 @@ class ObjectMotionConfig:
     softly bounds the object's predicted step: the step feeds back into the next one, and
     unbounded that loop made a few samples' predictions run to infinity and stop training
     (docs/models.md, rounds 26-27). None keeps the checkpoints trained before it as they were.
-    ``modes`` > 1 predicts that many tracks of each sample, with their probabilities: a push
-    the tool may hold or lose has two outcomes, and one track (the squared loss's mean)
-    splits them (docs/models.md, round 35).
     """
 
     name: str = "object"
@@ -182,11 +179,8 @@ class ObjectMotionConfig:
     context_frames: int = 1
     planner_step: float = 0.015
     step_bound: float | None = None
-    modes: int = 1
 
     def __post_init__(self) -> None:
-        if self.modes < 1:
-            raise ModelError(f"modes must be at least 1, got {self.modes}")
         if self.planner_step <= 0:
             raise ModelError(f"planner_step must be positive, got {self.planner_step}")
         if self.step_bound is not None and self.step_bound <= 0:

@@ -53,12 +53,7 @@ class ObjectMotionModel(nn.Module):
     round: which way its fingers lie against the step (the heading's angle to it, as cos and
     sin of once and twice that angle) took the pushed objects' validation error from 4.2 to
     3.5 px (docs/models.md, round 22).
-    The last layer starts at zero, so the untrained model leaves the object where it is.
-
-    With ``config.modes`` = K > 1 each sample has K tracks (:meth:`mixture`): the network is
-    told which mode it steps (one-hot) and answers a fourth number, the step's share of the
-    mode's log-probability, so a mode's probability is that of its whole track. ``forward``
-    is then the modes' mean."""
+    The last layer starts at zero, so the untrained model leaves the object where it is."""
 
     def __init__(self, config: ObjectMotionConfig | None = None):
         super().__init__()
@@ -68,31 +63,20 @@ class ObjectMotionModel(nn.Module):
             nn.Conv2d(config.image_channels, 16, 3), nn.SiLU(), nn.Conv2d(16, 16, 3), nn.SiLU(), nn.Flatten(),
             nn.Linear(16 * (p - 4) ** 2, config.embed))
         layers: list[nn.Module] = []
-        several = config.modes > 1
-        width = 11 + config.embed + (config.modes if several else 0)
+        width = 11 + config.embed
         for _ in range(config.layers):
             layers += [nn.Linear(width, config.hidden), nn.SiLU()]
             width = config.hidden
-        self.step = nn.Sequential(*layers, nn.Linear(width, 4 if several else 3))
+        self.step = nn.Sequential(*layers, nn.Linear(width, 3))
         nn.init.zeros_(self.step[-1].weight)
         nn.init.zeros_(self.step[-1].bias)
 
     def forward(self, start: Tensor, footprints: Tensor, glimpse: Tensor) -> Tensor:
-        tracks, weights = self.mixture(start, footprints, glimpse)
-        return (tracks * weights[:, None, :, None]).sum(2)
-
-    def mixture(self, start: Tensor, footprints: Tensor, glimpse: Tensor) -> tuple[Tensor, Tensor]:
-        """The K modes' (N, T, K, 2) tracks and their (N, K) probabilities (one mode: all 1)."""
         c = self.config
-        k, n = c.modes, len(start)
         shape = self.glimpse(glimpse)
-        if len(shape) != n:
-            shape = shape.repeat(n // len(shape), 1)
-        if k > 1:  # sample i's modes are rows i K ... i K + K - 1
-            start, footprints = start.repeat_interleave(k, 0), footprints.repeat_interleave(k, 0)
-            shape = torch.cat([shape.repeat_interleave(k, 0), torch.eye(k, dtype=shape.dtype).repeat(n, 1)], dim=1)
+        if len(shape) != len(start):
+            shape = shape.repeat(len(start) // len(shape), 1)
         position, last = start, torch.zeros_like(start)
-        logit = torch.zeros(len(start), dtype=start.dtype)
         out = []
         for t in range(footprints.shape[1] - 1):
             before, after = footprints[:, t], footprints[:, t + 1]
@@ -116,25 +100,15 @@ class ObjectMotionModel(nn.Module):
             if c.step_bound is not None:
                 length = last.norm(dim=1, keepdim=True).clamp_min(1e-6)
                 last = last * (c.step_bound * torch.tanh(length / c.step_bound) / length)
-            if k > 1:
-                logit = logit + answer[:, 3]
             position = position + last
             out.append(position)
-        tracks = torch.stack(out, dim=1).view(n, k, -1, 2).transpose(1, 2)
-        return tracks, torch.softmax(logit.view(n, k), dim=1)
+        return torch.stack(out, dim=1)
 
     def track(self, frame: Tensor, starts: Tensor, footprints: Tensor) -> Tensor:
         """(N, T, M, 2): where each of M objects at ``starts`` (M, 2) in ``frame`` (C, H, W) is
-        after each step of N commanded paths ``footprints`` (N, T + 1, 4), the modes' mean."""
-        tracks, weights = self.track_modes(frame, starts, footprints)
-        return (tracks * weights[:, None, :, :, None]).sum(3)
-
-    def track_modes(self, frame: Tensor, starts: Tensor, footprints: Tensor) -> tuple[Tensor, Tensor]:
-        """(N, T, M, K, 2) tracks of the K modes of each of M objects at ``starts`` (M, 2) in
-        ``frame`` (C, H, W) under N commanded paths ``footprints`` (N, T + 1, 4), and their
-        (N, M, K) probabilities; the M glimpses are taken once and shared by every path."""
+        after each step of N commanded paths ``footprints`` (N, T + 1, 4); the M glimpses are
+        taken once and shared by every path."""
         n, m = footprints.shape[0], starts.shape[0]
         glimpses = object_glimpse(frame[None].float().expand(m, -1, -1, -1), starts, self.config.glimpse)
-        tracks, weights = self.mixture(starts.repeat(n, 1), footprints.float().repeat_interleave(m, dim=0), glimpses)
-        t, k = tracks.shape[1], tracks.shape[2]
-        return tracks.view(n, m, t, k, 2).transpose(1, 2), weights.view(n, m, k)
+        out = self(starts.repeat(n, 1), footprints.float().repeat_interleave(m, dim=0), glimpses)
+        return out.view(n, m, -1, 2).transpose(1, 2)

@@ -7,11 +7,6 @@ the object still, and a loss whose minimiser is a median (L1, or the plain dista
 model's track loss uses) is minimised by predicting no motion whenever a push is uncertain:
 trained with L1 on the same samples the model moved pushed objects 0.01 px where they went
 7.2 px (docs/models.md, round 20). The squared distance's minimiser is the mean.
-
-A model of several modes (``ObjectMotionConfig.modes``) is trained by its tracks' likelihood
-instead: each track a Gaussian of ``mode_sigma`` pixels round the truth at every step, the
-modes mixed by their probabilities. Scaled by 2 sigma^2 / T it is the squared loss where one
-mode is sure, so the gradient's clip holds for both.
 """
 
 from __future__ import annotations
@@ -48,13 +43,11 @@ class ObjectTrainConfig:
     seed: int = 0
     val_fraction: float = 0.1
     save_every: int = 500
-    mode_sigma: float = 1.0
 
     def __post_init__(self) -> None:
-        if (self.steps < 1 or self.batch_size < 1 or self.lr <= 0 or self.grad_clip <= 0 or self.mode_sigma <= 0
+        if (self.steps < 1 or self.batch_size < 1 or self.lr <= 0 or self.grad_clip <= 0
                 or not 0 < self.val_fraction < 1):
-            raise ConfigError("steps and batch_size must be positive, lr > 0, grad_clip > 0, mode_sigma > 0, "
-                              "and 0 < val_fraction < 1")
+            raise ConfigError("steps and batch_size must be positive, lr > 0, grad_clip > 0, and 0 < val_fraction < 1")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -79,18 +72,6 @@ def predict_tracks(model: ObjectMotionModel, start: Tensor, footprints: Tensor, 
                                              strict=True)])
     model.train(was_training)
     return out
-
-
-def track_loss(model: ObjectMotionModel, start: Tensor, footprints: Tensor, glimpse: Tensor, track: Tensor,
-               sigma: float) -> Tensor:
-    """The squared distance of the predicted positions from ``track`` (N, T, 2), per step and
-    sample; for a model of several modes the mixture's negative log-likelihood, scaled alike."""
-    if model.config.modes == 1:
-        return (model(start, footprints, glimpse) - track).square().sum(-1).mean()
-    tracks, weights = model.mixture(start, footprints, glimpse)
-    distance = (tracks - track[:, :, None]).square().sum(-1).sum(1)  # (N, K)
-    likelihood = torch.logsumexp(weights.clamp_min(1e-12).log() - distance / (2 * sigma ** 2), dim=1)
-    return -(2 * sigma ** 2 / track.shape[1]) * likelihood.mean()
 
 
 def evaluate(model: ObjectMotionModel, samples: MotionSamples) -> dict[str, float]:
@@ -137,9 +118,7 @@ def train_object_model(samples: MotionSamples, out: str | Path, config: ObjectMo
     digest = samples.digest()  # which samples the run learns from, so that it resumes on the same
     if (out / LAST).exists():
         state = checkpoint.load(out / LAST)
-        # A field added since reads as its default.
-        settings = {**ObjectTrainConfig().to_dict(), **state["train_config"]}
-        if model_config(state, str(out / LAST)) != config or settings != train.to_dict():
+        if model_config(state, str(out / LAST)) != config or state["train_config"] != train.to_dict():
             raise ConfigError(f"{out / LAST}: started with other settings; use a new output folder")
         if state["extra"].get("samples_digest", digest) != digest:  # runs saved before the digest resume
             raise ConfigError(f"{out / LAST}: started on other samples; use a new output folder")
@@ -159,7 +138,8 @@ def train_object_model(samples: MotionSamples, out: str | Path, config: ObjectMo
     end = train.steps if stop_at is None else min(stop_at, train.steps)
     while step < end:
         index = torch.randint(0, len(start), (train.batch_size,), generator=generator)
-        loss = track_loss(model, start[index], footprints[index], glimpse[index], track[index], train.mode_sigma)
+        predicted = model(start[index], footprints[index], glimpse[index])
+        loss = (predicted - track[index]).square().sum(-1).mean()
         value = finite_loss(loss, step)
         optimizer.zero_grad()
         loss.backward()
