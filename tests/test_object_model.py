@@ -69,6 +69,50 @@ def test_a_bounded_step_cannot_run_away_and_the_bound_is_off_in_older_checkpoint
     assert np.isfinite(val["pushed_error_px"])
 
 
+def test_teacher_forcing_starts_each_step_from_the_truth_and_the_planner_still_rolls_out():
+    """Given the true track, each predicted position is one step from the truth before it: a
+    change of the truth after step t moves only the predictions after t, and the last truth is
+    never read. Without it the model chains its own answers, as the planner rolls it out."""
+    model = ObjectMotionModel()
+    with torch.no_grad():
+        model.step[-1].bias.copy_(torch.tensor([0.25, 0.1, 0.5]))  # a step along and across, half the last kept
+    start = torch.tensor([[20.0, 30.0]])
+    path = torch.stack([torch.tensor([20.0, 24.0 + 1.5 * t, 1.0, 0.0]) for t in range(5)])[None]
+    glimpse = torch.rand(1, 3, 9, 9)
+    truth = start + torch.tensor([[0.0, 1.0], [0.0, 2.5], [0.3, 4.0], [0.3, 5.0]])[None]
+    with torch.no_grad():
+        forced = model(start, path, glimpse, truth)
+        moved = truth.clone()
+        moved[:, 1] += torch.tensor([1.0, -1.0])
+        changed = (model(start, path, glimpse, moved) - forced).norm(dim=-1)[0]
+        last = truth.clone()
+        last[:, -1] += 5.0
+        free = model(start, path, glimpse)
+        chained = model(start, path, glimpse, free)
+    assert changed[:2].max() == 0 and changed[2] > 0.1
+    torch.testing.assert_close(model(start, path, glimpse, last).detach(), forced)
+    # The model's own rollout as the truth gives the rollout back.
+    torch.testing.assert_close(chained, free)
+    assert (forced - free).norm(dim=-1)[0, 1:].min() > 0.01
+
+
+def test_a_run_saved_before_teacher_forcing_resumes_as_it_was_trained(tmp_path):
+    """A run saved before the setting existed trained through its own rollout: it resumes as
+    such, and a resume asking for the other recipe is refused in one line."""
+    samples = _pushes(64, 3)
+    old = ObjectTrainConfig(steps=4, batch_size=16, save_every=2, teacher_forcing=False)
+    train_object_model(samples, tmp_path / "run", ObjectMotionConfig(hidden=16, layers=1), old, stop_at=2,
+                       progress=False)
+    state = torch.load(tmp_path / "run" / "last.pt", weights_only=True)
+    del state["train_config"]["teacher_forcing"]
+    torch.save(state, tmp_path / "run" / "last.pt")
+    with pytest.raises(ConfigError, match="other settings"):
+        train_object_model(samples, tmp_path / "run", ObjectMotionConfig(hidden=16, layers=1),
+                           dataclasses.replace(old, teacher_forcing=True), progress=False)
+    train_object_model(samples, tmp_path / "run", ObjectMotionConfig(hidden=16, layers=1), old, progress=False)
+    assert int(torch.load(tmp_path / "run" / "last.pt", weights_only=True)["step"]) == 4
+
+
 def _pushes(n: int, seed: int, turn: float | None = None, offset: float | None = None) -> MotionSamples:
     """A world whose physics is known: the tool sweeps a straight low line; an object it passes
     within the tool's half-width of is carried to 2.5 px beyond the tool's end, along the sweep,
@@ -101,26 +145,38 @@ def _pushes(n: int, seed: int, turn: float | None = None, offset: float | None =
 
 def test_object_model_learns_which_sweeps_push_and_resumes(tmp_path):
     """In the known world a short run (seconds) learns the pushes: final error under 30% of
-    the true displacement where the object moved, and where it did not, a drift much smaller
-    than a push. What a sweep catches depends on the tool's heading, and so does the model's
+    the true displacement where the object moved, and where it did not, a drift smaller than
+    a push. What a sweep catches depends on the tool's heading, and so does the model's
     answer: 2 px beside the sweep, the paddle held across it pushes, along it misses. A run
     stopped midway and resumed ends where the uninterrupted run does."""
     samples = _pushes(6000, 0)
     config = ObjectMotionConfig(hidden=64, layers=2)
     train = ObjectTrainConfig(steps=450, batch_size=128, lr=5e-3, save_every=150)
     model, val = train_object_model(samples, tmp_path / "run", config, train)
-    assert val["pushed_share"] > 0.2
-    assert val["pushed_error_px"] < 0.3 * val["pushed_copy_px"], val
-    # The mean drift: the squared loss hedges where a sweep grazes the paddle's edge.
-    assert val["still_error_px"] < 0.2 * val["pushed_copy_px"], val
+    open_loop, rolled = train_object_model(samples, tmp_path / "open", config,
+                                           dataclasses.replace(train, teacher_forcing=False), progress=False)
+    for v in (val, rolled):
+        assert v["pushed_share"] > 0.2
+        assert v["pushed_error_px"] < 0.3 * v["pushed_copy_px"], v
+    # The mean drift: the squared loss hedges where a sweep grazes the paddle's edge. Rolled out
+    # on its own answers, a model trained one step at a time from the truth drifts further: a
+    # hedged step leaves the object ahead of the paddle, where no true track had it, and the next
+    # steps carry it on (exposure bias). Trained through its own rollout it learns not to.
+    assert rolled["still_error_px"] < 0.2 * rolled["pushed_copy_px"], rolled
+    assert rolled["still_error_px"] < val["still_error_px"] < 0.4 * val["pushed_copy_px"], (val, rolled)
     untrained = evaluate(ObjectMotionModel(config), samples)
     assert untrained["pushed_error_px"] == pytest.approx(untrained["pushed_copy_px"], rel=1e-5)
+    moved = {}
     for turn, pushes in ((np.pi / 2, True), (0.0, False)):
         probe = _pushes(200, 5, turn=turn, offset=2.0)
         assert bool(probe.moved().all()) == pushes  # the world's own rule
         with torch.no_grad():
-            moved = (model(*probe.tensors()[:3])[:, -1] - torch.from_numpy(probe.start)).norm(dim=-1).median()
-        assert (moved > 4.0) if pushes else (moved < 1.0), (turn, float(moved))
+            for name, m in (("forced", model), ("open", open_loop)):
+                moved[name, pushes] = float((m(*probe.tensors()[:3])[:, -1] - torch.from_numpy(probe.start))
+                                            .norm(dim=-1).median())
+    assert moved["open", True] > 4.0 and moved["open", False] < 1.0, moved
+    # Trained from the truth it drifts where the paddle passes along too, but less than half a push.
+    assert moved["forced", True] > 4.0 and moved["forced", False] < 0.5 * moved["forced", True], moved
 
     stopped = tmp_path / "stopped"
     train_object_model(samples, stopped, config, train, stop_at=200)

@@ -52,7 +52,8 @@ def _train(args: argparse.Namespace) -> int:
     from robonet.train.object_motion import ObjectTrainConfig, train_object_model
 
     config = ObjectMotionConfig(hidden=args.hidden, layers=args.layers, planner_step=args.planner_step)
-    train = ObjectTrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed)
+    train = ObjectTrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
+                              teacher_forcing=not args.open_loop)
     samples = load_folders(args.samples)
     _, val = train_object_model(samples, args.out, config, train)
     print(f"validation, last step: pushed objects off by {val['pushed_error_px']:.2f} px (median; they moved "
@@ -93,6 +94,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--hidden", type=int, default=256)
     t.add_argument("--layers", type=int, default=3)
     t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--open-loop", action="store_true",
+                   help="train each step from the model's own rollout instead of the true track (the recipe "
+                        "before round 35, docs/models.md)")
     t.add_argument("--planner-step", type=float, default=ObjectMotionConfig.planner_step,
                    help="recorded in the model: its pushing planner's largest step in x and y unless told "
                         "otherwise, metres")

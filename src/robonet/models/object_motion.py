@@ -71,7 +71,10 @@ class ObjectMotionModel(nn.Module):
         nn.init.zeros_(self.step[-1].weight)
         nn.init.zeros_(self.step[-1].bias)
 
-    def forward(self, start: Tensor, footprints: Tensor, glimpse: Tensor) -> Tensor:
+    def forward(self, start: Tensor, footprints: Tensor, glimpse: Tensor, truth: Tensor | None = None) -> Tensor:
+        """With ``truth`` (N, T, 2), where the object really was after each step, every step
+        starts from the truth instead of the model's own last answer (teacher forcing): each
+        returned position is then one step ahead of the truth."""
         c = self.config
         shape = self.glimpse(glimpse)
         if len(shape) != len(start):
@@ -96,12 +99,15 @@ class ObjectMotionModel(nn.Module):
                                   (last * along).sum(1, keepdim=True) / c.step_scale,
                                   (last * across).sum(1, keepdim=True) / c.step_scale, fingers, shape], dim=1)
             answer = self.step(features)
-            last = (answer[:, :1] * along + answer[:, 1:2] * across) * c.step_scale + answer[:, 2:3] * last
+            step = (answer[:, :1] * along + answer[:, 1:2] * across) * c.step_scale + answer[:, 2:3] * last
             if c.step_bound is not None:
-                length = last.norm(dim=1, keepdim=True).clamp_min(1e-6)
-                last = last * (c.step_bound * torch.tanh(length / c.step_bound) / length)
-            position = position + last
-            out.append(position)
+                length = step.norm(dim=1, keepdim=True).clamp_min(1e-6)
+                step = step * (c.step_bound * torch.tanh(length / c.step_bound) / length)
+            out.append(position + step)
+            if truth is None:
+                position, last = position + step, step
+            else:
+                position, last = truth[:, t], truth[:, t] - position
         return torch.stack(out, dim=1)
 
     def track(self, frame: Tensor, starts: Tensor, footprints: Tensor) -> Tensor:

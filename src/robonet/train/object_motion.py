@@ -7,6 +7,11 @@ the object still, and a loss whose minimiser is a median (L1, or the plain dista
 model's track loss uses) is minimised by predicting no motion whenever a push is uncertain:
 trained with L1 on the same samples the model moved pushed objects 0.01 px where they went
 7.2 px (docs/models.md, round 20). The squared distance's minimiser is the mean.
+
+Each step is trained from where the object really was before it (teacher forcing), not from
+the model's own answer for the step before: trained through its own rollout the model fitted
+its training samples no better than the held-out ones, and planned worse (docs/models.md,
+round 35). The planner still rolls it out on its own answers.
 """
 
 from __future__ import annotations
@@ -34,7 +39,8 @@ from robonet.train.divergence import finite_loss
 class ObjectTrainConfig:
     """``steps`` of Adam on batches of ``batch_size``, the learning rate in one cycle to ``lr``
     and down, the gradient's norm clipped to ``grad_clip``; ``val_fraction`` of the starts held
-    out; a checkpoint every ``save_every`` steps."""
+    out; a checkpoint every ``save_every`` steps. ``teacher_forcing``: each step starts from the
+    true track (False: from the model's own rollout, the recipe before round 35)."""
 
     steps: int = 4000
     batch_size: int = 256
@@ -43,6 +49,7 @@ class ObjectTrainConfig:
     seed: int = 0
     val_fraction: float = 0.1
     save_every: int = 500
+    teacher_forcing: bool = True
 
     def __post_init__(self) -> None:
         if (self.steps < 1 or self.batch_size < 1 or self.lr <= 0 or self.grad_clip <= 0
@@ -51,6 +58,10 @@ class ObjectTrainConfig:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+# What a run saved before a setting existed trained with.
+_BEFORE = {"teacher_forcing": False}
 
 
 def split(samples: MotionSamples, fraction: float, seed: int) -> tuple[MotionSamples, MotionSamples]:
@@ -118,7 +129,8 @@ def train_object_model(samples: MotionSamples, out: str | Path, config: ObjectMo
     digest = samples.digest()  # which samples the run learns from, so that it resumes on the same
     if (out / LAST).exists():
         state = checkpoint.load(out / LAST)
-        if model_config(state, str(out / LAST)) != config or state["train_config"] != train.to_dict():
+        settings = {**_BEFORE, **state["train_config"]}
+        if model_config(state, str(out / LAST)) != config or settings != train.to_dict():
             raise ConfigError(f"{out / LAST}: started with other settings; use a new output folder")
         if state["extra"].get("samples_digest", digest) != digest:  # runs saved before the digest resume
             raise ConfigError(f"{out / LAST}: started on other samples; use a new output folder")
@@ -138,8 +150,9 @@ def train_object_model(samples: MotionSamples, out: str | Path, config: ObjectMo
     end = train.steps if stop_at is None else min(stop_at, train.steps)
     while step < end:
         index = torch.randint(0, len(start), (train.batch_size,), generator=generator)
-        predicted = model(start[index], footprints[index], glimpse[index])
-        loss = (predicted - track[index]).square().sum(-1).mean()
+        truth = track[index]
+        predicted = model(start[index], footprints[index], glimpse[index], truth if train.teacher_forcing else None)
+        loss = (predicted - truth).square().sum(-1).mean()
         value = finite_loss(loss, step)
         optimizer.zero_grad()
         loss.backward()
