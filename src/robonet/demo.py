@@ -132,7 +132,7 @@ def push_objects(out: Path, seed: int, per_robot: int = 10) -> dict:
                  if "alone_learned_success" in scores else "")
         print(f"its card's row: {scores['learned_success']:.0%} of {scores['learned_tasks']} tasks{alone}, the "
               f"simulator oracle {scores['oracle_success']:.0%} of {scores['oracle_tasks']} with the same planner and "
-              "cost (docs/models.md, round 31)")
+              "cost (docs/models.md, rounds 31 and 35)")
     print(f"wrote {out / 'gifs'} (one GIF per task) and {out / 'control.json'}")
     return report
 
