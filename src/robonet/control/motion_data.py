@@ -24,7 +24,6 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from robonet.atomic import atomic_path
 from robonet.control.candidates import Recording, first_decision
 from robonet.control.episode import run_episode
 from robonet.control.footprints import CommandedFootprints
@@ -36,6 +35,7 @@ from robonet.control.push_config import LEARNED, MOTION_DATA_SEED, push_planner
 from robonet.control.tasks.push import PushScene, PushTask
 from robonet.data.object_samples import PATTERN, MotionSamples, load_files, start_file
 from robonet.errors import ConfigError
+from robonet.folder_settings import check_folder_settings
 from robonet.models.configs import ObjectMotionConfig
 from robonet.models.object_motion import object_glimpse
 from robonet.parallel import map_progress, threads_per_worker
@@ -151,26 +151,6 @@ def _settings(planner: PlannerConfig, seed: int, camera: str | None, glimpse: in
             "glimpse": glimpse, "episodes": labelled}
 
 
-def _check_manifest(out: Path, settings: dict) -> None:
-    """Refuse to resume ``out`` with other settings than it was collected with; write them where
-    it is new. A folder collected before manifests existed is resumed unchecked, as it was."""
-    manifest = out / MANIFEST
-    if manifest.exists():
-        try:
-            before = json.loads(manifest.read_text())
-        except (OSError, ValueError) as exc:
-            raise ConfigError(f"{manifest}: not a readable manifest ({exc})") from None
-        if not isinstance(before, dict):
-            raise ConfigError(f"{manifest}: not a readable manifest (no settings in it)")
-        differ = sorted(k for k in settings.keys() | before.keys() if before.get(k) != settings.get(k))
-        if differ:
-            raise ConfigError(f"{out}: collected with other settings ({', '.join(differ)} differ: {manifest}); "
-                              "collect into a new folder")
-    elif not any(out.glob(PATTERN)):
-        with atomic_path(manifest, ".json") as tmp:
-            Path(tmp).write_text(json.dumps(settings, indent=2) + "\n")
-
-
 def collect_motion_samples(out_dir: str | os.PathLike, robots: Sequence[str], n_per_robot: int | Sequence[int],
                            planner: PlannerConfig | None = None, seed: int = MOTION_DATA_SEED,
                            camera: str | None = None, config: ObjectMotionConfig | None = None,
@@ -208,7 +188,9 @@ def collect_motion_samples(out_dir: str | os.PathLike, robots: Sequence[str], n_
     if not starts or min(starts) < 0:
         raise ConfigError(f"starts to collect must be at least one, each index >= 0, got {n_per_robot}")
     out.mkdir(parents=True, exist_ok=True)
-    _check_manifest(out, _settings(planner, seed, camera, glimpse, spec, steps))
+    # A folder collected before manifests existed resumes unchecked, as it did.
+    check_folder_settings(out / MANIFEST, _settings(planner, seed, camera, glimpse, spec, steps),
+                          record=not any(out.glob(PATTERN)))
     span = max(starts) + 1  # a start's group is unique across the robots
     jobs = [_Job(PushTask(robot, i, seed, camera=camera), str(out / start_file(robot, i)),
                  k * span + i, planner, glimpse, threads, spec, steps)

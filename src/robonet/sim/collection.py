@@ -12,9 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from robonet.atomic import atomic_path, remove_stale
+from robonet.atomic import remove_stale
 from robonet.collect import PolicyConfig, RecordConfig, record_file
 from robonet.errors import RoboNetError
+from robonet.folder_settings import check_folder_settings
 from robonet.format.hdf5 import TrajectoryFile
 from robonet.parallel import check_executor, follow, unguarded_script_safe
 from robonet.progress import progress_bar
@@ -155,24 +156,16 @@ def _settings(config: CollectConfig) -> dict:
 def check_settings(config: CollectConfig, out_dir: str | os.PathLike) -> None:
     """Refuse to resume a folder collected with other settings (its files would be skipped as
     done and reported collected); record the settings of a new one."""
-    out, now = Path(out_dir), _settings(config)
+    out = Path(out_dir)
     recorded = out / SETTINGS_FILE
-    if recorded.exists():
-        before = json.loads(recorded.read_text()) if recorded.stat().st_size < 1 << 20 else {}
-        changed = [f"{k}={before.get(k)} (now {now[k]})" for k in now if before.get(k) != now[k]]
-        if changed:
-            raise RoboNetError(f"{out}: collected with other settings: {'; '.join(c[:160] for c in changed)}; "
-                               "collect into another folder")
-        return
-    earlier = sorted(out.glob("sim_*_traj*.hdf5"))
+    earlier = [] if recorded.exists() else sorted(out.glob("sim_*_traj*.hdf5"))
     if earlier:  # a folder from before settings were recorded: its frame size at least must agree
         with TrajectoryFile(earlier[0]) as f:
             size = f.frame_shape(0)[:2]
         if size != tuple(config.image_size):
             raise RoboNetError(f"{out}: holds {size[0]}x{size[1]} frames ({earlier[0].name}), now "
                                f"{config.image_size[0]}x{config.image_size[1]}; collect into another folder")
-    with atomic_path(recorded) as tmp:
-        Path(tmp).write_text(json.dumps(now, indent=1) + "\n")
+    check_folder_settings(recorded, _settings(config))
 
 
 def pending(jobs: Sequence[Job]) -> list[Job]:
